@@ -1,0 +1,31 @@
+"""tvfill_rs: find and fill holes in raw 3-D point clouds by tensor voting.
+
+The core (neighbour search, eigen-decomposition, tensor votes) runs in Rust, in parallel,
+in float64; this package is its typed Python face. Lengths are in model units; errors are
+best read in multiples of the cloud's spacing ``d`` (see :func:`spacing`).
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .core import eigh3, knn, spacing
+from .io import PointCloud, read, write
+from .voting import DEFAULT_SIGMA_PER_SPACING, TensorField, vote, vote_at
+
+try:
+    __version__ = version("tvfill-rs")
+except PackageNotFoundError:  # running from a source tree without installing
+    __version__ = "0.0.0"
+
+__all__ = [
+    "DEFAULT_SIGMA_PER_SPACING",
+    "PointCloud",
+    "TensorField",
+    "eigh3",
+    "knn",
+    "read",
+    "spacing",
+    "vote",
+    "vote_at",
+    "write",
+    "__version__",
+]

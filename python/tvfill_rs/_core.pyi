@@ -1,0 +1,27 @@
+"""Type stubs of the Rust extension module (see tvfill_rs for documented wrappers)."""
+
+import numpy as np
+from numpy.typing import NDArray
+
+DEFAULT_SIGMA_PER_SPACING: float
+
+def knn(
+    points: NDArray[np.float64], k: int, queries: NDArray[np.float64] | None = None, workers: int | None = None
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]: ...
+def spacing(points: NDArray[np.float64], workers: int | None = None) -> float: ...
+def eigh3(
+    tensors: NDArray[np.float64], workers: int | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def tensor_field(
+    points: NDArray[np.float64],
+    sigma: float | None = None,
+    normals: NDArray[np.float64] | None = None,
+    workers: int | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, float]: ...
+def vote_at(
+    queries: NDArray[np.float64],
+    voters: NDArray[np.float64],
+    tensors: NDArray[np.float64],
+    sigma: float,
+    workers: int | None = None,
+) -> NDArray[np.float64]: ...

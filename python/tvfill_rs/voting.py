@@ -1,0 +1,123 @@
+"""Tensor voting: the field of a cloud (sparse votes) and votes at chosen locations (dense votes).
+
+The votes are the closed-form stick, plate and ball votes of SPEC §1.3 with decay
+``exp(-l²/σ²)``, reaching ``3σ``. See ``rust/tvfill-core/src/vote.rs`` for the formulas.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core, _validate
+
+#: Default scale: ``sigma = DEFAULT_SIGMA_PER_SPACING * spacing`` (chosen by measurement, see README).
+DEFAULT_SIGMA_PER_SPACING: float = _core.DEFAULT_SIGMA_PER_SPACING
+
+
+@dataclass(frozen=True, eq=False)
+class TensorField:
+    """The voted tensor of every point and its decomposition.
+
+    ``eigenvalues[i]`` are descending (``λ1 ≥ λ2 ≥ λ3``) and column ``c`` of
+    ``eigenvectors[i]`` belongs to ``eigenvalues[i, c]``. Lengths (``sigma``, ``spacing``)
+    are in model units.
+    """
+
+    tensors: NDArray[np.float64]  #: (n, 3, 3) voted tensors
+    eigenvalues: NDArray[np.float64]  #: (n, 3) descending
+    eigenvectors: NDArray[np.float64]  #: (n, 3, 3), columns are eigenvectors
+    sigma: float  #: the voting scale used
+    spacing: float  #: the cloud's spacing d (mean nearest-neighbour distance)
+
+    def __len__(self) -> int:
+        return len(self.tensors)
+
+    @property
+    def normals(self) -> NDArray[np.float64]:
+        """(n, 3) unit surface normals ``e1`` (unoriented: the sign carries no meaning)."""
+        return self.eigenvectors[:, :, 0]
+
+    @property
+    def tangents(self) -> NDArray[np.float64]:
+        """(n, 3) unit curve tangents ``e3`` (meaningful where the curve saliency is high)."""
+        return self.eigenvectors[:, :, 2]
+
+    def _clipped(self) -> NDArray[np.float64]:
+        # Votes are positive semi-definite; rounding can leave eigenvalues like -1e-17.
+        return np.maximum(self.eigenvalues, 0.0)
+
+    @property
+    def surface_saliency(self) -> NDArray[np.float64]:
+        """(n,) ``λ1 − λ2``: how much the point looks like part of a surface."""
+        lam = self._clipped()
+        return lam[:, 0] - lam[:, 1]
+
+    @property
+    def curve_saliency(self) -> NDArray[np.float64]:
+        """(n,) ``λ2 − λ3``: how much the point looks like part of a curve (a sharp edge)."""
+        lam = self._clipped()
+        return lam[:, 1] - lam[:, 2]
+
+    @property
+    def junction_saliency(self) -> NDArray[np.float64]:
+        """(n,) ``λ3``: how much the point looks like a junction (a corner) or noise."""
+        return self._clipped()[:, 2]
+
+
+def vote(
+    points: Any, *, sigma: float | None = None, normals: Any = None, workers: int | None = None
+) -> TensorField:
+    """The tensor field of a point cloud by sparse tensor voting.
+
+    Parameters
+    ----------
+    points : (n, 3) array-like of float, model units, ``n >= 2``
+    sigma : float, optional
+        Voting scale in model units; votes decay as ``exp(-l²/σ²)`` and reach ``3σ``.
+        Default: ``DEFAULT_SIGMA_PER_SPACING`` times the spacing.
+    normals : (n, 3) array-like of float, optional
+        Known normals (any length, any sign). Without them every point starts as a ball
+        token and a second pass refines the stick and plate parts; with them every point
+        votes once as a unit stick.
+    workers : int, optional
+        Threads to use (default: one per core). The result does not depend on it.
+    """
+    cloud = _validate.points(points, min_count=2)
+    given = None if normals is None else _validate.normals(normals, len(cloud))
+    chosen = None if sigma is None else _validate.positive(sigma, "sigma")
+    tensors, values, vectors, used_sigma, spacing = _core.tensor_field(
+        cloud, chosen, given, _validate.workers(workers)
+    )
+    return TensorField(tensors, values, vectors, used_sigma, spacing)
+
+
+def vote_at(
+    queries: Any, points: Any, tensors: Any, *, sigma: float, workers: int | None = None
+) -> NDArray[np.float64]:
+    """Dense votes: the tensor that `points` with token `tensors` cast at each query location.
+
+    Queries receive votes but cast none (receiver-only locations, SPEC §1.5); a voter exactly
+    at a query casts nothing there.
+
+    Parameters
+    ----------
+    queries : (m, 3) array-like, receiver locations
+    points : (n, 3) array-like, voter locations
+    tensors : (n, 3, 3) array-like, the voters' tokens (symmetric positive semi-definite;
+        e.g. ``field.tensors``, or ``n nᵀ`` for unit sticks)
+    sigma : float, voting scale in model units
+
+    Returns
+    -------
+    (m, 3, 3) float64 accumulated tensors.
+    """
+    voters = _validate.points(points, "points")
+    tokens = _validate.tensors(tensors, count=len(voters))
+    receivers = _validate.points(queries, "queries", min_count=0)
+    return _core.vote_at(
+        receivers, voters, tokens, _validate.positive(sigma, "sigma"), _validate.workers(workers)
+    )

@@ -1,0 +1,424 @@
+//! A kd-tree for exact k-nearest-neighbour and fixed-radius queries in 3-D.
+//!
+//! The tree splits at the median of the widest axis, so it is a complete binary tree of a
+//! known height: internal nodes are stored in pre-order in one array (a subtree of height
+//! `h` occupies `2^h - 1` consecutive slots), and every node's range of points follows from
+//! halving counts. That makes the build recursive over disjoint slices and so parallel
+//! without locks. Points are stored in tree order, which keeps each leaf contiguous and puts
+//! nearby points next to each other in memory, like a space-filling curve.
+//!
+//! The tree is a function of the point *set*: ties at a split are broken by the full
+//! coordinates and each leaf is sorted lexicographically, so permuting the input gives the
+//! same tree, the same traversal order and therefore bit-identical sums downstream.
+//! Queries use the incremental cell distance of Arya and Mount (as in nanoflann) to prune.
+
+use std::cmp::Ordering;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::{Error, Result};
+
+/// Most points in a leaf.
+const LEAF_SIZE: usize = 12;
+/// Below this many points a subtree is built on the current thread.
+const PARALLEL_BUILD_MIN: usize = 1 << 14;
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Split {
+    dim: usize,
+    value: f64,
+}
+
+/// A static kd-tree over a set of points.
+#[derive(Debug, Clone)]
+pub struct KdTree {
+    points: Vec<DVec3>,
+    original: Vec<u32>,
+    splits: Vec<Split>,
+    height: u32,
+}
+
+#[inline]
+fn lexicographic(a: DVec3, b: DVec3) -> Ordering {
+    a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)).then(a.z.total_cmp(&b.z))
+}
+
+/// Checks that `points` can be indexed: not too many and all finite.
+pub(crate) fn check_points(points: &[DVec3], name: &str) -> Result<()> {
+    if points.len() >= u32::MAX as usize {
+        return Err(Error::invalid(format!("{name}: at most {} points are supported", u32::MAX - 1)));
+    }
+    if let Some(row) = points.iter().position(|p| !p.is_finite()) {
+        return Err(Error::invalid(format!(
+            "{name} contain NaN or infinite coordinates (first at row {row})"
+        )));
+    }
+    Ok(())
+}
+
+fn build_node(points: &[DVec3], order: &mut [u32], splits: &mut [Split], height: u32) {
+    let at = |i: &u32| points[*i as usize];
+    if height == 0 {
+        order.sort_unstable_by(|a, b| lexicographic(at(a), at(b)).then(a.cmp(b)));
+        return;
+    }
+    let (lo, hi) = order
+        .iter()
+        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), i| (lo.min(at(i)), hi.max(at(i))));
+    let extent = hi - lo;
+    let dim = if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    };
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |a, b| {
+        at(a)[dim].total_cmp(&at(b)[dim]).then_with(|| lexicographic(at(a), at(b))).then(a.cmp(b))
+    });
+    splits[0] = Split { dim, value: at(&order[mid])[dim] };
+    let parallel = order.len() >= PARALLEL_BUILD_MIN;
+    let (left, right) = order.split_at_mut(mid);
+    let (left_splits, right_splits) = splits[1..].split_at_mut((1 << (height - 1)) - 1);
+    if parallel {
+        rayon::join(
+            || build_node(points, left, left_splits, height - 1),
+            || build_node(points, right, right_splits, height - 1),
+        );
+    } else {
+        build_node(points, left, left_splits, height - 1);
+        build_node(points, right, right_splits, height - 1);
+    }
+}
+
+/// The best candidates seen so far, sorted by (squared distance, input index).
+struct KBest<'a> {
+    slots: &'a mut [(f64, u32)],
+    len: usize,
+}
+
+impl KBest<'_> {
+    #[inline]
+    fn worst(&self) -> f64 {
+        if self.len < self.slots.len() {
+            f64::INFINITY
+        } else {
+            self.slots[self.len - 1].0
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, candidate: (f64, u32)) {
+        let k = self.slots.len();
+        if self.len == k && candidate >= self.slots[k - 1] {
+            return;
+        }
+        let mut at = self.len.min(k - 1);
+        while at > 0 && candidate < self.slots[at - 1] {
+            self.slots[at] = self.slots[at - 1];
+            at -= 1;
+        }
+        self.slots[at] = candidate;
+        self.len = (self.len + 1).min(k);
+    }
+}
+
+impl KdTree {
+    /// Builds the tree (in parallel on the current rayon pool).
+    pub fn new(points: &[DVec3]) -> Result<KdTree> {
+        check_points(points, "points")?;
+        let n = points.len();
+        let mut height = 0u32;
+        while n.div_ceil(1 << height) > LEAF_SIZE {
+            height += 1;
+        }
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let mut splits = vec![Split::default(); (1usize << height) - 1];
+        build_node(points, &mut order, &mut splits, height);
+        let tree_points = order.iter().map(|&i| points[i as usize]).collect();
+        Ok(KdTree { points: tree_points, original: order, splits, height })
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The points in tree order.
+    pub fn points(&self) -> &[DVec3] {
+        &self.points
+    }
+
+    /// For each tree position, the index of that point in the input.
+    pub fn original(&self) -> &[u32] {
+        &self.original
+    }
+
+    /// The `k = best.len()` nearest points to `query` as (squared distance, *input* index),
+    /// nearest first, ties broken by the smaller input index, so the answer does not depend on
+    /// the tree's shape. `exclude` (a tree position) is skipped. Writes `min(k, available)`
+    /// results and returns that count.
+    pub fn nearest(&self, query: DVec3, exclude: Option<usize>, best: &mut [(f64, u32)]) -> usize {
+        if best.is_empty() || self.points.is_empty() {
+            return 0;
+        }
+        let mut best = KBest { slots: best, len: 0 };
+        let exclude = exclude.map_or(u32::MAX, |e| e as u32);
+        let mut offsets = [0.0f64; 3];
+        self.nearest_in(query, exclude, 0, self.height, 0, self.points.len(), 0.0, &mut offsets, &mut best);
+        best.len
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn nearest_in(
+        &self,
+        query: DVec3,
+        exclude: u32,
+        node: usize,
+        height: u32,
+        lo: usize,
+        hi: usize,
+        cell_d2: f64,
+        offsets: &mut [f64; 3],
+        best: &mut KBest,
+    ) {
+        if height == 0 {
+            for j in lo..hi {
+                if j as u32 == exclude {
+                    continue;
+                }
+                let d2 = (self.points[j] - query).length_squared();
+                if d2 <= best.worst() {
+                    best.push((d2, self.original[j]));
+                }
+            }
+            return;
+        }
+        let Split { dim, value } = self.splits[node];
+        let mid = lo + (hi - lo) / 2;
+        let left = node + 1;
+        let right = node + (1 << (height - 1));
+        let diff = query[dim] - value;
+        let (near, near_lo, near_hi, far, far_lo, far_hi) =
+            if diff < 0.0 { (left, lo, mid, right, mid, hi) } else { (right, mid, hi, left, lo, mid) };
+        self.nearest_in(query, exclude, near, height - 1, near_lo, near_hi, cell_d2, offsets, best);
+        let old = offsets[dim];
+        let far_d2 = cell_d2 - old * old + diff * diff;
+        if far_d2 <= best.worst() {
+            offsets[dim] = diff;
+            self.nearest_in(query, exclude, far, height - 1, far_lo, far_hi, far_d2, offsets, best);
+            offsets[dim] = old;
+        }
+    }
+
+    /// Calls `visit(tree position, squared distance)` for every point within `radius` of `query`
+    /// (boundary included), in a fixed order that depends only on the point set.
+    #[inline]
+    pub fn for_each_within(&self, query: DVec3, radius: f64, mut visit: impl FnMut(usize, f64)) {
+        if self.points.is_empty() {
+            return;
+        }
+        let r2 = radius * radius;
+        let mut offsets = [0.0f64; 3];
+        self.within_in(query, r2, 0, self.height, 0, self.points.len(), 0.0, &mut offsets, &mut visit);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn within_in(
+        &self,
+        query: DVec3,
+        r2: f64,
+        node: usize,
+        height: u32,
+        lo: usize,
+        hi: usize,
+        cell_d2: f64,
+        offsets: &mut [f64; 3],
+        visit: &mut impl FnMut(usize, f64),
+    ) {
+        if height == 0 {
+            for j in lo..hi {
+                let d2 = (self.points[j] - query).length_squared();
+                if d2 <= r2 {
+                    visit(j, d2);
+                }
+            }
+            return;
+        }
+        let Split { dim, value } = self.splits[node];
+        let mid = lo + (hi - lo) / 2;
+        let left = node + 1;
+        let right = node + (1 << (height - 1));
+        let diff = query[dim] - value;
+        // Children are always visited left then right, so the order of visits is fixed.
+        let old = offsets[dim];
+        let far_d2 = cell_d2 - old * old + diff * diff;
+        let (left_d2, right_d2) = if diff < 0.0 { (cell_d2, far_d2) } else { (far_d2, cell_d2) };
+        if left_d2 <= r2 {
+            if diff >= 0.0 {
+                offsets[dim] = diff;
+            }
+            self.within_in(query, r2, left, height - 1, lo, mid, left_d2, offsets, visit);
+            offsets[dim] = old;
+        }
+        if right_d2 <= r2 {
+            if diff < 0.0 {
+                offsets[dim] = diff;
+            }
+            self.within_in(query, r2, right, height - 1, mid, hi, right_d2, offsets, visit);
+            offsets[dim] = old;
+        }
+    }
+}
+
+/// Spreads the low 21 bits of `v` to every third bit (for Morton codes).
+#[inline]
+fn spread_bits(v: u64) -> u64 {
+    let mut x = v & 0x1f_ffff;
+    x = (x | x << 32) & 0x001f_0000_0000_ffff;
+    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
+}
+
+/// Input indices of `points` sorted along a Morton (Z-order) curve over their bounding box.
+/// Queries handled in this order touch the tree's memory coherently; the same kernel runs
+/// several times faster than in a random order. Ties are broken by coordinates and index, so
+/// the order is a function of the input alone.
+pub fn spatial_order(points: &[DVec3]) -> Vec<u32> {
+    let (lo, hi) =
+        points.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let cells = ((1u64 << 21) - 1) as f64;
+    let extent = (hi - lo).max_element();
+    let scale = if extent > 0.0 { cells / extent } else { 0.0 };
+    let mut keyed: Vec<(u64, u32)> = points
+        .par_iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            let c = ((p - lo) * scale).clamp(DVec3::ZERO, DVec3::splat(cells));
+            let code = spread_bits(c.x as u64) | spread_bits(c.y as u64) << 1 | spread_bits(c.z as u64) << 2;
+            (code, i as u32)
+        })
+        .collect();
+    keyed.par_sort_unstable_by(|a, b| {
+        a.0.cmp(&b.0)
+            .then_with(|| lexicographic(points[a.1 as usize], points[b.1 as usize]))
+            .then(a.1.cmp(&b.1))
+    });
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Evaluates `compute(position, out)` for every position of `order` in parallel, each filling
+/// `width` outputs, and returns them rearranged so that the outputs of position `p` land at
+/// input index `order[p]`. Every output is computed by exactly one task in a fixed way, so the
+/// result does not depend on the number of threads.
+pub(crate) fn compute_in_order<T: Copy + Send + Sync>(
+    order: &[u32],
+    width: usize,
+    fill: T,
+    compute: impl Fn(usize, &mut [T]) + Sync,
+) -> Vec<T> {
+    let n = order.len();
+    let mut by_position = vec![fill; n * width];
+    if width == 0 {
+        return by_position;
+    }
+    by_position.par_chunks_mut(width).with_min_len(64).enumerate().for_each(|(p, out)| compute(p, out));
+    let mut position_of = vec![0u32; n];
+    for (p, &i) in order.iter().enumerate() {
+        position_of[i as usize] = p as u32;
+    }
+    let mut by_input = vec![fill; n * width];
+    by_input.par_chunks_mut(width).with_min_len(256).enumerate().for_each(|(i, out)| {
+        let p = position_of[i] as usize;
+        out.copy_from_slice(&by_position[p * width..(p + 1) * width]);
+    });
+    by_input
+}
+
+/// Neighbours found by [`knn`]: row-major `(m, k)` arrays of input indices and distances.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Neighbours {
+    pub indices: Vec<u32>,
+    pub distances: Vec<f64>,
+    pub k: usize,
+}
+
+/// The `k` nearest neighbours among `points` of every query point, nearest first, ties broken
+/// by the smaller index. With `queries = None` the queries are the points themselves and each
+/// point's neighbours exclude itself (a duplicate of it is still a neighbour, at distance 0).
+pub fn knn(points: &[DVec3], k: usize, queries: Option<&[DVec3]>) -> Result<Neighbours> {
+    if points.is_empty() {
+        return Err(Error::invalid("points is empty"));
+    }
+    if k == 0 {
+        return Err(Error::invalid("k must be at least 1"));
+    }
+    let n = points.len();
+    match queries {
+        None if k >= n => {
+            return Err(Error::invalid(format!(
+                "k={k} neighbours requested but the cloud has {n} points; each point's neighbours \
+                 exclude itself, so k must be at most {}",
+                n - 1
+            )))
+        }
+        Some(_) if k > n => {
+            return Err(Error::invalid(format!(
+                "k={k} neighbours requested but the cloud has only {n} points"
+            )))
+        }
+        _ => {}
+    }
+    if let Some(q) = queries {
+        check_points(q, "queries")?;
+    }
+    let tree = KdTree::new(points)?;
+    let order = match queries {
+        None => tree.original().to_vec(),
+        Some(q) => spatial_order(q),
+    };
+    let rows = compute_in_order(&order, k, (0.0f64, 0u32), |p, out| {
+        let (query, exclude) = match queries {
+            None => (tree.points()[p], Some(p)),
+            Some(q) => (q[order[p] as usize], None),
+        };
+        // The checks above guarantee k candidates, so every slot is filled.
+        tree.nearest(query, exclude, out);
+        for slot in out.iter_mut() {
+            slot.0 = slot.0.sqrt();
+        }
+    });
+    let (distances, indices) = rows.into_iter().unzip();
+    Ok(Neighbours { indices, distances, k })
+}
+
+/// Mean distance from each point to its nearest other point, summed in a fixed order.
+pub(crate) fn tree_spacing(tree: &KdTree) -> f64 {
+    let nearest: Vec<f64> = (0..tree.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|p| {
+            let mut best = [(0.0f64, 0u32)];
+            tree.nearest(tree.points()[p], Some(p), &mut best);
+            best[0].0.sqrt()
+        })
+        .collect();
+    nearest.iter().sum::<f64>() / tree.len() as f64
+}
+
+/// The cloud's spacing `d`: the mean distance from each point to its nearest other point.
+pub fn spacing(points: &[DVec3]) -> Result<f64> {
+    if points.len() < 2 {
+        return Err(Error::invalid(format!("the spacing needs at least 2 points, got {}", points.len())));
+    }
+    Ok(tree_spacing(&KdTree::new(points)?))
+}

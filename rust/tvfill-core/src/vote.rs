@@ -1,0 +1,288 @@
+//! Closed-form tensor votes and the voting passes (SPEC §1.3–1.5).
+//!
+//! A voter at `x_j` casts a vote at a receiver `x` through `v = x − x_j`, `l = ‖v‖`,
+//! `r = v / l`, the decay `c = exp(−l²/σ²)` and the reflection `R = I − 2 r rᵀ` (the
+//! osculating-circle transport of a normal from voter to receiver):
+//!
+//! ```text
+//! stick (normal n):   S = c (1 − (n·r)²) (R n)(R n)ᵀ
+//! plate (tangent t):  P = c R [(1 − ‖p‖²/4) P_t − ½ p pᵀ] R,   P_t = I − t tᵀ,  p = P_t r
+//! ball:               B = (4/5) c (I − ½ r rᵀ)
+//! ```
+//!
+//! The plate and ball votes are the exact integrals of the stick vote over the token's normal
+//! circle and normal sphere (normalised so that a unit plate or ball is the uniform superposition
+//! of unit sticks), so a general token `(λ1−λ2) e1e1ᵀ + (λ2−λ3)(e1e1ᵀ + e2e2ᵀ) + λ3 I` votes
+//! `(λ1−λ2) S(e1) + (λ2−λ3) P(e3) + λ3 B`. Every vote is symmetric positive semi-definite.
+//! Expanding `R M R` with `m = M r = (1 − ¾‖p‖²) p` gives the plate vote without matrix
+//! products: `P/c = (1 − ‖p‖²/4) P_t − ½ p pᵀ − 2α (r pᵀ + p rᵀ) + 4α‖p‖² r rᵀ`, `α = 1 − ¾‖p‖²`.
+//!
+//! Votes reach `3σ` (weight `e⁻⁹ ≈ 1.2e−4` there). A voter at the receiver's own position
+//! casts nothing: the direction `r` is undefined.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::kdtree::{check_points, compute_in_order, spatial_order, tree_spacing, KdTree};
+use crate::sym3::{eigh3, Eigen3, Sym3};
+use crate::{Error, Result};
+
+/// Votes reach this many `σ`.
+pub const REACH: f64 = 3.0;
+/// Default scale: `σ = DEFAULT_SIGMA_PER_SPACING · d`.
+pub const DEFAULT_SIGMA_PER_SPACING: f64 = 2.0;
+/// Upper bound on the votes one call may cast (about a minute of work on two cores):
+/// a `σ` so large that it reaches most of the cloud is a mistake, not a wish to wait hours.
+pub const MAX_VOTES: f64 = 2e10;
+
+/// A voting token, split into its stick, plate and ball parts.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Token {
+    /// Unit normal of the stick part.
+    pub normal: DVec3,
+    /// Strength of the stick part (`λ1 − λ2`).
+    pub stick: f64,
+    /// Unit tangent of the plate part.
+    pub tangent: DVec3,
+    /// Strength of the plate part (`λ2 − λ3`).
+    pub plate: f64,
+    /// Strength of the ball part (`λ3`).
+    pub ball: f64,
+}
+
+impl Token {
+    /// A ball of the given strength (an unoriented point).
+    pub fn ball(strength: f64) -> Token {
+        Token { ball: strength, ..Token::default() }
+    }
+
+    /// A stick along the unit `normal` (a surface point with a known normal).
+    pub fn stick(normal: DVec3, strength: f64) -> Token {
+        Token { normal, stick: strength, ..Token::default() }
+    }
+
+    /// A plate about the unit `tangent` (a curve point with a known tangent).
+    pub fn plate(tangent: DVec3, strength: f64) -> Token {
+        Token { tangent, plate: strength, ..Token::default() }
+    }
+
+    /// The token of a decomposed tensor (negative eigenvalues are read as 0).
+    pub fn from_eigen(eigen: &Eigen3) -> Token {
+        let [l1, l2, l3] = eigen.values.map(|v| v.max(0.0));
+        Token {
+            normal: eigen.vectors[0],
+            stick: l1 - l2,
+            tangent: eigen.vectors[2],
+            plate: l2 - l3,
+            ball: l3,
+        }
+    }
+
+    /// The token of a tensor.
+    pub fn from_tensor(tensor: &Sym3) -> Token {
+        Token::from_eigen(&eigh3(tensor))
+    }
+
+    /// Adds the vote this token, at offset `v = receiver − voter`, casts at the receiver.
+    /// `inv_sigma2 = 1/σ²`; `l2 = ‖v‖² > 0`.
+    #[inline]
+    pub fn cast(&self, v: DVec3, l2: f64, inv_sigma2: f64, into: &mut Sym3) {
+        let c = (-l2 * inv_sigma2).exp();
+        let inv_l2 = 1.0 / l2;
+        if self.stick != 0.0 {
+            let nv = self.normal.dot(v);
+            let across = 1.0 - nv * nv * inv_l2; // 1 − (n·r)²
+            let transported = self.normal - v * (2.0 * nv * inv_l2); // R n
+            into.add_scaled(&Sym3::outer(transported, 1.0), c * self.stick * across);
+        }
+        if self.plate != 0.0 {
+            let t = self.tangent;
+            let tv = t.dot(v);
+            let pv = v - t * tv; // l · p
+            let p2 = pv.length_squared() * inv_l2; // ‖p‖²
+            let alpha = 1.0 - 0.75 * p2;
+            let w = c * self.plate;
+            let mut vote = Sym3::IDENTITY;
+            vote.add_scaled(&Sym3::outer(t, 1.0), -1.0);
+            let mut vote = vote.scale(1.0 - 0.25 * p2);
+            vote.add_scaled(&Sym3::outer(pv, 1.0), -0.5 * inv_l2);
+            vote.add_scaled(&Sym3::sym_outer(v, pv, 1.0), -2.0 * alpha * inv_l2);
+            vote.add_scaled(&Sym3::outer(v, 1.0), 4.0 * alpha * p2 * inv_l2);
+            into.add_scaled(&vote, w);
+        }
+        if self.ball != 0.0 {
+            let w = 0.8 * c * self.ball;
+            let mut vote = Sym3::IDENTITY;
+            vote.add_scaled(&Sym3::outer(v, 1.0), -0.5 * inv_l2);
+            into.add_scaled(&vote, w);
+        }
+    }
+}
+
+/// Settings of the voting passes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct VoteParams {
+    /// Scale `σ` in model units; `None`: [`DEFAULT_SIGMA_PER_SPACING`] times the spacing.
+    pub sigma: Option<f64>,
+}
+
+/// The voted tensor of every point, decomposed, in input order.
+#[derive(Debug, Clone)]
+pub struct TensorField {
+    pub tensors: Vec<Sym3>,
+    pub eigen: Vec<Eigen3>,
+    /// The scale used.
+    pub sigma: f64,
+    /// The cloud's spacing `d`.
+    pub spacing: f64,
+}
+
+fn check_sigma(sigma: f64) -> Result<()> {
+    if !(sigma.is_finite() && sigma > 0.0) {
+        return Err(Error::invalid(format!("sigma must be a positive finite number, got {sigma}")));
+    }
+    Ok(())
+}
+
+/// Refuses a `σ` whose votes would take hours: estimates the votes per receiver from a
+/// sample of receivers spread over the tree.
+fn check_workload(voters: &KdTree, receivers: &[DVec3], radius: f64) -> Result<()> {
+    if receivers.is_empty() {
+        return Ok(());
+    }
+    let samples = receivers.len().min(64);
+    let cap = MAX_VOTES / receivers.len() as f64; // per receiver, on average
+    let mut counted = 0.0;
+    for s in 0..samples {
+        let mut count = 0usize;
+        voters.for_each_within(receivers[s * receivers.len() / samples], radius, |_, _| count += 1);
+        counted += count as f64;
+    }
+    let per_receiver = counted / samples as f64;
+    if per_receiver > cap {
+        return Err(Error::invalid(format!(
+            "sigma is too large for this cloud: each vote would reach about {per_receiver:.0} \
+             points ({:.1e} votes in all, limit {MAX_VOTES:.0e}); choose a sigma of a few spacings",
+            per_receiver * receivers.len() as f64
+        )));
+    }
+    Ok(())
+}
+
+/// Sparse votes among the tree's points: the tensor at each tree position.
+fn sparse_pass(tree: &KdTree, tokens: &[Token], sigma: f64) -> Vec<Sym3> {
+    let inv_sigma2 = 1.0 / (sigma * sigma);
+    let radius = REACH * sigma;
+    let points = tree.points();
+    points
+        .par_iter()
+        .with_min_len(64)
+        .map(|&receiver| {
+            let mut sum = Sym3::ZERO;
+            tree.for_each_within(receiver, radius, |j, l2| {
+                if l2 > 0.0 {
+                    tokens[j].cast(receiver - points[j], l2, inv_sigma2, &mut sum);
+                }
+            });
+            sum
+        })
+        .collect()
+}
+
+/// Pass-2 token of a pass-1 tensor: its stick and plate parts normalised by `λ1`, so that
+/// every token has strength at most 1; the ball part carries no orientation and is dropped.
+fn refined_token(tensor: &Sym3) -> Token {
+    let eigen = eigh3(tensor);
+    let l1 = eigen.values[0];
+    if l1 <= 0.0 || l1.is_nan() {
+        return Token::default();
+    }
+    let token = Token::from_eigen(&eigen);
+    Token { stick: token.stick / l1, plate: token.plate / l1, ball: 0.0, ..token }
+}
+
+/// The tensor field of a cloud by sparse voting (SPEC §1.5).
+///
+/// Unoriented points (`normals = None`) start as unit balls; a second pass re-encodes each
+/// point by the stick and plate parts of its first-pass tensor. Points with normals start as
+/// unit sticks and vote once. Tensors come back in input order.
+pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VoteParams) -> Result<TensorField> {
+    if points.len() < 2 {
+        return Err(Error::invalid(format!("tensor voting needs at least 2 points, got {}", points.len())));
+    }
+    if let Some(normals) = normals {
+        if normals.len() != points.len() {
+            return Err(Error::invalid(format!(
+                "normals has {} rows but points has {}",
+                normals.len(),
+                points.len()
+            )));
+        }
+        check_points(normals, "normals")?;
+        if let Some(row) = normals.iter().position(|n| n.length_squared() == 0.0) {
+            return Err(Error::invalid(format!("normals has a zero vector at row {row}")));
+        }
+    }
+    let tree = KdTree::new(points)?;
+    let spacing = tree_spacing(&tree);
+    let sigma = match params.sigma {
+        Some(s) => s,
+        None if spacing > 0.0 => DEFAULT_SIGMA_PER_SPACING * spacing,
+        None => {
+            return Err(Error::invalid("all points coincide: the spacing is 0, so no scale can be chosen"))
+        }
+    };
+    check_sigma(sigma)?;
+    check_workload(&tree, tree.points(), REACH * sigma)?;
+
+    let tensors_by_position = match normals {
+        Some(normals) => {
+            let tokens: Vec<Token> =
+                tree.original().iter().map(|&i| Token::stick(normals[i as usize].normalize(), 1.0)).collect();
+            sparse_pass(&tree, &tokens, sigma)
+        }
+        None => {
+            let balls = vec![Token::ball(1.0); tree.len()];
+            let first = sparse_pass(&tree, &balls, sigma);
+            let tokens: Vec<Token> = first.par_iter().with_min_len(256).map(refined_token).collect();
+            drop(first);
+            sparse_pass(&tree, &tokens, sigma)
+        }
+    };
+    let tensors = compute_in_order(tree.original(), 1, Sym3::ZERO, |p, out| out[0] = tensors_by_position[p]);
+    drop(tensors_by_position);
+    let eigen = tensors.par_iter().with_min_len(1024).map(eigh3).collect();
+    Ok(TensorField { tensors, eigen, sigma, spacing })
+}
+
+/// Dense voting: the tensor that `voters` (with their `tokens`) cast at each query location.
+/// Queries receive but do not vote; a voter exactly at a query casts nothing there.
+/// Results are in query order.
+pub fn vote_at(voters: &[DVec3], tokens: &[Token], queries: &[DVec3], sigma: f64) -> Result<Vec<Sym3>> {
+    if voters.is_empty() {
+        return Err(Error::invalid("voters is empty"));
+    }
+    if tokens.len() != voters.len() {
+        return Err(Error::invalid(format!(
+            "tokens has {} entries but voters has {}",
+            tokens.len(),
+            voters.len()
+        )));
+    }
+    check_sigma(sigma)?;
+    check_points(queries, "queries")?;
+    let tree = KdTree::new(voters)?;
+    check_workload(&tree, queries, REACH * sigma)?;
+    let tokens_by_position: Vec<Token> = tree.original().iter().map(|&i| tokens[i as usize]).collect();
+    let inv_sigma2 = 1.0 / (sigma * sigma);
+    let order = spatial_order(queries);
+    let points = tree.points();
+    Ok(compute_in_order(&order, 1, Sym3::ZERO, |p, out| {
+        let receiver = queries[order[p] as usize];
+        tree.for_each_within(receiver, REACH * sigma, |j, l2| {
+            if l2 > 0.0 {
+                tokens_by_position[j].cast(receiver - points[j], l2, inv_sigma2, &mut out[0]);
+            }
+        });
+    }))
+}
