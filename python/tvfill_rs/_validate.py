@@ -1,7 +1,9 @@
-"""The one place where user input is checked and coerced before it reaches Rust.
+"""The one place where user input is coerced and its shape checked before it reaches Rust.
 
 Rust receives exactly one layout: C-contiguous float64 arrays of the documented shape.
-Every message names the argument and the problem.
+The values (finite coordinates, non-zero normals, enough points for k) are checked by the
+Rust core, in parallel, which reports the first offending row. Every message names the
+argument and the problem.
 """
 
 from __future__ import annotations
@@ -21,16 +23,8 @@ def float_array(value: Any, name: str) -> NDArray[np.float64]:
     return np.ascontiguousarray(array)
 
 
-def _check_finite(array: NDArray[np.float64], name: str) -> None:
-    finite = np.isfinite(array)
-    if not finite.all():
-        bad = np.argwhere(~finite)[0]
-        row = int(bad[0]) if array.ndim > 1 else int(bad)
-        raise ValueError(f"{name} contain NaN or infinite values (first at row {row})")
-
-
 def points(value: Any, name: str = "points", *, min_count: int = 1) -> NDArray[np.float64]:
-    """An `(n, 3)` float64 array of finite coordinates with at least `min_count` rows."""
+    """An `(n, 3)` float64 array with at least `min_count` rows."""
     array = float_array(value, name)
     if array.ndim != 2 or array.shape[1] != 3:
         raise ValueError(f"{name} must have shape (n, 3), got shape {array.shape}")
@@ -38,30 +32,24 @@ def points(value: Any, name: str = "points", *, min_count: int = 1) -> NDArray[n
         raise ValueError(f"{name} is empty")
     if array.shape[0] < min_count:
         raise ValueError(f"{name} has {array.shape[0]} points, at least {min_count} are needed")
-    _check_finite(array, name)
     return array
 
 
 def normals(value: Any, count: int, name: str = "normals") -> NDArray[np.float64]:
-    """An `(count, 3)` float64 array of finite, non-zero vectors."""
+    """An `(count, 3)` float64 array."""
     array = float_array(value, name)
     if array.shape != (count, 3):
         raise ValueError(f"{name} must have shape ({count}, 3) to match the points, got {array.shape}")
-    _check_finite(array, name)
-    zero = ~np.any(array != 0.0, axis=1)
-    if zero.any():
-        raise ValueError(f"{name} has a zero vector at row {int(np.argmax(zero))}")
     return array
 
 
 def tensors(value: Any, name: str = "tensors", count: int | None = None) -> NDArray[np.float64]:
-    """An `(n, 3, 3)` float64 array of finite values (only the upper triangles are read)."""
+    """An `(n, 3, 3)` float64 array (only the upper triangles are read)."""
     array = float_array(value, name)
     if array.ndim != 3 or array.shape[1:] != (3, 3):
         raise ValueError(f"{name} must have shape (n, 3, 3), got shape {array.shape}")
     if count is not None and array.shape[0] != count:
         raise ValueError(f"{name} has {array.shape[0]} tensors but {count} are needed")
-    _check_finite(array, name)
     return array
 
 

@@ -18,7 +18,7 @@ pub mod vote;
 pub use error::Error;
 pub use kdtree::{knn, spacing, KdTree};
 pub use parallel::with_threads;
-pub use sym3::{eigh3, eigh3_batch, Eigen3, Sym3};
+pub use sym3::{eigh3, eigh3_batch, eigh3_rows, Eigen3, Sym3};
 pub use vote::{tensor_field, vote_at, TensorField, Token, VoteParams};
 
 /// Result type of the crate.

@@ -29,8 +29,12 @@ use crate::{Error, Result};
 
 /// Votes reach this many `σ`.
 pub const REACH: f64 = 3.0;
-/// Default scale: `σ = DEFAULT_SIGMA_PER_SPACING · d`.
-pub const DEFAULT_SIGMA_PER_SPACING: f64 = 2.0;
+/// Default scale: `σ = DEFAULT_SIGMA_PER_SPACING · d`. Measured on analytic shapes with
+/// 0.01 d noise (README, "Choosing sigma"): from 2 d to 2.8 d the worst normal error on a
+/// sphere falls from 0.75° to 0.47° and the edge signature `λ2/λ1` of points on a 90° edge
+/// rises from 0.89 to 0.93; 2.8 d (the SPEC's value) keeps `λ2/λ1 > 0.9` with margin, at
+/// about twice the cost of 2 d.
+pub const DEFAULT_SIGMA_PER_SPACING: f64 = 2.8;
 /// Upper bound on the votes one call may cast (about a minute of work on two cores):
 /// a `σ` so large that it reaches most of the cloud is a mistake, not a wish to wait hours.
 pub const MAX_VOTES: f64 = 2e10;
@@ -117,6 +121,21 @@ impl Token {
             into.add_scaled(&vote, w);
         }
     }
+}
+
+/// Tokens of row-major `(n, 3, 3)` tensors (upper triangles read), checked to be finite.
+pub fn tokens_from_rows(rows: &[f64]) -> Result<Vec<Token>> {
+    if !rows.len().is_multiple_of(9) {
+        return Err(Error::invalid(format!("{} values do not form (n, 3, 3) tensors", rows.len())));
+    }
+    if let Some(row) = rows.par_chunks_exact(9).position_first(|m| !m.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid(format!("tensors contain NaN or infinite values (first at row {row})")));
+    }
+    Ok(rows
+        .par_chunks_exact(9)
+        .with_min_len(1024)
+        .map(|m| Token::from_tensor(&Sym3::from_rows(m.try_into().expect("chunks of 9"))))
+        .collect())
 }
 
 /// Settings of the voting passes.

@@ -1,18 +1,23 @@
 //! The `tvfill_rs._core` extension: converts numpy arrays, releases the GIL, calls
 //! `tvfill-core`, converts the result or maps its error to `ValueError`.
 //!
-//! Arrays arrive already validated and coerced by the Python layer (`tvfill_rs._validate`):
-//! C-contiguous float64 of the right shape, so they are borrowed without copying.
+//! Arrays arrive coerced by the Python layer (`tvfill_rs._validate`): C-contiguous float64
+//! of the right shape, so they are borrowed without copying. Their values (finite, enough
+//! points, ...) are checked by the core, which reports problems as errors, never panics.
 
 use glam::DVec3;
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use rayon::prelude::*;
 use tvfill_core as core;
 
+type Matrix<'py> = Bound<'py, PyArray2<f64>>;
 type Tensors<'py> = Bound<'py, PyArray3<f64>>;
-type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<f64>>);
+type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Matrix<'py>);
+type EigenArrays<'py> = (Matrix<'py>, Tensors<'py>);
+type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64);
 
 /// Releases the GIL, runs `work` on `workers` threads and maps a core error to `ValueError`.
 fn run<T: Send>(
@@ -24,43 +29,43 @@ fn run<T: Send>(
         .map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
+fn not_contiguous(name: &str) -> PyErr {
+    PyValueError::new_err(format!("{name} must be C-contiguous"))
+}
+
 /// Borrows a C-contiguous `(n, 3)` float64 array as points.
 fn as_points<'a>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [DVec3]> {
     if array.shape()[1] != 3 {
         return Err(PyValueError::new_err(format!("{name} must have shape (n, 3)")));
     }
-    let flat = array.as_slice().map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;
-    Ok(bytemuck::cast_slice(flat))
+    Ok(bytemuck::cast_slice(array.as_slice().map_err(|_| not_contiguous(name))?))
 }
 
-/// Borrows a C-contiguous `(n, 3, 3)` float64 array as symmetric tensors (upper triangles).
-fn as_tensors(array: &PyReadonlyArray3<'_, f64>, name: &str) -> PyResult<Vec<core::Sym3>> {
+/// Borrows a C-contiguous `(n, 3, 3)` float64 array as its flat row-major values.
+fn as_tensor_rows<'a>(array: &'a PyReadonlyArray3<'_, f64>, name: &str) -> PyResult<&'a [f64]> {
     if array.shape()[1..] != [3, 3] {
         return Err(PyValueError::new_err(format!("{name} must have shape (n, 3, 3)")));
     }
-    let flat = array.as_slice().map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;
-    Ok(flat.chunks_exact(9).map(|m| core::Sym3::from_rows(m.try_into().expect("chunks of 9"))).collect())
-}
-
-fn tensors_to_numpy<'py>(py: Python<'py>, tensors: &[core::Sym3]) -> PyResult<Tensors<'py>> {
-    let flat: Vec<f64> = tensors.iter().flat_map(|t| t.to_rows()).collect();
-    Ok(Array3::from_shape_vec((tensors.len(), 3, 3), flat).map_err(shape_error)?.into_pyarray(py))
-}
-
-type EigenArrays<'py> = (Bound<'py, PyArray2<f64>>, Tensors<'py>);
-
-fn eigen_to_numpy<'py>(py: Python<'py>, eigen: &[core::Eigen3]) -> PyResult<EigenArrays<'py>> {
-    let values: Vec<f64> = eigen.iter().flat_map(|e| e.values).collect();
-    let vectors: Vec<f64> = eigen.iter().flat_map(|e| e.vectors_as_columns()).collect();
-    let n = eigen.len();
-    Ok((
-        Array2::from_shape_vec((n, 3), values).map_err(shape_error)?.into_pyarray(py),
-        Array3::from_shape_vec((n, 3, 3), vectors).map_err(shape_error)?.into_pyarray(py),
-    ))
+    array.as_slice().map_err(|_| not_contiguous(name))
 }
 
 fn shape_error(e: numpy::ndarray::ShapeError) -> PyErr {
     PyValueError::new_err(format!("internal shape error: {e}"))
+}
+
+fn matrix<'py>(py: Python<'py>, rows: usize, cols: usize, values: Vec<f64>) -> PyResult<Matrix<'py>> {
+    Ok(Array2::from_shape_vec((rows, cols), values).map_err(shape_error)?.into_pyarray(py))
+}
+
+fn tensors<'py>(py: Python<'py>, rows: usize, values: Vec<f64>) -> PyResult<Tensors<'py>> {
+    Ok(Array3::from_shape_vec((rows, 3, 3), values).map_err(shape_error)?.into_pyarray(py))
+}
+
+/// Symmetric tensors as row-major `(n, 3, 3)` values.
+fn expand<'py>(py: Python<'py>, sym: &[core::Sym3]) -> PyResult<Tensors<'py>> {
+    let mut values = vec![0.0; 9 * sym.len()];
+    values.par_chunks_exact_mut(9).zip(sym.par_iter()).for_each(|(out, t)| out.copy_from_slice(&t.to_rows()));
+    tensors(py, sym.len(), values)
 }
 
 /// k nearest neighbours: `(indices (m, k) int64, distances (m, k) float64)`.
@@ -76,12 +81,10 @@ fn knn<'py>(
     let cloud = as_points(&points, "points")?;
     let targets = queries.as_ref().map(|q| as_points(q, "queries")).transpose()?;
     let found = run(py, workers, || core::knn(cloud, k, targets))?;
-    let rows = found.indices.len() / k.max(1);
+    let rows = found.distances.len() / k.max(1);
     let indices: Vec<i64> = found.indices.iter().map(|&i| i64::from(i)).collect();
-    Ok((
-        Array2::from_shape_vec((rows, k), indices).map_err(shape_error)?.into_pyarray(py),
-        Array2::from_shape_vec((rows, k), found.distances).map_err(shape_error)?.into_pyarray(py),
-    ))
+    let indices = Array2::from_shape_vec((rows, k), indices).map_err(shape_error)?.into_pyarray(py);
+    Ok((indices, matrix(py, rows, k, found.distances)?))
 }
 
 /// Mean nearest-neighbour distance.
@@ -92,7 +95,7 @@ fn spacing(py: Python<'_>, points: PyReadonlyArray2<'_, f64>, workers: Option<us
     run(py, workers, || core::spacing(cloud))
 }
 
-/// Eigen-decomposition of `(n, 3, 3)` symmetric tensors.
+/// Eigen-decomposition of `(n, 3, 3)` symmetric tensors: `(values (n, 3), vectors (n, 3, 3))`.
 #[pyfunction]
 #[pyo3(signature = (tensors, workers=None))]
 fn eigh3<'py>(
@@ -100,12 +103,12 @@ fn eigh3<'py>(
     tensors: PyReadonlyArray3<'py, f64>,
     workers: Option<usize>,
 ) -> PyResult<EigenArrays<'py>> {
-    let tensors = as_tensors(&tensors, "tensors")?;
-    let eigen = run(py, workers, || Ok(core::eigh3_batch(&tensors)))?;
-    eigen_to_numpy(py, &eigen)
+    let rows = as_tensor_rows(&tensors, "tensors")?;
+    let n = rows.len() / 9;
+    let (mut values, mut vectors) = (vec![0.0; 3 * n], vec![0.0; 9 * n]);
+    run(py, workers, || core::eigh3_rows(rows, &mut values, &mut vectors))?;
+    Ok((matrix(py, n, 3, values)?, self::tensors(py, n, vectors)?))
 }
-
-type FieldArrays<'py> = (Tensors<'py>, Bound<'py, PyArray2<f64>>, Tensors<'py>, f64, f64);
 
 /// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing)`.
 #[pyfunction]
@@ -119,11 +122,22 @@ fn tensor_field<'py>(
 ) -> PyResult<FieldArrays<'py>> {
     let cloud = as_points(&points, "points")?;
     let normals = normals.as_ref().map(|n| as_points(n, "normals")).transpose()?;
-    let params = core::VoteParams { sigma };
-    let field = run(py, workers, || core::tensor_field(cloud, normals, params))?;
-    let tensors = tensors_to_numpy(py, &field.tensors)?;
-    let (values, vectors) = eigen_to_numpy(py, &field.eigen)?;
-    Ok((tensors, values, vectors, field.sigma, field.spacing))
+    let field = run(py, workers, || core::tensor_field(cloud, normals, core::VoteParams { sigma }))?;
+    let n = field.eigen.len();
+    let (mut values, mut vectors) = (vec![0.0; 3 * n], vec![0.0; 9 * n]);
+    values.par_chunks_exact_mut(3).zip(vectors.par_chunks_exact_mut(9)).zip(field.eigen.par_iter()).for_each(
+        |((value, vector), eigen)| {
+            value.copy_from_slice(&eigen.values);
+            vector.copy_from_slice(&eigen.vectors_as_columns());
+        },
+    );
+    Ok((
+        expand(py, &field.tensors)?,
+        matrix(py, n, 3, values)?,
+        tensors(py, n, vectors)?,
+        field.sigma,
+        field.spacing,
+    ))
 }
 
 /// Dense voting at receiver-only `queries` from `voters` with token `tensors`.
@@ -139,12 +153,12 @@ fn vote_at<'py>(
 ) -> PyResult<Tensors<'py>> {
     let targets = as_points(&queries, "queries")?;
     let sources = as_points(&voters, "voters")?;
-    let tensors = as_tensors(&tensors, "tensors")?;
+    let rows = as_tensor_rows(&tensors, "tensors")?;
     let votes = run(py, workers, || {
-        let tokens: Vec<core::Token> = tensors.iter().map(core::Token::from_tensor).collect();
+        let tokens = core::vote::tokens_from_rows(rows)?;
         core::vote_at(sources, &tokens, targets, sigma)
     })?;
-    tensors_to_numpy(py, &votes)
+    expand(py, &votes)
 }
 
 #[pymodule]

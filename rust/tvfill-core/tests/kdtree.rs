@@ -1,0 +1,114 @@
+//! The kd-tree against brute force.
+mod common;
+
+use common::Rng;
+use glam::DVec3;
+use tvfill_core::{knn, spacing, KdTree};
+
+/// Brute-force k nearest: sorted by (distance², index), `skip` excluded.
+fn brute_knn(points: &[DVec3], query: DVec3, k: usize, skip: Option<usize>) -> Vec<(f64, u32)> {
+    let mut all: Vec<(f64, u32)> = points
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| Some(*i) != skip)
+        .map(|(i, p)| ((*p - query).length_squared(), i as u32))
+        .collect();
+    all.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    all.truncate(k);
+    all
+}
+
+fn clouds() -> Vec<Vec<DVec3>> {
+    let mut rng = Rng::new(7);
+    let random: Vec<DVec3> = (0..700).map(|_| rng.point()).collect();
+    // A grid has many exactly equal distances (ties), plus exact duplicates.
+    let mut grid: Vec<DVec3> =
+        (0..343).map(|i| DVec3::new((i % 7) as f64, (i / 7 % 7) as f64, (i / 49) as f64)).collect();
+    grid.extend_from_slice(&grid.clone()[..40]);
+    let planar: Vec<DVec3> = (0..500).map(|_| DVec3::new(rng.signed(), rng.signed(), 0.0)).collect();
+    vec![random, grid, planar, vec![DVec3::ONE; 5]]
+}
+
+#[test]
+fn knn_matches_brute_force_including_ties_and_duplicates() {
+    for points in clouds() {
+        for k in [1, 4, points.len() - 1] {
+            let found = knn(&points, k, None).unwrap();
+            for (i, &p) in points.iter().enumerate() {
+                let expected = brute_knn(&points, p, k, Some(i));
+                for (slot, &(d2, j)) in expected.iter().enumerate() {
+                    // The tie-break (smaller index first) makes the answer unique.
+                    assert_eq!(found.indices[i * k + slot], j, "cloud of {} points, k={k}", points.len());
+                    assert_eq!(found.distances[i * k + slot], d2.sqrt());
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn knn_from_external_queries() {
+    let mut rng = Rng::new(3);
+    let points: Vec<DVec3> = (0..400).map(|_| rng.point()).collect();
+    let queries: Vec<DVec3> = (0..100).map(|_| rng.point() * 1.5).collect();
+    let found = knn(&points, 9, Some(&queries)).unwrap();
+    for (q, &query) in queries.iter().enumerate() {
+        let expected = brute_knn(&points, query, 9, None);
+        let got: Vec<u32> = found.indices[q * 9..(q + 1) * 9].to_vec();
+        assert_eq!(got, expected.iter().map(|e| e.1).collect::<Vec<_>>());
+    }
+}
+
+#[test]
+fn radius_query_matches_brute_force() {
+    let mut rng = Rng::new(11);
+    let points: Vec<DVec3> = (0..2000).map(|_| rng.point()).collect();
+    let tree = KdTree::new(&points).unwrap();
+    for _ in 0..50 {
+        let query = rng.point();
+        let radius = 0.4 * rng.uniform();
+        let mut found: Vec<u32> = Vec::new();
+        tree.for_each_within(query, radius, |j, d2| {
+            assert!(d2 <= radius * radius);
+            found.push(tree.original()[j]);
+        });
+        found.sort_unstable();
+        let expected: Vec<u32> = (0..points.len() as u32)
+            .filter(|&i| (points[i as usize] - query).length_squared() <= radius * radius)
+            .collect();
+        assert_eq!(found, expected);
+    }
+}
+
+#[test]
+fn tree_is_a_function_of_the_point_set() {
+    let mut rng = Rng::new(5);
+    let points: Vec<DVec3> = (0..3000).map(|_| rng.point()).collect();
+    let mut shuffled = points.clone();
+    shuffled.reverse();
+    shuffled.rotate_left(1234);
+    let (a, b) = (KdTree::new(&points).unwrap(), KdTree::new(&shuffled).unwrap());
+    assert_eq!(a.points(), b.points());
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let points = vec![DVec3::ZERO, DVec3::X, DVec3::Y];
+    assert!(knn(&[], 1, None).is_err());
+    assert!(knn(&points, 0, None).is_err());
+    assert!(knn(&points, 3, None).is_err()); // only 2 other points
+    assert!(knn(&points, 3, Some(&[DVec3::ZERO])).is_ok());
+    assert!(knn(&points, 4, Some(&[DVec3::ZERO])).is_err());
+    assert!(knn(&[DVec3::ZERO, DVec3::splat(f64::NAN)], 1, None).is_err());
+    assert!(knn(&points, 1, Some(&[DVec3::splat(f64::INFINITY)])).is_err());
+    assert!(spacing(&[DVec3::ZERO]).is_err());
+    let message = knn(&[DVec3::ZERO, DVec3::new(0.0, f64::NAN, 0.0)], 1, None).unwrap_err().to_string();
+    assert!(message.contains("row 1"), "{message}");
+}
+
+#[test]
+fn spacing_of_a_grid() {
+    let grid: Vec<DVec3> =
+        (0..100).map(|i| DVec3::new((i % 10) as f64 * 0.5, (i / 10) as f64 * 0.5, 0.0)).collect();
+    assert_eq!(spacing(&grid).unwrap(), 0.5);
+}

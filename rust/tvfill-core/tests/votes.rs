@@ -1,0 +1,196 @@
+//! The closed-form votes against numerical integration of the stick vote, and the voting
+//! passes' invariants.
+mod common;
+
+use common::Rng;
+use glam::DVec3;
+use tvfill_core::{tensor_field, vote_at, with_threads, Sym3, Token, VoteParams};
+
+const SIGMA: f64 = 1.3;
+
+fn cast(token: Token, v: DVec3) -> Sym3 {
+    let mut sum = Sym3::ZERO;
+    token.cast(v, v.length_squared(), 1.0 / (SIGMA * SIGMA), &mut sum);
+    sum
+}
+
+fn max_diff(a: &Sym3, b: &Sym3) -> f64 {
+    a.to_rows().iter().zip(b.to_rows()).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// Nodes and weights of n-point Gauss–Legendre quadrature on [-1, 1] (Newton on P_n).
+fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    (1..=n)
+        .map(|i| {
+            let mut x = (std::f64::consts::PI * (i as f64 - 0.25) / (n as f64 + 0.5)).cos();
+            loop {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 2..=n {
+                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                    p0 = p1;
+                    p1 = p2;
+                }
+                let derivative = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let step = p1 / derivative;
+                x -= step;
+                if step.abs() < 1e-16 {
+                    let w = 2.0 / ((1.0 - x * x) * derivative * derivative);
+                    return (x, w);
+                }
+            }
+        })
+        .collect()
+}
+
+/// Unit vectors a, b spanning the plane orthogonal to t.
+fn frame(t: DVec3) -> (DVec3, DVec3) {
+    let a = t.any_orthonormal_vector();
+    (a, t.cross(a))
+}
+
+#[test]
+fn plate_vote_is_the_integral_of_stick_votes_over_the_normal_circle() {
+    let mut rng = Rng::new(21);
+    for _ in 0..300 {
+        let t = rng.unit();
+        let v = rng.point() * 3.0;
+        let (a, b) = frame(t);
+        // PV = (1/π) ∫ SV dφ; the integrand is a trigonometric polynomial of degree 4, so the
+        // uniform rule with 32 nodes is exact up to rounding.
+        let nodes = 32;
+        let mut integral = Sym3::ZERO;
+        for k in 0..nodes {
+            let phi = 2.0 * std::f64::consts::PI * k as f64 / nodes as f64;
+            let n = a * phi.cos() + b * phi.sin();
+            integral.add_scaled(&cast(Token::stick(n, 1.0), v), 2.0 / nodes as f64);
+        }
+        let closed = cast(Token::plate(t, 1.0), v);
+        assert!(max_diff(&closed, &integral) < 1e-13, "{:?} vs {:?}", closed, integral);
+    }
+}
+
+#[test]
+fn ball_vote_is_the_integral_of_stick_votes_over_the_sphere() {
+    let mut rng = Rng::new(22);
+    let gl = gauss_legendre(8);
+    for _ in 0..100 {
+        let v = rng.point() * 3.0;
+        // BV = (3/4π) ∫ SV dΩ by a Gauss–Legendre (in z) × uniform (in φ) product rule.
+        let mut integral = Sym3::ZERO;
+        let around = 24;
+        for &(z, w) in &gl {
+            let r = (1.0 - z * z).sqrt();
+            for k in 0..around {
+                let phi = 2.0 * std::f64::consts::PI * k as f64 / around as f64;
+                let n = DVec3::new(r * phi.cos(), r * phi.sin(), z);
+                let weight =
+                    3.0 / (4.0 * std::f64::consts::PI) * w * 2.0 * std::f64::consts::PI / around as f64;
+                integral.add_scaled(&cast(Token::stick(n, 1.0), v), weight);
+            }
+        }
+        let closed = cast(Token::ball(1.0), v);
+        assert!(max_diff(&closed, &integral) < 1e-13, "{:?} vs {:?}", closed, integral);
+    }
+}
+
+#[test]
+fn votes_are_symmetric_positive_semidefinite() {
+    let mut rng = Rng::new(23);
+    for _ in 0..2000 {
+        let token = Token {
+            normal: rng.unit(),
+            stick: rng.uniform(),
+            tangent: rng.unit(),
+            plate: rng.uniform(),
+            ball: rng.uniform(),
+        };
+        let vote = cast(token, rng.point() * 4.0);
+        let e = tvfill_core::eigh3(&vote);
+        assert!(e.values[2] >= -1e-15 * e.values[0].abs().max(1e-300), "{e:?}");
+    }
+}
+
+#[test]
+fn stick_and_plate_votes_in_special_directions() {
+    let n = DVec3::Z;
+    let l: f64 = 0.7;
+    let c = (-l * l / (SIGMA * SIGMA)).exp();
+    // In the voter's tangent plane: the full stick c n nᵀ; along the normal: nothing.
+    let in_plane = cast(Token::stick(n, 1.0), DVec3::new(l, 0.0, 0.0));
+    assert!(max_diff(&in_plane, &Sym3::outer(n, c)) < 1e-15);
+    let along = cast(Token::stick(n, 1.0), DVec3::new(0.0, 0.0, l));
+    assert!(max_diff(&along, &Sym3::ZERO) < 1e-15);
+    // Along a plate's tangent: c P_t; perpendicular to it: c (3/4 e⊥e⊥ᵀ + 1/4 r rᵀ).
+    let t = DVec3::X;
+    let tangential = cast(Token::plate(t, 1.0), t * l);
+    let mut expected = Sym3::IDENTITY;
+    expected.add_scaled(&Sym3::outer(t, 1.0), -1.0);
+    assert!(max_diff(&tangential, &expected.scale(c)) < 1e-15);
+    let across = cast(Token::plate(t, 1.0), DVec3::Y * l);
+    let expected = Sym3::outer(DVec3::Z, 0.75 * c) + Sym3::outer(DVec3::Y, 0.25 * c);
+    assert!(max_diff(&across, &expected) < 1e-15);
+}
+
+fn noisy_plane(rng: &mut Rng, side: usize) -> Vec<DVec3> {
+    (0..side * side)
+        .map(|i| {
+            DVec3::new(
+                (i % side) as f64 + 0.1 * rng.signed(),
+                (i / side) as f64 + 0.1 * rng.signed(),
+                0.01 * rng.signed(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn field_is_the_same_on_one_and_two_threads_and_under_permutation() {
+    let mut rng = Rng::new(31);
+    let points = noisy_plane(&mut rng, 60);
+    let params = VoteParams::default();
+    let one = with_threads(Some(1), || tensor_field(&points, None, params)).unwrap().unwrap();
+    let two = with_threads(Some(2), || tensor_field(&points, None, params)).unwrap().unwrap();
+    assert_eq!(one.tensors, two.tensors);
+    assert_eq!(one.eigen, two.eigen);
+    let permutation: Vec<usize> = (0..points.len()).map(|i| (i * 7919) % points.len()).collect();
+    let permuted: Vec<DVec3> = permutation.iter().map(|&i| points[i]).collect();
+    let field = tensor_field(&permuted, None, params).unwrap();
+    for (k, &i) in permutation.iter().enumerate() {
+        assert_eq!(field.tensors[k], one.tensors[i]);
+    }
+}
+
+#[test]
+fn oriented_pass_equals_dense_votes_of_unit_sticks() {
+    let mut rng = Rng::new(32);
+    let points = noisy_plane(&mut rng, 30);
+    let normals: Vec<DVec3> = points.iter().map(|_| (DVec3::Z + 0.05 * rng.point()).normalize()).collect();
+    let field = tensor_field(&points, Some(&normals), VoteParams { sigma: Some(2.0) }).unwrap();
+    // The field normalises the given normals; so do the tokens here, for bit-equal sums.
+    let tokens: Vec<Token> = normals.iter().map(|&n| Token::stick(n.normalize(), 1.0)).collect();
+    let dense = vote_at(&points, &tokens, &points, 2.0).unwrap();
+    assert_eq!(field.tensors, dense);
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let points = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::ONE];
+    let sigma = |s: f64| VoteParams { sigma: Some(s) };
+    assert!(tensor_field(&points[..1], None, VoteParams::default()).is_err());
+    assert!(tensor_field(&points, None, sigma(0.0)).is_err());
+    assert!(tensor_field(&points, None, sigma(-1.0)).is_err());
+    assert!(tensor_field(&points, None, sigma(f64::NAN)).is_err());
+    assert!(tensor_field(&points, Some(&points[..2]), VoteParams::default()).is_err());
+    let zero_normal = vec![DVec3::Z, DVec3::Z, DVec3::ZERO, DVec3::Z];
+    assert!(tensor_field(&points, Some(&zero_normal), VoteParams::default()).is_err());
+    assert!(tensor_field(&[DVec3::ONE; 5], None, VoteParams::default()).is_err()); // spacing 0
+    let tokens = vec![Token::ball(1.0); 4];
+    assert!(vote_at(&points, &tokens[..3], &points, 1.0).is_err());
+    assert!(vote_at(&[], &[], &points, 1.0).is_err());
+    assert!(vote_at(&points, &tokens, &[DVec3::splat(f64::NAN)], 1.0).is_err());
+    // A sigma that reaches the whole of a large cloud is refused instead of running for hours.
+    let mut rng = Rng::new(33);
+    let big = noisy_plane(&mut rng, 400);
+    let error = tensor_field(&big, None, sigma(1e4)).unwrap_err().to_string();
+    assert!(error.contains("sigma is too large"), "{error}");
+}
