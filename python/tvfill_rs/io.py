@@ -113,7 +113,10 @@ def read(path: str | os.PathLike[str]) -> PointCloud:
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
     cloud = _read_ply(path) if kind == "ply" else _read_text(path)
-    _validate.points(cloud.points, f"{path}: coordinates", min_count=0)
+    finite = np.isfinite(cloud.points).all(axis=1)
+    if not finite.all():
+        row = int(np.argmin(finite))
+        raise ValueError(f"{path}: coordinates contain NaN or infinite values (first at point {row})")
     return cloud
 
 
@@ -146,14 +149,16 @@ def _read_text(path: Path) -> PointCloud:
             [float(token) for token in first]
         except ValueError:
             names, lines = first, lines[1:]
-    lines = [line for line in lines if not line.lstrip().startswith("#")]
+    rows = [_split(line) for line in lines if not line.lstrip().startswith("#")]
+    width = len(rows[0]) if rows else len(names or "xyz")
+    for number, row in enumerate(rows):
+        if len(row) != width or width < 3:
+            raise ValueError(f"{path}: every line needs the same number (at least 3) of columns; "
+                             f"data line {number + 1} has {len(row)}")
     try:
-        table = np.array([[float(t) for t in _split(line)] for line in lines], dtype=np.float64)
+        table = np.array([[float(t) for t in row] for row in rows], dtype=np.float64).reshape(len(rows), width)
     except ValueError as error:
         raise ValueError(f"{path}: a line is not all numbers ({error})") from None
-    if lines and (table.ndim != 2 or table.shape[1] < 3):
-        raise ValueError(f"{path}: every line needs the same number (at least 3) of columns")
-    table = table.reshape(len(lines), -1 if lines else max(3, len(names or ())))
     if names is None:
         names = list(("x", "y", "z", *_NORMAL_NAMES)) if table.shape[1] == 6 else ["x", "y", "z"]
         names += [f"column_{i}" for i in range(len(names), table.shape[1])]

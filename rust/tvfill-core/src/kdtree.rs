@@ -13,6 +13,7 @@
 //! Queries use the incremental cell distance of Arya and Mount (as in nanoflann) to prune.
 
 use std::cmp::Ordering;
+use std::ops::Range;
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -23,6 +24,8 @@ use crate::{Error, Result};
 const LEAF_SIZE: usize = 12;
 /// Below this many points a subtree is built on the current thread.
 const PARALLEL_BUILD_MIN: usize = 1 << 14;
+/// Below this many points a subtree's leaves are processed on the current thread.
+const PARALLEL_LEAVES_MIN: usize = 256;
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Split {
@@ -57,15 +60,21 @@ pub(crate) fn check_points(points: &[DVec3], name: &str) -> Result<()> {
     Ok(())
 }
 
-fn build_node(points: &[DVec3], order: &mut [u32], splits: &mut [Split], height: u32) {
-    let at = |i: &u32| points[*i as usize];
+/// A point and its input index, moved together while building (no indirection, so the
+/// partitioning streams through memory).
+type Entry = (DVec3, u32);
+
+fn entry_order(a: &Entry, b: &Entry) -> Ordering {
+    lexicographic(a.0, b.0).then(a.1.cmp(&b.1))
+}
+
+fn build_node(entries: &mut [Entry], splits: &mut [Split], height: u32) {
     if height == 0 {
-        order.sort_unstable_by(|a, b| lexicographic(at(a), at(b)).then(a.cmp(b)));
+        entries.sort_unstable_by(entry_order);
         return;
     }
-    let (lo, hi) = order
-        .iter()
-        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), i| (lo.min(at(i)), hi.max(at(i))));
+    let (lo, hi) =
+        entries.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), e| (lo.min(e.0), hi.max(e.0)));
     let extent = hi - lo;
     let dim = if extent.x >= extent.y && extent.x >= extent.z {
         0
@@ -74,22 +83,20 @@ fn build_node(points: &[DVec3], order: &mut [u32], splits: &mut [Split], height:
     } else {
         2
     };
-    let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |a, b| {
-        at(a)[dim].total_cmp(&at(b)[dim]).then_with(|| lexicographic(at(a), at(b))).then(a.cmp(b))
-    });
-    splits[0] = Split { dim, value: at(&order[mid])[dim] };
-    let parallel = order.len() >= PARALLEL_BUILD_MIN;
-    let (left, right) = order.split_at_mut(mid);
+    let mid = entries.len() / 2;
+    entries.select_nth_unstable_by(mid, |a, b| a.0[dim].total_cmp(&b.0[dim]).then_with(|| entry_order(a, b)));
+    splits[0] = Split { dim, value: entries[mid].0[dim] };
+    let parallel = entries.len() >= PARALLEL_BUILD_MIN;
+    let (left, right) = entries.split_at_mut(mid);
     let (left_splits, right_splits) = splits[1..].split_at_mut((1 << (height - 1)) - 1);
     if parallel {
         rayon::join(
-            || build_node(points, left, left_splits, height - 1),
-            || build_node(points, right, right_splits, height - 1),
+            || build_node(left, left_splits, height - 1),
+            || build_node(right, right_splits, height - 1),
         );
     } else {
-        build_node(points, left, left_splits, height - 1);
-        build_node(points, right, right_splits, height - 1);
+        build_node(left, left_splits, height - 1);
+        build_node(right, right_splits, height - 1);
     }
 }
 
@@ -134,11 +141,11 @@ impl KdTree {
         while n.div_ceil(1 << height) > LEAF_SIZE {
             height += 1;
         }
-        let mut order: Vec<u32> = (0..n as u32).collect();
+        let mut entries: Vec<Entry> = points.par_iter().enumerate().map(|(i, &p)| (p, i as u32)).collect();
         let mut splits = vec![Split::default(); (1usize << height) - 1];
-        build_node(points, &mut order, &mut splits, height);
-        let tree_points = order.iter().map(|&i| points[i as usize]).collect();
-        Ok(KdTree { points: tree_points, original: order, splits, height })
+        build_node(&mut entries, &mut splits, height);
+        let (tree_points, original) = entries.into_par_iter().unzip();
+        Ok(KdTree { points: tree_points, original, splits, height })
     }
 
     /// Number of points.
@@ -217,8 +224,43 @@ impl KdTree {
         }
     }
 
+    /// Calls `work(range, out)` for every leaf, in parallel: `range` is the leaf's span of tree
+    /// positions and `out` the matching part of `outputs` (one entry per point, tree order).
+    pub fn for_each_leaf<T: Send>(&self, outputs: &mut [T], work: &(impl Fn(Range<usize>, &mut [T]) + Sync)) {
+        if outputs.len() != self.points.len() {
+            return;
+        }
+        self.leaves_in(self.height, 0, outputs, work);
+    }
+
+    fn leaves_in<T: Send>(
+        &self,
+        height: u32,
+        lo: usize,
+        outputs: &mut [T],
+        work: &(impl Fn(Range<usize>, &mut [T]) + Sync),
+    ) {
+        let hi = lo + outputs.len();
+        if height == 0 {
+            work(lo..hi, outputs);
+            return;
+        }
+        let half = outputs.len() / 2;
+        let (left, right) = outputs.split_at_mut(half);
+        if half >= PARALLEL_LEAVES_MIN {
+            rayon::join(
+                || self.leaves_in(height - 1, lo, left, work),
+                || self.leaves_in(height - 1, lo + half, right, work),
+            );
+        } else {
+            self.leaves_in(height - 1, lo, left, work);
+            self.leaves_in(height - 1, lo + half, right, work);
+        }
+    }
+
     /// Calls `visit(tree position, squared distance)` for every point within `radius` of `query`
-    /// (boundary included), in a fixed order that depends only on the point set.
+    /// (boundary included), in increasing tree position: an order that depends only on the
+    /// point set, so sums over the visits are reproducible.
     #[inline]
     pub fn for_each_within(&self, query: DVec3, radius: f64, mut visit: impl FnMut(usize, f64)) {
         if self.points.is_empty() {
@@ -316,32 +358,58 @@ pub fn spatial_order(points: &[DVec3]) -> Vec<u32> {
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
-/// Evaluates `compute(position, out)` for every position of `order` in parallel, each filling
-/// `width` outputs, and returns them rearranged so that the outputs of position `p` land at
-/// input index `order[p]`. Every output is computed by exactly one task in a fixed way, so the
-/// result does not depend on the number of threads.
-pub(crate) fn compute_in_order<T: Copy + Send + Sync>(
-    order: &[u32],
+/// Evaluates `compute(first, out)` over blocks of `block` consecutive positions in parallel:
+/// `out` holds `width` outputs per position of the block, starting at position `first`.
+/// Every output is computed by exactly one task in a fixed way, so the result does not depend
+/// on the number of threads.
+pub(crate) fn by_blocks<T: Copy + Send + Sync>(
+    positions: usize,
     width: usize,
+    block: usize,
     fill: T,
     compute: impl Fn(usize, &mut [T]) + Sync,
 ) -> Vec<T> {
-    let n = order.len();
-    let mut by_position = vec![fill; n * width];
-    if width == 0 {
-        return by_position;
+    let mut by_position = vec![fill; positions * width];
+    if width > 0 {
+        by_position.par_chunks_mut(width * block).enumerate().for_each(|(b, out)| compute(b * block, out));
     }
-    by_position.par_chunks_mut(width).with_min_len(64).enumerate().for_each(|(p, out)| compute(p, out));
-    let mut position_of = vec![0u32; n];
+    by_position
+}
+
+/// The inverse of the permutation `order`: the position of every input index.
+pub(crate) fn positions_of(order: &[u32]) -> Vec<u32> {
+    let mut position_of = vec![0u32; order.len()];
     for (p, &i) in order.iter().enumerate() {
         position_of[i as usize] = p as u32;
     }
-    let mut by_input = vec![fill; n * width];
-    by_input.par_chunks_mut(width).with_min_len(256).enumerate().for_each(|(i, out)| {
+    position_of
+}
+
+/// Rearranges `by_position` (`width` values per position of `order`) so that the values of
+/// position `p` land at input index `order[p]`.
+pub(crate) fn to_input_order<T: Copy + Send + Sync>(
+    order: &[u32],
+    width: usize,
+    by_position: &[T],
+) -> Vec<T> {
+    let position_of = positions_of(order);
+    let mut by_input = by_position.to_vec();
+    by_input.par_chunks_mut(width.max(1)).with_min_len(256).enumerate().for_each(|(i, out)| {
         let p = position_of[i] as usize;
         out.copy_from_slice(&by_position[p * width..(p + 1) * width]);
     });
     by_input
+}
+
+/// [`by_blocks`] over the positions of `order`, returned in input order.
+pub(crate) fn compute_in_order<T: Copy + Send + Sync>(
+    order: &[u32],
+    width: usize,
+    block: usize,
+    fill: T,
+    compute: impl Fn(usize, &mut [T]) + Sync,
+) -> Vec<T> {
+    to_input_order(order, width, &by_blocks(order.len(), width, block, fill, compute))
 }
 
 /// Neighbours found by [`knn`]: row-major `(m, k)` arrays of input indices and distances.
@@ -386,18 +454,30 @@ pub fn knn(points: &[DVec3], k: usize, queries: Option<&[DVec3]>) -> Result<Neig
         None => tree.original().to_vec(),
         Some(q) => spatial_order(q),
     };
-    let rows = compute_in_order(&order, k, (0.0f64, 0u32), |p, out| {
-        let (query, exclude) = match queries {
-            None => (tree.points()[p], Some(p)),
-            Some(q) => (q[order[p] as usize], None),
-        };
-        // The checks above guarantee k candidates, so every slot is filled.
-        tree.nearest(query, exclude, out);
-        for slot in out.iter_mut() {
-            slot.0 = slot.0.sqrt();
+    let by_position = by_blocks(order.len(), k, 64, (0.0f64, 0u32), |first, out| {
+        for (p, row) in (first..).zip(out.chunks_exact_mut(k)) {
+            let (query, exclude) = match queries {
+                None => (tree.points()[p], Some(p)),
+                Some(q) => (q[order[p] as usize], None),
+            };
+            // The checks above guarantee k candidates, so every slot is filled.
+            tree.nearest(query, exclude, row);
         }
     });
-    let (distances, indices) = rows.into_iter().unzip();
+    // Straight into the two output arrays, in input order.
+    let position_of = positions_of(&order);
+    let (mut indices, mut distances) = (vec![0u32; by_position.len()], vec![0.0f64; by_position.len()]);
+    indices.par_chunks_mut(k).zip(distances.par_chunks_mut(k)).enumerate().with_min_len(256).for_each(
+        |(i, (index_row, distance_row))| {
+            let p = position_of[i] as usize;
+            for ((&(d2, j), index), distance) in
+                by_position[p * k..(p + 1) * k].iter().zip(index_row).zip(distance_row)
+            {
+                *index = j;
+                *distance = d2.sqrt();
+            }
+        },
+    );
     Ok(Neighbours { indices, distances, k })
 }
 

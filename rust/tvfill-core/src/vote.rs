@@ -23,7 +23,7 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::kdtree::{check_points, compute_in_order, spatial_order, tree_spacing, KdTree};
+use crate::kdtree::{check_points, compute_in_order, spatial_order, to_input_order, tree_spacing, KdTree};
 use crate::sym3::{eigh3, Eigen3, Sym3};
 use crate::{Error, Result};
 
@@ -188,24 +188,44 @@ fn check_workload(voters: &KdTree, receivers: &[DVec3], radius: f64) -> Result<(
     Ok(())
 }
 
+/// Receivers handled together share one neighbour search.
+const RECEIVER_BLOCK: usize = 16;
+
+/// Adds to `sums[i]` the votes that the tree's points with `tokens` (in tree order) cast at
+/// `receivers[i]`, within `REACH · σ`.
+///
+/// The receivers are near each other (one leaf, or a run of queries along a space-filling
+/// curve), so one search around their bounding sphere finds every voter any of them needs;
+/// each receiver then filters that list by its own distance. The list is in increasing tree
+/// position, as a search from each receiver would visit it, so the sums are the same.
+fn vote_block(tree: &KdTree, tokens: &[Token], sigma: f64, receivers: &[DVec3], sums: &mut [Sym3]) {
+    let (lo, hi) =
+        receivers.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let centre = 0.5 * (lo + hi);
+    let radius = REACH * sigma;
+    let mut candidates: Vec<u32> = Vec::with_capacity(512);
+    tree.for_each_within(centre, radius + 0.5 * (hi - lo).length(), |j, _| candidates.push(j as u32));
+    let inv_sigma2 = 1.0 / (sigma * sigma);
+    let r2 = radius * radius;
+    let voters = tree.points();
+    for (&receiver, sum) in receivers.iter().zip(sums.iter_mut()) {
+        let mut acc = *sum; // a local accumulator can stay in registers
+        for &j in &candidates {
+            let v = receiver - voters[j as usize];
+            let l2 = v.length_squared();
+            if l2 <= r2 && l2 > 0.0 {
+                tokens[j as usize].cast(v, l2, inv_sigma2, &mut acc);
+            }
+        }
+        *sum = acc;
+    }
+}
+
 /// Sparse votes among the tree's points: the tensor at each tree position.
 fn sparse_pass(tree: &KdTree, tokens: &[Token], sigma: f64) -> Vec<Sym3> {
-    let inv_sigma2 = 1.0 / (sigma * sigma);
-    let radius = REACH * sigma;
-    let points = tree.points();
-    points
-        .par_iter()
-        .with_min_len(64)
-        .map(|&receiver| {
-            let mut sum = Sym3::ZERO;
-            tree.for_each_within(receiver, radius, |j, l2| {
-                if l2 > 0.0 {
-                    tokens[j].cast(receiver - points[j], l2, inv_sigma2, &mut sum);
-                }
-            });
-            sum
-        })
-        .collect()
+    let mut sums = vec![Sym3::ZERO; tree.len()];
+    tree.for_each_leaf(&mut sums, &|range, out| vote_block(tree, tokens, sigma, &tree.points()[range], out));
+    sums
 }
 
 /// Pass-2 token of a pass-1 tensor: its stick and plate parts normalised by `λ1`, so that
@@ -268,7 +288,7 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
             sparse_pass(&tree, &tokens, sigma)
         }
     };
-    let tensors = compute_in_order(tree.original(), 1, Sym3::ZERO, |p, out| out[0] = tensors_by_position[p]);
+    let tensors = to_input_order(tree.original(), 1, &tensors_by_position);
     drop(tensors_by_position);
     let eigen = tensors.par_iter().with_min_len(1024).map(eigh3).collect();
     Ok(TensorField { tensors, eigen, sigma, spacing })
@@ -293,15 +313,10 @@ pub fn vote_at(voters: &[DVec3], tokens: &[Token], queries: &[DVec3], sigma: f64
     let tree = KdTree::new(voters)?;
     check_workload(&tree, queries, REACH * sigma)?;
     let tokens_by_position: Vec<Token> = tree.original().iter().map(|&i| tokens[i as usize]).collect();
-    let inv_sigma2 = 1.0 / (sigma * sigma);
     let order = spatial_order(queries);
-    let points = tree.points();
-    Ok(compute_in_order(&order, 1, Sym3::ZERO, |p, out| {
-        let receiver = queries[order[p] as usize];
-        tree.for_each_within(receiver, REACH * sigma, |j, l2| {
-            if l2 > 0.0 {
-                tokens_by_position[j].cast(receiver - points[j], l2, inv_sigma2, &mut out[0]);
-            }
-        });
+    Ok(compute_in_order(&order, 1, RECEIVER_BLOCK, Sym3::ZERO, |first, out| {
+        let receivers: Vec<DVec3> =
+            order[first..first + out.len()].iter().map(|&i| queries[i as usize]).collect();
+        vote_block(&tree, &tokens_by_position, sigma, &receivers, out);
     }))
 }

@@ -82,7 +82,7 @@ fn knn<'py>(
     let targets = queries.as_ref().map(|q| as_points(q, "queries")).transpose()?;
     let found = run(py, workers, || core::knn(cloud, k, targets))?;
     let rows = found.distances.len() / k.max(1);
-    let indices: Vec<i64> = found.indices.iter().map(|&i| i64::from(i)).collect();
+    let indices: Vec<i64> = found.indices.par_iter().map(|&i| i64::from(i)).collect();
     let indices = Array2::from_shape_vec((rows, k), indices).map_err(shape_error)?.into_pyarray(py);
     Ok((indices, matrix(py, rows, k, found.distances)?))
 }

@@ -1,0 +1,107 @@
+"""Reading and writing point clouds: exact round trips, every attribute kept, clear errors."""
+
+import numpy as np
+import pytest
+
+import tvfill_rs as tv
+
+
+@pytest.fixture
+def cloud():
+    rng = np.random.default_rng(0)
+    n = 50
+    points = rng.normal(size=(n, 3)) * 1e3 + [500000.0, 4000000.0, 120.0]  # georeferenced
+    normals = rng.normal(size=(n, 3))
+    return tv.PointCloud(
+        points,
+        {
+            "normals": normals,
+            "intensity": rng.random(n).astype(np.float32),
+            "red": rng.integers(0, 256, n).astype(np.uint8),
+            "label": rng.integers(-5, 5, n).astype(np.int32),
+        },
+    )
+
+
+def assert_same(read: tv.PointCloud, written: tv.PointCloud, exact_dtypes: bool) -> None:
+    assert read.points.dtype == np.float64
+    assert np.array_equal(read.points, written.points)  # bit-exact
+    assert set(read.attributes) == set(written.attributes)
+    for name, values in written.attributes.items():
+        assert np.array_equal(read.attributes[name], values), name
+        if exact_dtypes:
+            assert read.attributes[name].dtype == values.dtype, name
+
+
+@pytest.mark.parametrize("suffix, text", [(".ply", False), (".ply", True)])
+def test_ply_round_trip(tmp_path, cloud, suffix, text):
+    path = tmp_path / f"cloud{suffix}"
+    tv.write(path, cloud, text=text)
+    assert_same(tv.read(path), cloud, exact_dtypes=True)
+
+
+@pytest.mark.parametrize("suffix", [".xyz", ".txt", ".csv"])
+def test_text_round_trip(tmp_path, cloud, suffix):
+    path = tmp_path / f"cloud{suffix}"
+    tv.write(path, cloud)
+    assert_same(tv.read(path), cloud, exact_dtypes=False)
+
+
+def test_write_points_with_keyword_attributes(tmp_path):
+    points = np.arange(12.0).reshape(4, 3)
+    tv.write(tmp_path / "a.ply", points, normals=np.ones((4, 3)), weight=np.arange(4.0))
+    read = tv.read(tmp_path / "a.ply")
+    assert np.array_equal(read.points, points)
+    assert np.array_equal(read.normals, np.ones((4, 3)))
+    assert np.array_equal(read.attributes["weight"], np.arange(4.0))
+
+
+def test_plain_xyz_without_header(tmp_path):
+    path = tmp_path / "plain.xyz"
+    path.write_text("0 0 0 0 0 1\n1 0 0 0 0 1\n\n0,1,0,0,0,1\n")
+    cloud = tv.read(path)
+    assert cloud.points.tolist() == [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    assert cloud.normals.tolist() == [[0, 0, 1]] * 3
+    path.write_text("0 0 0 7\n1 0 0 8\n")
+    assert tv.read(path).attributes["column_3"].tolist() == [7, 8]
+
+
+def test_write_is_atomic_and_leaves_no_partial_file(tmp_path):
+    path = tmp_path / "out.ply"
+    tv.write(path, np.zeros((3, 3)))
+    before = path.read_bytes()
+    with pytest.raises(ValueError):
+        tv.write(path, np.zeros((3, 3)), bad=np.zeros(2))  # wrong number of rows
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["out.ply"]
+
+
+@pytest.mark.parametrize(
+    "name, content, error, message",
+    [
+        ("bad.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\n"
+         b"property float y\nproperty float z\nend_header\n\x00\x00", ValueError, "not a readable PLY"),
+        ("huge.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n"
+         b"property double x\nproperty double y\nproperty double z\nend_header\n", ValueError, "PLY"),
+        ("noxyz.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float a\nend_header\n1\n",
+         ValueError, "no x, y, z"),
+        ("words.xyz", b"1 2 3\n4 five 6\n", ValueError, "not all numbers"),
+        ("ragged.xyz", b"1 2 3\n4 5\n", ValueError, "same number"),
+        ("nan.xyz", b"1 2 3\nnan 5 6\n", ValueError, "NaN"),
+        ("binary.xyz", b"\xff\xfe\x00\x01", ValueError, "not UTF-8"),
+        ("cloud.obj", b"v 0 0 0\n", ValueError, "unknown point cloud format"),
+    ],
+)
+def test_malformed_files_raise_clear_errors(tmp_path, name, content, error, message):
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(error, match=message):
+        tv.read(path)
+
+
+def test_missing_file_and_directory(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        tv.read(tmp_path / "missing.ply")
+    (tmp_path / "folder.ply").mkdir()
+    with pytest.raises(ValueError, match="directory"):
+        tv.read(tmp_path / "folder.ply")

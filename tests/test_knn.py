@@ -1,0 +1,114 @@
+"""knn and spacing against brute force."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import tvfill_rs as tv
+
+
+def brute_distances(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    return np.sqrt(((queries[:, None, :] - points[None, :, :]) ** 2).sum(-1))
+
+
+def check_against_brute_force(points, queries, k, exclude_self):
+    indices, distances = tv.knn(points, k, None if exclude_self else queries)
+    assert indices.dtype == np.int64 and distances.dtype == np.float64
+    assert indices.shape == distances.shape == (len(queries), k)
+    full = brute_distances(points, queries)
+    if exclude_self:
+        np.fill_diagonal(full, np.inf)
+    expected = np.sort(full, axis=1)[:, :k]
+    np.testing.assert_allclose(distances, expected, rtol=1e-13, atol=1e-15)
+    # Up to ties, the index sets agree: every returned index is at its reported distance,
+    # no index repeats, and a point is never its own neighbour.
+    rows = np.arange(len(queries))[:, None]
+    np.testing.assert_allclose(full[rows, indices], distances, rtol=1e-13, atol=1e-15)
+    assert all(len(set(row)) == k for row in indices.tolist())
+    if exclude_self:
+        assert not np.any(indices == rows)
+
+
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 300),
+    k=st.integers(1, 20),
+    offset=st.sampled_from([0.0, 1e6]),
+)
+def test_knn_equals_brute_force_on_random_clouds(seed, n, k, offset):
+    rng = np.random.default_rng(seed)
+    points = rng.random((n, 3)) + offset
+    check_against_brute_force(points, points, min(k, n - 1), exclude_self=True)
+
+
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(1, 30))
+def test_knn_with_duplicates_and_ties(seed, k):
+    rng = np.random.default_rng(seed)
+    grid = np.stack(np.meshgrid(*[np.arange(5.0)] * 3), -1).reshape(-1, 3)  # many equal distances
+    points = np.vstack([grid, grid[rng.choice(len(grid), 30)]])  # exact duplicates
+    check_against_brute_force(points, points, k, exclude_self=True)
+    indices, distances = tv.knn(points, 1)
+    duplicated = np.arange(len(grid), len(points))
+    assert np.all(distances[duplicated, 0] == 0.0)  # a duplicate's nearest neighbour is its twin
+
+
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(0, 50), k=st.integers(1, 10))
+def test_knn_from_queries(seed, m, k):
+    rng = np.random.default_rng(seed)
+    points = rng.random((60, 3))
+    queries = rng.random((m, 3)) * 2 - 0.5
+    check_against_brute_force(points, queries, k, exclude_self=False)
+
+
+def test_ties_are_broken_by_the_smaller_index():
+    points = np.array([[0.0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0]])
+    indices, distances = tv.knn(points, 3, queries=[[0.0, 0, 0]])
+    assert indices.tolist() == [[0, 1, 2]]
+    indices, _ = tv.knn(points, 2)
+    assert indices[0].tolist() == [1, 2]
+
+
+def test_result_does_not_depend_on_threads():
+    points = np.random.default_rng(0).random((5000, 3))
+    a = tv.knn(points, 8, workers=1)
+    b = tv.knn(points, 8, workers=2)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_accepts_any_array_like_and_dtype():
+    points = [[0, 0, 0], [1, 0, 0], [0, 2, 0]]  # a list of ints
+    indices, distances = tv.knn(points, 1)
+    assert indices[:, 0].tolist() == [1, 0, 0]
+    f32 = np.asfortranarray(np.array(points, dtype=np.float32))
+    assert np.array_equal(tv.knn(f32, 1)[0], indices)
+
+
+def test_spacing_is_the_mean_nearest_neighbour_distance():
+    rng = np.random.default_rng(1)
+    points = rng.random((500, 3))
+    full = brute_distances(points, points)
+    np.fill_diagonal(full, np.inf)
+    assert tv.spacing(points) == pytest.approx(full.min(axis=1).mean(), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: tv.knn(np.zeros((0, 3)), 1), "points is empty"),
+        (lambda: tv.knn(np.zeros((5, 2)), 1), r"shape \(n, 3\)"),
+        (lambda: tv.knn(np.zeros(3), 1), r"shape \(n, 3\)"),
+        (lambda: tv.knn(np.random.rand(5, 3), 5), "at most 4"),
+        (lambda: tv.knn(np.random.rand(5, 3), 6, queries=np.zeros((1, 3))), "only 5 points"),
+        (lambda: tv.knn(np.random.rand(5, 3), 0), "at least 1"),
+        (lambda: tv.knn(np.random.rand(5, 3), 2.5), "integer"),
+        (lambda: tv.knn([[0, 0, np.nan], [1, 1, 1]], 1), "NaN or infinite.*row 0"),
+        (lambda: tv.knn(np.random.rand(5, 3), 1, queries=[[np.inf, 0, 0]]), "queries.*NaN or infinite"),
+        (lambda: tv.knn([["a", "b", "c"]], 1), "must be an array of numbers"),
+        (lambda: tv.knn(np.random.rand(5, 3), 1, workers=0), "workers"),
+        (lambda: tv.spacing(np.zeros((1, 3))), "at least 2"),
+    ],
+)
+def test_bad_input_raises_value_error(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
