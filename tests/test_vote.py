@@ -124,7 +124,7 @@ def test_field_properties():
 
 
 def test_default_sigma_follows_the_spacing():
-    points, _ = shapes.plane(20.0, 0.01, np.random.default_rng(9))
+    points, _ = shapes.plane(0.4, 0.01, np.random.default_rng(9))
     field = tv.vote(points)
     assert field.sigma == pytest.approx(tv.DEFAULT_SIGMA_PER_SPACING * tv.spacing(points))
 

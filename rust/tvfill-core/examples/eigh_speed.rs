@@ -1,6 +1,6 @@
 //! Times the eigen-solver alone on random symmetric tensors: `cargo run --release --example eigh_speed`.
 use std::time::Instant;
-use tvfill_core::{eigh3, Sym3};
+use tvfill_core::{eigh3_batch, with_threads, Sym3};
 
 fn main() {
     let mut state = 0x2545_f491_4f6c_dd1du64;
@@ -14,10 +14,8 @@ fn main() {
         .map(|_| Sym3 { xx: next(), xy: next(), xz: next(), yy: next(), yz: next(), zz: next() })
         .collect();
     let start = Instant::now();
-    let mut checksum = 0.0;
-    for t in &tensors {
-        checksum += eigh3(t).values[0];
-    }
+    let eigen = with_threads(Some(1), || eigh3_batch(&tensors)).expect("a pool of one thread");
+    let checksum: f64 = eigen.iter().map(|e| e.values[0]).sum();
     println!(
         "one thread: {:.1} ns per tensor (checksum {checksum:.3})",
         start.elapsed().as_nanos() as f64 / 1e6

@@ -1,7 +1,7 @@
 //! Pure-Rust core of tvfill-rs: the per-point work of tensor voting on raw point clouds.
 //!
 //! * [`kdtree`]: a kd-tree for k-nearest and fixed-radius neighbour queries ([`knn`], [`spacing`]).
-//! * [`sym3`]: symmetric 3x3 tensors and their eigen-decomposition ([`eigh3`]).
+//! * [`sym3`]: symmetric 3x3 tensors; [`eigen`]: their eigen-decomposition ([`eigh3`]).
 //! * [`vote`]: the closed-form stick, plate and ball votes, sparse voting among the points
 //!   ([`tensor_field`]) and dense voting at receiver-only locations ([`vote_at`]).
 //!
@@ -9,16 +9,18 @@
 //! fixed order, so the result does not depend on the number of threads) and free of panics
 //! on bad input: invalid arguments come back as [`Error`].
 
+pub mod eigen;
 pub mod error;
 pub mod kdtree;
 pub mod parallel;
 pub mod sym3;
 pub mod vote;
 
+pub use eigen::{eigh3, eigh3_batch, eigh3_lanes, eigh3_rows, Eigen3};
 pub use error::Error;
 pub use kdtree::{knn, spacing, KdTree};
 pub use parallel::with_threads;
-pub use sym3::{eigh3, eigh3_batch, eigh3_rows, Eigen3, Sym3};
+pub use sym3::Sym3;
 pub use vote::{tensor_field, vote_at, TensorField, Token, VoteParams};
 
 /// Result type of the crate.

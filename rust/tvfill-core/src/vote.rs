@@ -23,8 +23,9 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::eigen::{eigh3, Eigen3};
 use crate::kdtree::{check_points, compute_in_order, spatial_order, to_input_order, tree_spacing, KdTree};
-use crate::sym3::{eigh3, Eigen3, Sym3};
+use crate::sym3::Sym3;
 use crate::{Error, Result};
 
 /// Votes reach this many `σ`.
