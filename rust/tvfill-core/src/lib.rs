@@ -12,6 +12,7 @@
 pub mod eigen;
 pub mod error;
 pub mod kdtree;
+mod lanes;
 pub mod parallel;
 pub mod sym3;
 pub mod vote;
