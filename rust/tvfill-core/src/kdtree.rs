@@ -104,31 +104,34 @@ fn build_node(entries: &mut [Entry], splits: &mut [Split], height: u32) {
 struct KBest<'a> {
     slots: &'a mut [(f64, u32)],
     len: usize,
+    /// The squared distance a candidate must not exceed to enter (infinite until full).
+    worst: f64,
 }
 
 impl KBest<'_> {
     #[inline]
-    fn worst(&self) -> f64 {
-        if self.len < self.slots.len() {
-            f64::INFINITY
-        } else {
-            self.slots[self.len - 1].0
-        }
+    fn new(slots: &mut [(f64, u32)]) -> KBest<'_> {
+        KBest { slots, len: 0, worst: f64::INFINITY }
     }
 
+    /// Inserts a candidate with `d2 <= self.worst`.
     #[inline]
-    fn push(&mut self, candidate: (f64, u32)) {
+    fn push(&mut self, d2: f64, index: u32) {
         let k = self.slots.len();
-        if self.len == k && candidate >= self.slots[k - 1] {
-            return;
+        let before = |slot: &(f64, u32)| d2 < slot.0 || (d2 == slot.0 && index < slot.1);
+        if self.len == k && !before(&self.slots[k - 1]) {
+            return; // a tie with the worst, and not a smaller index
         }
         let mut at = self.len.min(k - 1);
-        while at > 0 && candidate < self.slots[at - 1] {
+        while at > 0 && before(&self.slots[at - 1]) {
             self.slots[at] = self.slots[at - 1];
             at -= 1;
         }
-        self.slots[at] = candidate;
+        self.slots[at] = (d2, index);
         self.len = (self.len + 1).min(k);
+        if self.len == k {
+            self.worst = self.slots[k - 1].0;
+        }
     }
 }
 
@@ -175,7 +178,7 @@ impl KdTree {
         if best.is_empty() || self.points.is_empty() {
             return 0;
         }
-        let mut best = KBest { slots: best, len: 0 };
+        let mut best = KBest::new(best);
         let exclude = exclude.map_or(u32::MAX, |e| e as u32);
         let mut offsets = [0.0f64; 3];
         self.nearest_in(query, exclude, 0, self.height, 0, self.points.len(), 0.0, &mut offsets, &mut best);
@@ -201,8 +204,8 @@ impl KdTree {
                     continue;
                 }
                 let d2 = (self.points[j] - query).length_squared();
-                if d2 <= best.worst() {
-                    best.push((d2, self.original[j]));
+                if d2 <= best.worst {
+                    best.push(d2, self.original[j]);
                 }
             }
             return;
@@ -217,7 +220,7 @@ impl KdTree {
         self.nearest_in(query, exclude, near, height - 1, near_lo, near_hi, cell_d2, offsets, best);
         let old = offsets[dim];
         let far_d2 = cell_d2 - old * old + diff * diff;
-        if far_d2 <= best.worst() {
+        if far_d2 <= best.worst {
             offsets[dim] = diff;
             self.nearest_in(query, exclude, far, height - 1, far_lo, far_hi, far_d2, offsets, best);
             offsets[dim] = old;

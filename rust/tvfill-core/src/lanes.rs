@@ -60,5 +60,3 @@ impl Lanes3 {
         DVec3::new(self.x.to_array()[i], self.y.to_array()[i], self.z.to_array()[i])
     }
 }
-
-
