@@ -179,22 +179,24 @@ def main() -> None:
         except ImportError:
             print("\nnormals against Open3D: skipped (pip install open3d; it needs libusb-1.0-0)")
         else:
-            print("\nnormals on the noisy sphere (noise 0.01 d) against Open3D estimate_normals (KNN 16)")
-            cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sphere))
-
-            def open3d_normals():
-                cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16))
-                return np.asarray(cloud.normals)
-
-            theirs, normals = best_of(args.repeat, open3d_normals)
-            # Matched scale: sigma = the mean distance to the 16th neighbour.
+            # Matched scale: sigma = the mean distance to the 16th neighbour, Open3D's support.
             sigma = tv.knn(sphere, 16)[1][:, -1].mean()
-            ours, field = best_of(args.repeat, lambda: tv.vote(sphere, sigma=sigma))
-            for label, estimate in [("Open3D", normals), ("tvfill_rs", field.normals)]:
-                cos = np.clip(np.abs(np.sum(estimate * sphere_normals, axis=1)), 0, 1)
-                angle = np.degrees(np.arccos(cos))
-                print(f"  {label:<10} angle error mean {angle.mean():.3f} deg, max {angle.max():.3f} deg")
-            row(f"time (sigma = {sigma / field.spacing:.2f} d)", ours, theirs, "open3d")
+            clean = sphere_normals  # the sphere without noise: the points are their own normals
+            for label, cloud_points in [("noisy sphere (0.01 d)", sphere), ("clean sphere", clean)]:
+                print(f"\nnormals on the {label} against Open3D estimate_normals (KNN 16)")
+                cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud_points))
+
+                def open3d_normals(cloud=cloud):
+                    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16))
+                    return np.asarray(cloud.normals)
+
+                theirs, normals = best_of(args.repeat, open3d_normals)
+                ours, field = best_of(args.repeat, lambda: tv.vote(cloud_points, sigma=sigma))
+                for name, estimate in [("Open3D", normals), ("tvfill_rs", field.normals)]:
+                    cos = np.clip(np.abs(np.sum(estimate * sphere_normals, axis=1)), 0, 1)
+                    angle = np.degrees(np.arccos(cos))
+                    print(f"  {name:<10} angle error mean {angle.mean():.3f} deg, max {angle.max():.3f} deg")
+                row(f"time (sigma = {sigma / field.spacing:.2f} d)", ours, theirs, "open3d")
 
     print("\nmemory: peak resident memory of vote on the sphere, beyond the input")
     print(f"  {peak_memory_per_point(args.n):.0f} bytes per point")

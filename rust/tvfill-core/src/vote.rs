@@ -36,7 +36,7 @@ pub const REACH: f64 = 3.0;
 /// rises from 0.89 to 0.93; 2.8 d (the SPEC's value) keeps `λ2/λ1 > 0.9` with margin, at
 /// about twice the cost of 2 d.
 pub const DEFAULT_SIGMA_PER_SPACING: f64 = 2.8;
-/// Upper bound on the votes one call may cast (about a minute of work on two cores):
+/// Upper bound on the votes one call may cast (a few minutes of work on two cores):
 /// a `σ` so large that it reaches most of the cloud is a mistake, not a wish to wait hours.
 pub const MAX_VOTES: f64 = 2e10;
 
