@@ -1,4 +1,5 @@
-//! Times the stages of a tensor field on a Fibonacci sphere: `cargo run --release --example stages`.
+//! Times the stages of a tensor field on a Fibonacci sphere in random order (scans rarely
+//! arrive in a cache-friendly order): `cargo run --release --example stages`.
 use std::time::Instant;
 
 use glam::DVec3;
@@ -6,7 +7,7 @@ use tvfill_core::{eigh3_batch, knn, spacing, tensor_field, KdTree, VoteParams};
 
 fn main() {
     let n = 1_000_000;
-    let points: Vec<DVec3> = (0..n)
+    let mut points: Vec<DVec3> = (0..n)
         .map(|i| {
             let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
             let phi = std::f64::consts::PI * (1.0 + 5f64.sqrt()) * (i as f64 + 0.5);
@@ -14,6 +15,9 @@ fn main() {
             DVec3::new(r * phi.cos(), r * phi.sin(), z)
         })
         .collect();
+    for i in (1..n).rev() {
+        points.swap(i, (i * 2_654_435_761) % (i + 1));
+    }
     let time = |label: &str, start: Instant| println!("{label}: {:.3} s", start.elapsed().as_secs_f64());
     let start = Instant::now();
     let tree = KdTree::new(&points).unwrap();

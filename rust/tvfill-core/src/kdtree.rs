@@ -33,6 +33,18 @@ struct Split {
     value: f64,
 }
 
+/// An internal node's two children, as seen from a query point.
+struct Children {
+    /// The split axis.
+    dim: usize,
+    /// How far the query lies beyond the split plane (negative: on the left side).
+    diff: f64,
+    /// The first tree position of the right child.
+    mid: usize,
+    left: usize,
+    right: usize,
+}
+
 /// A static kd-tree over a set of points.
 #[derive(Debug, Clone)]
 pub struct KdTree {
@@ -210,11 +222,7 @@ impl KdTree {
             }
             return;
         }
-        let Split { dim, value } = self.splits[node];
-        let mid = lo + (hi - lo) / 2;
-        let left = node + 1;
-        let right = node + (1 << (height - 1));
-        let diff = query[dim] - value;
+        let Children { dim, diff, mid, left, right } = self.children(node, height, lo, hi, query);
         let (near, near_lo, near_hi, far, far_lo, far_hi) =
             if diff < 0.0 { (left, lo, mid, right, mid, hi) } else { (right, mid, hi, left, lo, mid) };
         self.nearest_in(query, exclude, near, height - 1, near_lo, near_hi, cell_d2, offsets, best);
@@ -224,6 +232,19 @@ impl KdTree {
             offsets[dim] = diff;
             self.nearest_in(query, exclude, far, height - 1, far_lo, far_hi, far_d2, offsets, best);
             offsets[dim] = old;
+        }
+    }
+
+    /// The children of internal `node` (of `height`, spanning tree positions `lo..hi`).
+    #[inline]
+    fn children(&self, node: usize, height: u32, lo: usize, hi: usize, query: DVec3) -> Children {
+        let Split { dim, value } = self.splits[node];
+        Children {
+            dim,
+            diff: query[dim] - value,
+            mid: lo + (hi - lo) / 2,
+            left: node + 1,
+            right: node + (1 << (height - 1)),
         }
     }
 
@@ -296,11 +317,7 @@ impl KdTree {
             }
             return;
         }
-        let Split { dim, value } = self.splits[node];
-        let mid = lo + (hi - lo) / 2;
-        let left = node + 1;
-        let right = node + (1 << (height - 1));
-        let diff = query[dim] - value;
+        let Children { dim, diff, mid, left, right } = self.children(node, height, lo, hi, query);
         // Children are always visited left then right, so the order of visits is fixed.
         let old = offsets[dim];
         let far_d2 = cell_d2 - old * old + diff * diff;
