@@ -120,3 +120,34 @@ def angle_deg(a: Array, b: Array) -> Array:
     """Angle between unoriented unit vectors, row by row, in degrees (0..90)."""
     cos = np.abs(np.sum(a * b, axis=1)) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
     return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+
+
+def cube(size: float, h: float, rng: np.random.Generator) -> Array:
+    """The surface of the cube [0, size]^3: lattice points of spacing h on its six faces.
+
+    Each point is jittered by up to 0.1 h along the faces it lies on, so edge and corner points
+    stay exactly on their edges and corners.
+    """
+    n = int(round(size / h))
+    i = np.arange(n + 1)
+    lattice = np.stack(np.meshgrid(i, i, i, indexing="ij"), axis=-1).reshape(-1, 3)
+    on_surface = np.any((lattice == 0) | (lattice == n), axis=1)
+    lattice = lattice[on_surface]
+    free = (lattice != 0) & (lattice != n)
+    jitter = rng.uniform(-0.1, 0.1, lattice.shape) * free
+    return (lattice + jitter) * (size / n)
+
+
+def capped_cylinder(radius: float, length: float, h: float, rng: np.random.Generator) -> Array:
+    """A closed cylinder about the z axis: the side (z in [-length/2, length/2]) and two flat caps."""
+    side, _ = cylinder(radius, length, h, rng)
+    n = int(np.ceil(radius / h))
+    cap = jittered_grid(2 * n + 1, 2 * n + 1, h, rng) - n * h
+    cap = cap[np.linalg.norm(cap, axis=1) < radius - 0.5 * h]
+    caps = [np.column_stack([cap, np.full(len(cap), z)]) for z in (-length / 2, length / 2)]
+    return np.vstack([side, *caps])
+
+
+def cut(points: Array, centre: Array, radius: float) -> Array:
+    """`points` without those within `radius` of `centre` (a hole, or a notch at a border)."""
+    return points[np.linalg.norm(points - np.asarray(centre), axis=1) > radius]

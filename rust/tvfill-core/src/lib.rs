@@ -1,6 +1,7 @@
 //! Pure-Rust core of tvfill-rs: the per-point work of tensor voting on raw point clouds.
 //!
 //! * [`kdtree`]: a kd-tree for k-nearest and fixed-radius neighbour queries ([`knn`], [`spacing`]).
+//! * [`boundary`]: the per-point hole-boundary criteria ([`boundary_criteria`]).
 //! * [`sym3`]: symmetric 3x3 tensors; [`eigen`]: their eigen-decomposition ([`eigh3`]).
 //! * [`vote`]: the closed-form stick, plate and ball votes, sparse voting among the points
 //!   ([`tensor_field`]) and dense voting at receiver-only locations ([`vote_at`]).
@@ -9,6 +10,7 @@
 //! fixed order, so the result does not depend on the number of threads) and free of panics
 //! on bad input: invalid arguments come back as [`Error`].
 
+pub mod boundary;
 pub mod eigen;
 pub mod error;
 pub mod kdtree;
@@ -17,6 +19,7 @@ pub mod parallel;
 pub mod sym3;
 pub mod vote;
 
+pub use boundary::{boundary_criteria, BoundaryCriteria};
 pub use eigen::{eigh3, eigh3_batch, eigh3_lanes, eigh3_rows, Eigen3};
 pub use error::Error;
 pub use kdtree::{knn, spacing, KdTree};

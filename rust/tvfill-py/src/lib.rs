@@ -7,7 +7,7 @@
 
 use glam::DVec3;
 use numpy::ndarray::{Array2, Array3};
-use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
@@ -161,6 +161,45 @@ fn vote_at<'py>(
     expand(py, &votes)
 }
 
+type BoundaryArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Matrix<'py>,
+    Matrix<'py>,
+    Bound<'py, PyArray2<i64>>,
+);
+
+fn vectors<'py>(py: Python<'py>, values: &[DVec3]) -> PyResult<Matrix<'py>> {
+    matrix(py, values.len(), 3, bytemuck::cast_slice(values).to_vec())
+}
+
+/// Hole-boundary criteria over the `k` nearest neighbours: `(angle, half_disc, shape,
+/// mean_radius, gap_direction, normal, gap_neighbours)`.
+#[pyfunction]
+#[pyo3(signature = (points, k, workers=None))]
+fn boundary_criteria<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+    k: usize,
+    workers: Option<usize>,
+) -> PyResult<BoundaryArrays<'py>> {
+    let cloud = as_points(&points, "points")?;
+    let found = run(py, workers, || core::boundary_criteria(cloud, k))?;
+    let gaps: Vec<i64> = found.gap_neighbours.iter().flatten().map(|&i| i64::from(i)).collect();
+    let gaps = Array2::from_shape_vec((found.gap_neighbours.len(), 2), gaps).map_err(shape_error)?;
+    Ok((
+        found.angle.into_pyarray(py),
+        found.half_disc.into_pyarray(py),
+        found.shape.into_pyarray(py),
+        found.mean_radius.into_pyarray(py),
+        vectors(py, &found.gap_direction)?,
+        vectors(py, &found.normal)?,
+        gaps.into_pyarray(py),
+    ))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(knn, m)?)?;
@@ -168,6 +207,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(eigh3, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_field, m)?)?;
     m.add_function(wrap_pyfunction!(vote_at, m)?)?;
+    m.add_function(wrap_pyfunction!(boundary_criteria, m)?)?;
     m.add("DEFAULT_SIGMA_PER_SPACING", core::vote::DEFAULT_SIGMA_PER_SPACING)?;
     Ok(())
 }

@@ -1,0 +1,84 @@
+"""Small graph helpers on neighbour lists: connected components and shortest paths.
+
+Graphs here are given as `(m, k)` neighbour-index arrays with a mask of the edges that count
+(a radius graph built from k nearest neighbours); they are symmetrised where it matters.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def components(count: int, sources: NDArray[np.int64], targets: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Component label of every node (the smallest node index of its component).
+
+    Min-label propagation with pointer jumping: each round is a few numpy operations and the
+    number of rounds grows with the logarithm of the components' length, not their length.
+    """
+    labels = np.arange(count, dtype=np.int64)
+    if len(sources) == 0:
+        return labels
+    while True:
+        low = np.minimum(labels[sources], labels[targets])
+        updated = labels.copy()
+        np.minimum.at(updated, sources, low)
+        np.minimum.at(updated, targets, low)
+        updated = updated[updated]  # pointer jumping
+        while True:
+            jumped = updated[updated]
+            if np.array_equal(jumped, updated):
+                break
+            updated = jumped
+        if np.array_equal(updated, labels):
+            return labels
+        labels = updated
+
+
+def groups(labels: NDArray[np.int64], min_size: int = 1) -> list[NDArray[np.int64]]:
+    """Node indices of every component of at least `min_size` nodes, ordered by their smallest node."""
+    order = np.argsort(labels, kind="stable")
+    sorted_labels = labels[order]
+    starts = np.flatnonzero(np.r_[True, sorted_labels[1:] != sorted_labels[:-1]])
+    parts = np.split(order, starts[1:])
+    return [np.sort(part) for part in parts if len(part) >= min_size]
+
+
+def farthest_path(points: NDArray[np.float64], neighbours: list[list[int]]) -> list[int]:
+    """The path between the two ends of the graph's diameter (double sweep of Dijkstra).
+
+    `neighbours[i]` lists the nodes adjacent to node `i`; the graph is assumed connected.
+    Edge lengths are Euclidean. Ties go to the smaller node index, so the path is reproducible.
+    """
+
+    def sweep(start: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        distance = np.full(len(points), np.inf)
+        previous = np.full(len(points), -1, dtype=np.int64)
+        distance[start] = 0.0
+        queue = [(0.0, start)]
+        while queue:
+            d, node = heapq.heappop(queue)
+            if d > distance[node]:
+                continue
+            for other in neighbours[node]:
+                candidate = d + float(np.linalg.norm(points[other] - points[node]))
+                if candidate < distance[other]:
+                    distance[other] = candidate
+                    previous[other] = node
+                    heapq.heappush(queue, (candidate, other))
+        return distance, previous
+
+    def far_end(distance: NDArray[np.float64]) -> int:
+        finite = np.where(np.isfinite(distance), distance, -1.0)
+        return int(np.argmax(finite))
+
+    first = far_end(sweep(0)[0])
+    distance, previous = sweep(first)
+    node = far_end(distance)
+    path = [node]
+    while previous[node] >= 0:
+        node = int(previous[node])
+        path.append(node)
+    return path

@@ -1,0 +1,599 @@
+"""Find the holes of a raw point cloud and tell them apart (SPEC §3–5, the paper's §4).
+
+Three stages, each public:
+
+* :func:`detect_boundary`: per-point boundary criteria (maximum angle, half disc, shape) and
+  the boundary mask (the paper's Eqs. 1–5), computed in Rust.
+* :func:`detect_features`: sharp edges and corners from the tensor field, thinned to one
+  row and chained into ordered feature sets.
+* :func:`find_holes`: boundary points grouped into loops; every loop is a hole (its empty
+  side is inside), the border of a floating island, or a border of the scan; notches cut
+  into a border become unclosed holes.
+
+Lengths are in model units; thresholds that are lengths are given in spacings ``d``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field as dataclass_field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core, _graph, _validate
+from .core import knn, spacing
+from .voting import TensorField, vote
+
+Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
+HoleKind = Literal["closed", "island", "unclosed"]
+
+#: Default weights of the angle, half-disc and shape criteria in the boundary score.
+DEFAULT_WEIGHTS = (0.4, 0.4, 0.2)
+#: Edge candidates: ``λ2/λ1`` at least this (``tan²(20°)``: faces meeting at 40° or sharper).
+EDGE_RATIO = float(np.tan(np.radians(20.0)) ** 2)
+#: Corner candidates: ``λ3/λ1`` at least this.
+CORNER_RATIO = 0.2
+
+
+# --------------------------------------------------------------------------- boundary points
+
+
+@dataclass(frozen=True, eq=False)
+class Boundary:
+    """Per-point boundary criteria (each in ``[0, 1]``), their weighted score and the mask."""
+
+    angle: Array  #: (n,) maximum-angle criterion f_θ (paper Eq. 3)
+    half_disc: Array  #: (n,) half-disc criterion f_g (Eq. 4), 1 on a half disc
+    shape: Array  #: (n,) shape criterion f_T (Eq. 2) of the weighted neighbourhood covariance
+    score: Array  #: (n,) F = weighted sum of the three (Eq. 5)
+    mask: NDArray[np.bool_]  #: (n,) boundary points: F >= threshold, coherent with neighbours
+    normals: Array  #: (n, 3) unoriented local PCA normals
+    gap_directions: Array  #: (n, 3) unit, into the largest empty sector (zero if none)
+    gap_neighbours: Indices  #: (n, 2) the neighbours bounding that sector
+    mean_radius: Array  #: (n,) mean projected distance of the k neighbours
+    spacing: float  #: the cloud's spacing d
+
+
+def detect_boundary(
+    points: Any,
+    *,
+    k: int = 16,
+    weights: tuple[float, float, float] = DEFAULT_WEIGHTS,
+    threshold: float = 0.5,
+    workers: int | None = None,
+) -> Boundary:
+    """Boundary points of a cloud: where the neighbourhood leaves an empty sector.
+
+    For every point, its `k` nearest neighbours are projected onto the plane of the local PCA
+    normal and scored by three criteria in ``[0, 1]``: the largest angular gap (f_θ), the
+    offset of their centroid (f_g) and the shape of their weighted covariance (f_T). The score
+    ``F = w_θ f_θ + w_g f_g + w_T f_T``; a point is on a boundary when ``F >= threshold`` and
+    both neighbours bounding its gap are too (Bendels' coherence filter, applied once).
+
+    The criteria are used on their own absolute scale rather than min–max normalised over the
+    cloud as in the paper: normalising stretches the largest value to 1 even on a cloud with
+    no boundary at all, and a closed sphere would then get "boundary" points.
+
+    The tensor field is not used: at a sharp edge its normal is one of the face normals, and
+    projecting onto one face makes edge points look like boundary points (SPEC §3.1).
+    """
+    k = _validate.count(k, "k", minimum=3)
+    cloud = _validate.points(points, min_count=k + 1)
+    w = _weights(weights)
+    threshold = float(threshold)
+    if not 0.0 < threshold <= 1.0:
+        raise ValueError(f"threshold must be in (0, 1], got {threshold}")
+    angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb = _core.boundary_criteria(
+        cloud, k, _validate.workers(workers)
+    )
+    score = w[0] * angle + w[1] * half_disc + w[2] * shape
+    candidate = score >= threshold
+    mask = candidate & candidate[gap_nb[:, 0]] & candidate[gap_nb[:, 1]]
+    d = spacing(cloud, workers=workers)
+    return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d)
+
+
+def _weights(weights: Any) -> tuple[float, float, float]:
+    try:
+        w = tuple(float(x) for x in weights)
+    except (TypeError, ValueError):
+        raise ValueError(f"weights must be three numbers, got {weights!r}") from None
+    if len(w) != 3 or not all(np.isfinite(x) and x >= 0 for x in w) or sum(w) <= 0:
+        raise ValueError(f"weights must be three non-negative numbers with a positive sum, got {weights!r}")
+    total = sum(w)
+    return (w[0] / total, w[1] / total, w[2] / total)
+
+
+# --------------------------------------------------------------------------- feature points
+
+
+@dataclass(frozen=True, eq=False)
+class Features:
+    """Sharp edges and corners found in the tensor field."""
+
+    edge: NDArray[np.bool_]  #: (n,) points on a sharp edge (thinned to one row)
+    corner: NDArray[np.bool_]  #: (n,) corner points (one per corner)
+    tangents: Array  #: (n, 3) unit edge tangents e3 (meaningful on edge points)
+    sets: list[Indices]  #: edge points chained into curves, each ordered from one end to the other
+    edge_ratio: Array  #: (n,) λ2/λ1 of the field
+    corner_ratio: Array  #: (n,) λ3/λ1 of the field
+
+    @property
+    def mask(self) -> NDArray[np.bool_]:
+        """(n,) edge or corner points."""
+        return self.edge | self.corner
+
+
+def detect_features(
+    points: Any,
+    field: TensorField | None = None,
+    *,
+    edge_ratio: float = EDGE_RATIO,
+    corner_ratio: float = CORNER_RATIO,
+    workers: int | None = None,
+) -> Features:
+    """Sharp edges and corners of a cloud (SPEC §4).
+
+    Where faces meet at angle φ, the voted tensor has ``λ2/λ1 ≈ tan²(φ/2)``; at a corner of
+    three faces ``λ3/λ1`` is large. Candidates form a band a few points wide, thinned by
+    non-maximum suppression across the edge; corner candidates are clustered and the most
+    corner-like point of each cluster kept. Edge points are chained into ordered sets.
+
+    Parameters
+    ----------
+    points : (n, 3) array-like, model units
+    field : the cloud's tensor field (:func:`vote`); computed when not given
+    edge_ratio : edge candidates have ``λ2/λ1 >= edge_ratio`` (default ``tan²(20°)``, 40° edges)
+    corner_ratio : corner candidates have ``λ3/λ1 >= corner_ratio``
+    """
+    cloud = _validate.points(points, min_count=2)
+    field = _field(cloud, field, workers)
+    d = field.spacing
+    values = np.maximum(field.eigenvalues, 0.0)
+    top = np.where(values[:, 0] > 0, values[:, 0], 1.0)
+    rho2, rho3 = values[:, 1] / top, values[:, 2] / top
+    tangents = field.tangents
+    corner_candidates = np.flatnonzero(rho3 >= corner_ratio)
+    edge_candidates = np.flatnonzero((rho2 >= edge_ratio) & (rho3 < corner_ratio))
+
+    edge = np.zeros(len(cloud), dtype=bool)
+    edge[_suppress_across(cloud, edge_candidates, rho2, tangents, radius=field.sigma / 2, spacing=d)] = True
+    corner = np.zeros(len(cloud), dtype=bool)
+    corner[_cluster_peaks(cloud, corner_candidates, rho3, radius=2 * d)] = True
+    sets = _chain(cloud, np.flatnonzero(edge), link=2 * d)
+    # Edge points that belong to no set (isolated) are noise, not edges.
+    kept = np.zeros(len(cloud), dtype=bool)
+    for s in sets:
+        kept[s] = True
+    return Features(edge & kept, corner, tangents, sets, rho2, rho3)
+
+
+def _field(cloud: Array, field: TensorField | None, workers: int | None) -> TensorField:
+    if field is None:
+        return vote(cloud, workers=workers)
+    if len(field) != len(cloud):
+        raise ValueError(f"field has {len(field)} tensors but the cloud has {len(cloud)} points")
+    return field
+
+
+def _near_pairs(cloud: Array, members: Indices, radius: float, k: int = 16) -> tuple[Indices, Indices]:
+    """Pairs (i, j) of positions in `members` with j among i's k nearest members within `radius`."""
+    if len(members) < 2:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    k = min(k, len(members) - 1)
+    neighbours, distances = knn(cloud[members], k)
+    rows, cols = np.nonzero(distances <= radius)
+    return rows.astype(np.int64), neighbours[rows, cols]
+
+
+def _suppress_across(
+    cloud: Array, candidates: Indices, strength: Array, tangents: Array, radius: float, spacing: float
+) -> Indices:
+    """Candidates that are the strongest among the candidates beside them across the edge."""
+    i, j = _near_pairs(cloud, candidates, radius, k=24)
+    p, q = candidates[i], candidates[j]
+    along = np.abs(np.einsum("ij,ij->i", cloud[q] - cloud[p], tangents[p]))
+    beaten = (along <= spacing / 2) & ((strength[q] > strength[p]) | ((strength[q] == strength[p]) & (q < p)))
+    keep = np.ones(len(candidates), dtype=bool)
+    keep[i[beaten]] = False
+    return candidates[keep]
+
+
+def _cluster_peaks(cloud: Array, candidates: Indices, strength: Array, radius: float) -> Indices:
+    """The strongest candidate of every cluster of candidates (linked within `radius`)."""
+    if len(candidates) == 0:
+        return candidates
+    i, j = _near_pairs(cloud, candidates, radius)
+    labels = _graph.components(len(candidates), i, j)
+    return np.array([candidates[g][np.argmax(strength[candidates[g]])] for g in _graph.groups(labels)])
+
+
+def _chain(cloud: Array, members: Indices, link: float, min_size: int = 3) -> list[Indices]:
+    """`members` split into chains linked within `link`, each ordered along its longest path.
+
+    Points of a chain off its longest path (short side branches, a second point of a thick
+    spot) are placed beside their nearest path point.
+    """
+    i, j = _near_pairs(cloud, members, link, k=8)
+    labels = _graph.components(len(members), i, j)
+    chains = []
+    for group in _graph.groups(labels, min_size=min_size):
+        local = {int(g): n for n, g in enumerate(group)}
+        adjacency: list[list[int]] = [[] for _ in group]
+        for a, b in zip(i, j):
+            if int(a) in local and int(b) in local:
+                adjacency[local[int(a)]].append(local[int(b)])
+                adjacency[local[int(b)]].append(local[int(a)])
+        positions = cloud[members[group]]
+        path = np.array(_graph.farthest_path(positions, adjacency))
+        chains.append(members[group[_along_path(positions, path)]])
+    return chains
+
+
+def _along_path(positions: Array, path: Indices) -> Indices:
+    """All positions ordered by (nearest path node, distance to it), the path's own first."""
+    nearest, distance = knn(positions[path], 1, positions)
+    # Rank along the path first, then distance from the path (below 1 spacing of the rank).
+    key = nearest[:, 0] + 0.5 * distance[:, 0] / (distance.max() + 1e-300)
+    key[path] = np.arange(len(path))
+    return np.argsort(key, kind="stable")
+
+
+# --------------------------------------------------------------------------- holes
+
+
+@dataclass(frozen=True, eq=False)
+class Hole:
+    """One hole of a cloud.
+
+    ``kind`` is ``"closed"`` (a loop of boundary points around missing surface), ``"island"``
+    (a closed hole with floating patches inside it, whose borders are in ``islands``) or
+    ``"unclosed"`` (a notch cut into a border of the scan: ``boundary`` is an open chain whose
+    two ends sit on that border).
+    """
+
+    boundary: Indices  #: ordered indices of the boundary points around the hole
+    kind: HoleKind
+    islands: list[Indices]  #: ordered boundary loops of the islands inside the hole
+    featured: bool  #: a sharp edge or corner runs into the hole
+    feature_ends: Indices  #: indices of the feature points where edges enter the hole
+    centroid: Array  #: (3,) mean of the boundary points
+    normal: Array  #: (3,) unit, oriented away from the local centre of the surface
+    radius: float  #: largest distance of a boundary point from the centroid, in the hole's plane
+
+
+@dataclass(frozen=True, eq=False)
+class Detection:
+    """Everything :func:`detect_holes` found: the holes, the scan's borders and the stages."""
+
+    holes: list[Hole]
+    borders: list[Indices]  #: ordered boundary loops of the scan's outer (and inner) borders
+    boundary: Boundary
+    features: Features
+    field: TensorField
+    loops: list[Indices] = dataclass_field(repr=False)  #: every ordered boundary loop or chain
+
+    def hole_ids(self) -> Indices:
+        """(n,) index of the hole each boundary point belongs to, -1 elsewhere."""
+        ids = np.full(len(self.boundary.mask), -1, dtype=np.int64)
+        for h, hole in enumerate(self.holes):
+            ids[hole.boundary] = h
+            for island in hole.islands:
+                ids[island] = h
+        return ids
+
+
+def find_holes(points: Any, field: TensorField | None = None, **params: Any) -> list[Hole]:
+    """The holes of a cloud; see :func:`detect_holes` for the parameters."""
+    return detect_holes(points, field, **params).holes
+
+
+def detect_holes(
+    points: Any,
+    field: TensorField | None = None,
+    *,
+    k: int = 16,
+    weights: tuple[float, float, float] = DEFAULT_WEIGHTS,
+    threshold: float = 0.5,
+    link: float = 2.5,
+    min_points: int = 8,
+    workers: int | None = None,
+) -> Detection:
+    """Find, order and classify the holes of a cloud (normals not needed).
+
+    Parameters
+    ----------
+    points : (n, 3) array-like, model units
+    field : the cloud's tensor field (:func:`vote`), for the sharp features; computed if absent
+    k, weights, threshold : boundary criteria, see :func:`detect_boundary`
+    link : boundary points within ``link * d`` of each other belong to the same loop
+    min_points : loops with fewer boundary points are noise
+
+    A loop whose empty side is inside it is a hole; a loop whose empty side is outside it is
+    a border: of an island if it lies inside a hole, of the scan otherwise. A notch cut into a
+    border (a pocket of the border's outline, deeper than a third of its mouth and small next to
+    the whole scan) is an unclosed hole; the rest of the border stays a border, never filled.
+    """
+    k = _validate.count(k, "k", minimum=3)
+    cloud = _validate.points(points, min_count=k + 1)
+    link = _validate.positive(link, "link")
+    min_points = _validate.count(min_points, "min_points", minimum=2)
+    field = _field(cloud, field, workers)
+    boundary = detect_boundary(cloud, k=k, weights=weights, threshold=threshold, workers=workers)
+    features = detect_features(cloud, field, workers=workers)
+    d = boundary.spacing
+    members = np.flatnonzero(boundary.mask)
+    i, j = _near_pairs(cloud, members, link * d)
+    loops = []
+    for group in _graph.groups(_graph.components(len(members), i, j), min_size=min_points):
+        loops.append(_order_loop(cloud, members[group], boundary, link * d))
+
+    holes_loops, border_loops = [], []
+    for loop, closed in loops:
+        frame = _Frame.fit(cloud, boundary.normals, loop)
+        if closed and _empty_inside(cloud, boundary.gap_directions, loop, frame, d):
+            holes_loops.append((loop, frame))
+        else:
+            border_loops.append((loop, closed, frame))
+
+    islands: list[list[Indices]] = [[] for _ in holes_loops]
+    borders = []
+    for loop, closed, frame in border_loops:
+        host = _enclosing_hole(cloud, loop, holes_loops) if closed else None
+        if host is None:
+            borders.append((loop, frame))
+        else:
+            islands[host].append(loop)
+
+    holes = []
+    for (loop, frame), inner in zip(holes_loops, islands):
+        holes.append(_hole(cloud, loop, "island" if inner else "closed", inner, frame, features, d))
+    scan_area = _outline_area(cloud, border_loops)
+    for loop, frame in borders:
+        for notch in _notches(cloud, loop, frame, d, scan_area):
+            holes.append(_hole(cloud, notch, "unclosed", [], _Frame.fit(cloud, boundary.normals, notch),
+                               features, d))
+    all_loops = [loop for loop, _ in loops]
+    return Detection(holes, [loop for loop, _ in borders], boundary, features, field, all_loops)
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """A plane (origin, unit normal, in-plane axes) fitted to a set of boundary points."""
+
+    origin: Array
+    normal: Array
+    u: Array
+    v: Array
+
+    @staticmethod
+    def fit(cloud: Array, normals: Array, members: Indices) -> _Frame:
+        points = cloud[members]
+        origin = points.mean(axis=0)
+        centred = points - origin
+        _, vectors = np.linalg.eigh(centred.T @ centred)
+        # The plane's normal: the mean of the points' normals, signed to agree with the least
+        # principal direction of the points (that direction alone is ill defined for a
+        # straight chain; the normals alone do not pick the bisector at a bent hole rim).
+        least = vectors[:, 0]
+        aligned = normals[members] * np.sign(normals[members] @ least + 1e-300)[:, None]
+        normal = aligned.sum(axis=0)
+        normal = normal / np.linalg.norm(normal) if np.linalg.norm(normal) > 0 else least
+        u = np.cross(normal, [1.0, 0, 0] if abs(normal[0]) < 0.6 else [0, 1.0, 0])
+        u /= np.linalg.norm(u)
+        return _Frame(origin, normal, u, np.cross(normal, u))
+
+    def project(self, points: Array) -> Array:
+        """(m, 2) in-plane coordinates."""
+        centred = points - self.origin
+        return np.column_stack([centred @ self.u, centred @ self.v])
+
+
+def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) -> tuple[Indices, bool]:
+    """`members` ordered along their curve, and whether the curve closes (SPEC §5.2).
+
+    The walk steps to the nearest unvisited member ahead, where "ahead" is the boundary's
+    tangent at the current point (the normal crossed with the gap direction), signed to
+    continue the previous step: no oriented normals are needed. Members the walk stepped over
+    (the boundary band is often two points thick) are placed beside their nearest walked point.
+    """
+    positions = cloud[members]
+    tangent = np.cross(boundary.normals[members], boundary.gap_directions[members])
+    k = min(12, len(members) - 1)
+    neighbours, distances = knn(positions, k)
+
+    def walk(start: int, heading: Array, visited: NDArray[np.bool_]) -> tuple[list[int], bool]:
+        path, current = [start], start
+        visited[start] = True
+        farthest = 0.0
+        while True:
+            ahead = tangent[current] if tangent[current] @ heading >= 0 else -tangent[current]
+            if not np.any(ahead):
+                ahead = heading
+            step = positions[neighbours[current]] - positions[current]
+            forward = (distances[current] <= link) & (step @ ahead > 0)
+            home = neighbours[current] == start
+            if farthest <= 2 * link:
+                home[:] = False  # not back at the start before the walk has gone somewhere
+            allowed = forward & (~visited[neighbours[current]] | home)
+            choices = np.flatnonzero(allowed)
+            if len(choices) == 0:
+                return path, False
+            nxt = int(neighbours[current][choices[0]])  # nearest first
+            if nxt == start:
+                return path, True
+            heading = positions[nxt] - positions[current]
+            heading /= np.linalg.norm(heading) or 1.0
+            visited[nxt] = True
+            path.append(nxt)
+            current = nxt
+            farthest = max(farthest, float(np.linalg.norm(positions[current] - positions[start])))
+
+    start = 0
+    initial = tangent[start] if np.any(tangent[start]) else np.array([1.0, 0, 0])
+    visited = np.zeros(len(members), dtype=bool)
+    forward, closed = walk(start, initial, visited)
+    if not closed:
+        backward, closed = walk(start, -initial, visited)
+        forward = backward[::-1] + forward[1:]
+    path = np.array(forward, dtype=np.int64)
+    if not closed:
+        # Dead ends close to each other after going around: a loop with a short gap in it.
+        extent = np.ptp(positions[path], axis=0).max()
+        closed = bool(np.linalg.norm(positions[path[0]] - positions[path[-1]]) <= 2 * link < extent)
+    return members[_along_path(positions, path)], closed
+
+
+def _inside(polygon: Array, queries: Array) -> NDArray[np.bool_]:
+    """Even–odd point-in-polygon test of (m, 2) queries against a closed (l, 2) polygon."""
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    qx, qy = queries[:, 0:1], queries[:, 1:2]
+    crosses = (a[None, :, 1] > qy) != (b[None, :, 1] > qy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = a[None, :, 0] + (qy - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
+            b[None, :, 1] - a[None, :, 1]
+        )
+    return np.count_nonzero(crosses & (qx < x_at), axis=1) % 2 == 1
+
+
+def _empty_inside(cloud: Array, gap_directions: Array, loop: Indices, frame: _Frame, d: float) -> bool:
+    """Whether the empty side of a closed loop is inside it (a hole) rather than outside (a border).
+
+    A step of 1.5 d from each boundary point towards its empty sector, in the loop's plane,
+    lands inside the loop's outline for a hole and outside it for a border. Where the empty
+    sector points out of the plane (the rim of an open tube) the steps are too short to say,
+    and the loop counts as a border: never filled unless asked.
+    """
+    polygon = frame.project(cloud[loop])
+    steps = frame.project(frame.origin + gap_directions[loop])
+    length = np.linalg.norm(steps, axis=1)
+    usable = length > 0.5
+    if np.count_nonzero(usable) < 0.5 * len(loop):
+        return False
+    probes = polygon[usable] + 1.5 * d * steps[usable] / length[usable, None]
+    return bool(np.mean(_inside(polygon, probes)) > 0.5)
+
+
+def _enclosing_hole(cloud: Array, loop: Indices, holes: list[tuple[Indices, _Frame]]) -> int | None:
+    """The hole whose outline (in its plane) holds at least 90 % of `loop`, if any."""
+    for h, (rim, frame) in enumerate(holes):
+        offsets = np.abs((cloud[loop] - frame.origin) @ frame.normal)
+        radius = np.max(np.linalg.norm(frame.project(cloud[rim]), axis=1))
+        if np.max(offsets) > radius:
+            continue
+        if np.mean(_inside(frame.project(cloud[rim]), frame.project(cloud[loop]))) >= 0.9:
+            return h
+    return None
+
+
+def _polygon_area(polygon: Array) -> float:
+    x, y = polygon[:, 0], polygon[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def _outline_area(cloud: Array, border_loops: list[tuple[Indices, bool, _Frame]]) -> float:
+    """Area of the largest border outline: what a notch is compared with."""
+    return max((_polygon_area(frame.project(cloud[loop])) for loop, _, frame in border_loops), default=0.0)
+
+
+def _convex_hull(points: Array) -> Indices:
+    """Indices of the convex hull vertices of (m, 2) points (Andrew's monotone chain)."""
+    order = np.lexsort((points[:, 1], points[:, 0]))
+
+    def half(indices: Indices) -> list[int]:
+        chain: list[int] = []
+        for i in indices:
+            while len(chain) >= 2:
+                o, a = points[chain[-2]], points[chain[-1]]
+                if (a[0] - o[0]) * (points[i][1] - o[1]) - (a[1] - o[1]) * (points[i][0] - o[0]) > 0:
+                    break
+                chain.pop()
+            chain.append(int(i))
+        return chain
+
+    lower, upper = half(order), half(order[::-1])
+    return np.array(lower[:-1] + upper[:-1], dtype=np.int64)
+
+
+def _notches(cloud: Array, loop: Indices, frame: _Frame, d: float, scan_area: float) -> list[Indices]:
+    """Stretches of a border that dip into the scan: pockets of its outline's convex hull
+    deeper than 2.5 d and than a third of their mouth, with an area under 5 % of the scan's."""
+    outline = frame.project(cloud[loop])
+    corners = np.sort(_convex_hull(outline))
+    notches = []
+    for a, b in zip(corners, np.roll(corners, -1)):
+        stretch = np.arange(a, b + 1) if b > a else np.r_[np.arange(a, len(loop)), np.arange(0, b + 1)]
+        if len(stretch) < 5:
+            continue
+        chord = outline[stretch[-1]] - outline[stretch[0]]
+        if not np.any(chord):
+            continue
+        across = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
+        below = np.abs((outline[stretch] - outline[stretch[0]]) @ across)
+        # The hull's chord often runs on along the straight border beside the notch: the
+        # notch starts and ends where the outline leaves the chord (by a spacing).
+        dips = np.flatnonzero(below > d)
+        if len(dips) == 0:
+            continue
+        stretch = stretch[max(dips[0] - 1, 0) : dips[-1] + 2]
+        width = float(np.linalg.norm(outline[stretch[-1]] - outline[stretch[0]]))
+        depth = float(np.max(below))
+        area = _polygon_area(outline[stretch])
+        if depth >= 2.5 * d and depth >= width / 3 and area <= 0.05 * scan_area:
+            notches.append(loop[stretch])
+    return notches
+
+
+def _hole(
+    cloud: Array, loop: Indices, kind: HoleKind, islands: list[Indices], frame: _Frame, features: Features,
+    d: float,
+) -> Hole:
+    rim = cloud[loop]
+    centroid = rim.mean(axis=0)
+    radius = float(np.max(np.linalg.norm(frame.project(rim) - frame.project(centroid[None])[0], axis=1)))
+    ends = _feature_ends(cloud, loop, centroid, features, d)
+    corners = np.flatnonzero(features.corner)
+    near_corner = len(corners) > 0 and bool(
+        np.any(knn(rim, 1, cloud[corners])[1][:, 0] <= 2 * d)
+    )
+    return Hole(
+        boundary=loop,
+        kind=kind,
+        islands=islands,
+        featured=len(ends) > 0 or near_corner,
+        feature_ends=ends,
+        centroid=centroid,
+        normal=_oriented(cloud, frame.normal, centroid, radius),
+        radius=radius,
+    )
+
+
+def _feature_ends(cloud: Array, loop: Indices, centroid: Array, features: Features, d: float) -> Indices:
+    """For every feature set that reaches the hole's boundary (within 2 d), its point nearest
+    the hole's centroid."""
+    ends = []
+    rim = cloud[loop]
+    for members in features.sets:
+        near = knn(rim, 1, cloud[members])[1][:, 0] <= 2 * d
+        if np.any(near):
+            touching = members[near]
+            ends.append(int(touching[np.argmin(np.linalg.norm(cloud[touching] - centroid, axis=1))]))
+    return np.array(sorted(ends), dtype=np.int64)
+
+
+def _oriented(cloud: Array, normal: Array, centroid: Array, radius: float) -> Array:
+    """`normal` signed to point away from the centre of the surface around the hole (outwards
+    on a closed object); on a flat neighbourhood, away from the cloud's centre; else +largest axis."""
+    for centre in (_local_centre(cloud, centroid, 3 * radius), cloud.mean(axis=0)):
+        side = float(normal @ (centroid - centre))
+        if abs(side) > 1e-6 * max(radius, 1e-300):
+            return normal if side > 0 else -normal
+    return normal if normal[np.argmax(np.abs(normal))] > 0 else -normal
+
+
+def _local_centre(cloud: Array, centroid: Array, reach: float) -> Array:
+    near = np.linalg.norm(cloud - centroid, axis=1) <= reach
+    return cloud[near].mean(axis=0) if np.any(near) else centroid

@@ -1,0 +1,193 @@
+//! Per-point hole-boundary criteria (SPEC §3, the paper's Eqs. 3–5) on the k nearest
+//! neighbours of every point.
+//!
+//! Every point's neighbours are projected onto its tangent plane, whose normal is the local
+//! PCA normal (the least principal direction of the neighbourhood). Measured on a 90° edge,
+//! the voted normal `e1` is one of the two face normals: projecting onto that face flattens
+//! the other face onto the edge line and leaves an empty half-plane, so edge points look like
+//! boundary points. The PCA normal bisects the faces and both project onto a full disc.
+
+use std::f64::consts::{PI, TAU};
+
+use glam::DVec3;
+
+use crate::eigen::eigh3;
+use crate::kdtree::{check_points, compute_in_order, KdTree};
+use crate::sym3::Sym3;
+use crate::{Error, Result};
+
+/// Neighbours nearer than this (in spacings) to the point in projection are dropped: they
+/// carry no direction.
+const COINCIDENT: f64 = 1e-4;
+
+/// The boundary criteria of every point, in input order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundaryCriteria {
+    /// Maximum-angle criterion `f_θ = (θ_max − 2π/k)/(π − 2π/k)`, clamped to `[0, 1]`.
+    pub angle: Vec<f64>,
+    /// Half-disc criterion `f_g = 3π‖g − p‖/(4 r̄)` divided by 1.5 (its value on a half disc),
+    /// clamped to `[0, 1]`.
+    pub half_disc: Vec<f64>,
+    /// Shape criterion `f_T = 9(η1 − η2)(η2 − η3)` of the Gaussian-weighted covariance of the
+    /// neighbourhood, clamped to `[0, 1]`: 0 inside a surface, about 1 on a straight border.
+    pub shape: Vec<f64>,
+    /// Mean projected neighbour distance `r̄`.
+    pub mean_radius: Vec<f64>,
+    /// Unit direction (in the tangent plane) pointing into the middle of the largest empty sector.
+    pub gap_direction: Vec<DVec3>,
+    /// The PCA normal used for the projection (unoriented).
+    pub normal: Vec<DVec3>,
+    /// The two neighbours that bound the largest empty sector, `[start, end]` counter-clockwise
+    /// about `normal` (input indices).
+    pub gap_neighbours: Vec<[u32; 2]>,
+}
+
+/// Everything computed for one point (one row of [`BoundaryCriteria`]).
+#[derive(Debug, Clone, Copy)]
+struct Row {
+    angle: f64,
+    half_disc: f64,
+    shape: f64,
+    mean_radius: f64,
+    gap_direction: DVec3,
+    normal: DVec3,
+    gap_neighbours: [u32; 2],
+}
+
+impl Default for Row {
+    fn default() -> Row {
+        Row {
+            angle: 0.0,
+            half_disc: 0.0,
+            shape: 0.0,
+            mean_radius: 0.0,
+            gap_direction: DVec3::ZERO,
+            normal: DVec3::Z,
+            gap_neighbours: [0, 0],
+        }
+    }
+}
+
+/// The least principal direction of `offsets` (relative to the point) and the
+/// Gaussian-weighted covariance shape criterion `f_T`.
+fn local_shape(offsets: &[DVec3]) -> (DVec3, f64) {
+    let mean = offsets.iter().copied().sum::<DVec3>() / offsets.len() as f64;
+    let mut covariance = Sym3::ZERO;
+    for &r in offsets {
+        covariance.add_scaled(&Sym3::outer(r - mean, 1.0), 1.0);
+    }
+    let normal = eigh3(&covariance).vectors[2];
+    // Weighted about the weighted centroid, scale = the farthest neighbour (SPEC §2.2's
+    // "weighted_cov": measured 0.89 on a straight border row, 0.03 inside).
+    let scale2 = offsets.iter().map(|r| r.length_squared()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let weights: Vec<f64> = offsets.iter().map(|r| (-r.length_squared() / scale2).exp()).collect();
+    let total: f64 = 1.0 + weights.iter().sum::<f64>(); // the point itself has weight 1
+    let centroid = offsets.iter().zip(&weights).map(|(&r, &w)| r * w).sum::<DVec3>() / total;
+    let mut weighted = Sym3::outer(centroid, 1.0); // the point itself, at offset 0
+    for (&r, &w) in offsets.iter().zip(&weights) {
+        weighted.add_scaled(&Sym3::outer(r - centroid, 1.0), w);
+    }
+    let values = eigh3(&weighted).values.map(|v| v.max(0.0).sqrt());
+    let sum = values[0] + values[1] + values[2];
+    let shape = if sum > 0.0 {
+        let eta = values.map(|v| v / sum);
+        (9.0 * (eta[0] - eta[1]) * (eta[1] - eta[2])).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (normal, shape)
+}
+
+/// A unit vector perpendicular to unit `n`.
+fn perpendicular(n: DVec3) -> DVec3 {
+    let helper = if n.x.abs() < 0.6 { DVec3::X } else { DVec3::Y };
+    n.cross(helper).normalize()
+}
+
+/// The criteria of one point from its neighbours (`offsets` relative to it, input `indices`).
+fn criteria(offsets: &[DVec3], indices: &[u32], spacing: f64) -> Row {
+    let (normal, shape) = local_shape(offsets);
+    let a = perpendicular(normal);
+    let b = normal.cross(a);
+    // (angle, projected distance, index) of every neighbour that is not on top of the point.
+    let mut around: Vec<(f64, f64, u32)> = offsets
+        .iter()
+        .zip(indices)
+        .filter_map(|(&r, &j)| {
+            let projected = r - r.dot(normal) * normal;
+            let length = projected.length();
+            (length >= COINCIDENT * spacing).then(|| (projected.dot(b).atan2(projected.dot(a)), length, j))
+        })
+        .collect();
+    if around.len() < 3 {
+        // All neighbours on top of the point: nothing to say about a boundary.
+        return Row { normal, shape, ..Row::default() };
+    }
+    around.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.2.cmp(&y.2)));
+    let count = around.len();
+    // Gap after neighbour i (counter-clockwise), the last one wrapping around.
+    let (mut widest, mut gap) = (count - 1, around[0].0 + TAU - around[count - 1].0);
+    for i in 0..count - 1 {
+        let g = around[i + 1].0 - around[i].0;
+        if g > gap {
+            (widest, gap) = (i, g);
+        }
+    }
+    let uniform = TAU / count as f64;
+    let angle = ((gap - uniform) / (PI - uniform)).clamp(0.0, 1.0);
+    let middle = around[widest].0 + 0.5 * gap;
+    let gap_direction = a * middle.cos() + b * middle.sin();
+
+    let mean_radius = around.iter().map(|x| x.1).sum::<f64>() / count as f64;
+    let centroid = offsets.iter().map(|&r| r - r.dot(normal) * normal).sum::<DVec3>() / offsets.len() as f64;
+    let half_disc = (3.0 * PI * centroid.length() / (4.0 * mean_radius) / 1.5).clamp(0.0, 1.0);
+    Row {
+        angle,
+        half_disc,
+        shape,
+        mean_radius,
+        gap_direction,
+        normal,
+        gap_neighbours: [around[widest].2, around[(widest + 1) % count].2],
+    }
+}
+
+/// The boundary criteria of every point of `points` over its `k` nearest neighbours.
+pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria> {
+    check_points(points, "points")?;
+    if k < 3 {
+        return Err(Error::invalid(format!("k must be at least 3, got {k}")));
+    }
+    if points.len() <= k {
+        return Err(Error::invalid(format!(
+            "the boundary criteria need more than k={k} points, got {}",
+            points.len()
+        )));
+    }
+    let tree = KdTree::new(points)?;
+    let spacing = crate::kdtree::tree_spacing(&tree);
+    let rows = compute_in_order(tree.original(), 1, 64, Row::default(), |first, out| {
+        let mut best = vec![(0.0f64, 0u32); k];
+        let mut offsets = vec![DVec3::ZERO; k];
+        let mut indices = vec![0u32; k];
+        for (p, row) in (first..).zip(out.iter_mut()) {
+            let centre = tree.points()[p];
+            tree.nearest(centre, Some(p), &mut best);
+            for ((&(_, j), offset), index) in best.iter().zip(&mut offsets).zip(&mut indices) {
+                // Offsets relative to the point keep full precision far from the origin.
+                *offset = points[j as usize] - centre;
+                *index = j;
+            }
+            *row = criteria(&offsets, &indices, spacing);
+        }
+    });
+    Ok(BoundaryCriteria {
+        angle: rows.iter().map(|r| r.angle).collect(),
+        half_disc: rows.iter().map(|r| r.half_disc).collect(),
+        shape: rows.iter().map(|r| r.shape).collect(),
+        mean_radius: rows.iter().map(|r| r.mean_radius).collect(),
+        gap_direction: rows.iter().map(|r| r.gap_direction).collect(),
+        normal: rows.iter().map(|r| r.normal).collect(),
+        gap_neighbours: rows.iter().map(|r| r.gap_neighbours).collect(),
+    })
+}
