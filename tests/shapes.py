@@ -151,3 +151,17 @@ def capped_cylinder(radius: float, length: float, h: float, rng: np.random.Gener
 def cut(points: Array, centre: Array, radius: float) -> Array:
     """`points` without those within `radius` of `centre` (a hole, or a notch at a border)."""
     return points[np.linalg.norm(points - np.asarray(centre), axis=1) > radius]
+
+
+def plane_graded(size: float, h: float, rng: np.random.Generator) -> Array:
+    """A square patch of z = 0 whose spacing grows smoothly from h (at x = -size/2) to 2h."""
+    # x(s) with dx/ds = h (1 + s/size'): spacing h at one side, 2h at the other.
+    columns, x = [], -size / 2
+    while x <= size / 2:
+        columns.append(x)
+        x += h * (1 + (x + size / 2) / size)
+    rows = int(round(size / (1.5 * h))) + 1
+    grid = np.array([(cx, -size / 2 + j * size / (rows - 1)) for cx in columns for j in range(rows)])
+    local = np.interp(grid[:, 0], [-size / 2, size / 2], [h, 2 * h])
+    grid = grid + rng.uniform(-0.1, 0.1, grid.shape) * local[:, None]
+    return np.column_stack([grid, np.zeros(len(grid))])

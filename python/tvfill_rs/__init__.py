@@ -8,6 +8,7 @@ best read in multiples of the cloud's spacing ``d`` (see :func:`spacing`).
 from importlib.metadata import PackageNotFoundError, version
 
 from .core import eigh3, knn, spacing
+from .detect import Boundary, Detection, Features, Hole, detect_boundary, detect_features, detect_holes, find_holes
 from .io import PointCloud, read, write
 from .voting import DEFAULT_SIGMA_PER_SPACING, TensorField, vote, vote_at
 
@@ -18,6 +19,14 @@ except PackageNotFoundError:  # running from a source tree without installing
 
 __all__ = [
     "DEFAULT_SIGMA_PER_SPACING",
+    "Boundary",
+    "Detection",
+    "Features",
+    "Hole",
+    "detect_boundary",
+    "detect_features",
+    "detect_holes",
+    "find_holes",
     "PointCloud",
     "TensorField",
     "eigh3",

@@ -48,7 +48,7 @@ class Boundary:
     half_disc: Array  #: (n,) half-disc criterion f_g (Eq. 4), 1 on a half disc
     shape: Array  #: (n,) shape criterion f_T (Eq. 2) of the weighted neighbourhood covariance
     score: Array  #: (n,) F = weighted sum of the three (Eq. 5)
-    mask: NDArray[np.bool_]  #: (n,) boundary points: F >= threshold, coherent with neighbours
+    mask: NDArray[np.bool_]  #: (n,) boundary points: F >= threshold
     normals: Array  #: (n, 3) unoriented local PCA normals
     gap_directions: Array  #: (n, 3) unit, into the largest empty sector (zero if none)
     gap_neighbours: Indices  #: (n, 2) the neighbours bounding that sector
@@ -69,8 +69,7 @@ def detect_boundary(
     For every point, its `k` nearest neighbours are projected onto the plane of the local PCA
     normal and scored by three criteria in ``[0, 1]``: the largest angular gap (f_θ), the
     offset of their centroid (f_g) and the shape of their weighted covariance (f_T). The score
-    ``F = w_θ f_θ + w_g f_g + w_T f_T``; a point is on a boundary when ``F >= threshold`` and
-    both neighbours bounding its gap are too (Bendels' coherence filter, applied once).
+    ``F = w_θ f_θ + w_g f_g + w_T f_T``; a point is on a boundary when ``F >= threshold``.
 
     The criteria are used on their own absolute scale rather than min–max normalised over the
     cloud as in the paper: normalising stretches the largest value to 1 even on a cloud with
@@ -89,8 +88,11 @@ def detect_boundary(
         cloud, k, _validate.workers(workers)
     )
     score = w[0] * angle + w[1] * half_disc + w[2] * shape
-    candidate = score >= threshold
-    mask = candidate & candidate[gap_nb[:, 0]] & candidate[gap_nb[:, 1]]
+    # No coherence filter (Bendels keeps a candidate only if both neighbours bounding its gap
+    # are candidates): measured, it splits the rims of holes that cross sharp edges (Fandisk's
+    # corner hole V: 24 rim points with it, 28 without; a cube-corner hole of radius 4.4 d was
+    # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
+    mask = score >= threshold
     d = spacing(cloud, workers=workers)
     return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d)
 
@@ -151,10 +153,15 @@ def detect_features(
     cloud = _validate.points(points, min_count=2)
     field = _field(cloud, field, workers)
     d = field.spacing
-    values = np.maximum(field.eigenvalues, 0.0)
+    # One more pass, every point a unit stick along the field's normal. Measured on Fandisk
+    # (20k points): the ball-then-refined field has λ2/λ1 ≈ 0.10 on flat faces (the refined
+    # tokens keep a plate part), too close to the edge threshold; after the stick pass it is
+    # ≈ 0.00 on faces and tan²(φ/2) on edges. Edge precision 0.53 → 0.85, recall 0.86 → 0.95.
+    sticks = vote(cloud, sigma=field.sigma, normals=field.normals, workers=workers)
+    values = np.maximum(sticks.eigenvalues, 0.0)
     top = np.where(values[:, 0] > 0, values[:, 0], 1.0)
     rho2, rho3 = values[:, 1] / top, values[:, 2] / top
-    tangents = field.tangents
+    tangents = sticks.tangents
     corner_candidates = np.flatnonzero(rho3 >= corner_ratio)
     edge_candidates = np.flatnonzero((rho2 >= edge_ratio) & (rho3 < corner_ratio))
 
@@ -162,12 +169,19 @@ def detect_features(
     edge[_suppress_across(cloud, edge_candidates, rho2, tangents, radius=field.sigma / 2, spacing=d)] = True
     corner = np.zeros(len(cloud), dtype=bool)
     corner[_cluster_peaks(cloud, corner_candidates, rho3, radius=2 * d)] = True
-    sets = _chain(cloud, np.flatnonzero(edge), link=2 * d)
+    # Chained apart from the corners, so that each set is one curve between corners.
+    edge_points = np.flatnonzero(edge)
+    if corner.any() and len(edge_points):
+        clear = knn(cloud[corner], 1, cloud[edge_points])[1][:, 0] > 2.5 * d
+        edge_points = edge_points[clear]
+    sets = _chain(cloud, edge_points, link=2 * d)
     # Edge points that belong to no set (isolated) are noise, not edges.
     kept = np.zeros(len(cloud), dtype=bool)
     for s in sets:
         kept[s] = True
-    return Features(edge & kept, corner, tangents, sets, rho2, rho3)
+    near_corner = np.zeros(len(cloud), dtype=bool)
+    near_corner[np.setdiff1d(np.flatnonzero(edge), edge_points)] = True
+    return Features(edge & (kept | near_corner), corner, tangents, sets, rho2, rho3)
 
 
 def _field(cloud: Array, field: TensorField | None, workers: int | None) -> TensorField:
@@ -297,7 +311,7 @@ def detect_holes(
     k: int = 16,
     weights: tuple[float, float, float] = DEFAULT_WEIGHTS,
     threshold: float = 0.5,
-    link: float = 2.5,
+    link: float = 3.5,
     min_points: int = 8,
     workers: int | None = None,
 ) -> Detection:
@@ -415,7 +429,7 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
             step = positions[neighbours[current]] - positions[current]
             forward = (distances[current] <= link) & (step @ ahead > 0)
             home = neighbours[current] == start
-            if farthest <= 2 * link:
+            if farthest <= link:
                 home[:] = False  # not back at the start before the walk has gone somewhere
             allowed = forward & (~visited[neighbours[current]] | home)
             choices = np.flatnonzero(allowed)
@@ -442,7 +456,8 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
     if not closed:
         # Dead ends close to each other after going around: a loop with a short gap in it.
         extent = np.ptp(positions[path], axis=0).max()
-        closed = bool(np.linalg.norm(positions[path[0]] - positions[path[-1]]) <= 2 * link < extent)
+        gap = np.linalg.norm(positions[path[0]] - positions[path[-1]])
+        closed = bool(len(path) >= 6 and gap <= 2 * link and gap < 0.5 * extent)
     return members[_along_path(positions, path)], closed
 
 
@@ -572,12 +587,13 @@ def _hole(
 
 
 def _feature_ends(cloud: Array, loop: Indices, centroid: Array, features: Features, d: float) -> Indices:
-    """For every feature set that reaches the hole's boundary (within 2 d), its point nearest
-    the hole's centroid."""
+    """For every feature set that reaches the hole's boundary, its point nearest the hole's
+    centroid. "Reaches": within 3.5 d; edge points right at a rim are often lost to the
+    thinning, and on Fandisk's holes IV and V the nearest set points sit 2.2 d and 3.2 d away."""
     ends = []
     rim = cloud[loop]
     for members in features.sets:
-        near = knn(rim, 1, cloud[members])[1][:, 0] <= 2 * d
+        near = knn(rim, 1, cloud[members])[1][:, 0] <= 3.5 * d
         if np.any(near):
             touching = members[near]
             ends.append(int(touching[np.argmin(np.linalg.norm(cloud[touching] - centroid, axis=1))]))
