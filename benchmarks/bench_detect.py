@@ -1,0 +1,52 @@
+"""find_holes on a 1M-point scan with 20 holes, stage by stage (2 cores; not a test).
+
+    python benchmarks/bench_detect.py [--points 1000000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import shapes  # noqa: E402
+
+import tvfill_rs as tv  # noqa: E402
+from tvfill_rs import detect  # noqa: E402
+
+
+def timed(label, work):
+    start = time.perf_counter()
+    result = work()
+    print(f"  {label:<28} {time.perf_counter() - start:7.2f} s")
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--points", type=int, default=1_000_000)
+    args = parser.parse_args()
+    rng = np.random.default_rng(0)
+    size = np.sqrt(args.points)
+    plane, _ = shapes.plane(size, 1.0, rng)
+    centres = rng.uniform(-0.4 * size, 0.4 * size, (20, 2))
+    points = plane
+    for c in centres:
+        points = shapes.cut(points, [c[0], c[1], 0.0], rng.uniform(3, 12))
+    points = points[rng.permutation(len(points))] + [500000.0, 4000000.0, 100.0]
+    print(f"{len(points)} points, 20 holes cut (some may overlap), random order, georeferenced offset")
+    field = timed("tensor field (vote)", lambda: tv.vote(points))
+    timed("features (stick pass + thin)", lambda: tv.detect_features(points, field))
+    timed("boundary criteria", lambda: tv.detect_boundary(points))
+    found = timed("find_holes, field given", lambda: detect.detect_holes(points, field))
+    total = timed("find_holes, everything", lambda: tv.find_holes(points))
+    print(f"found {len(total)} holes ({sum(h.kind == 'closed' for h in found.holes)} closed), "
+          f"{len(found.borders)} border(s)")
+
+
+if __name__ == "__main__":
+    main()

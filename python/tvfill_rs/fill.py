@@ -1,0 +1,471 @@
+"""Fill the holes of a cloud with new points on the surface (SPEC §6–8, the paper's §5–6).
+
+For every hole:
+
+1. **Feature curves** (featured holes): the sharp edges that run into the hole are matched in
+   pairs by their end tangents (or, three of them, meet at a recovered corner), and the
+   missing part of each is rebuilt as a cubic Hermite curve between the ends, sampled at the
+   spacing ``d`` (:func:`reconstruct_features`).
+2. **Sub-holes**: the rebuilt curves split the hole, in its plane, into one region per face;
+   each region is filled from the points of its own face only, so faces are never blended
+   across an edge.
+3. **Plane-guided filling** (:func:`fill_hole`): a square lattice of spacing ``d`` covers the
+   region. Its points are placed ring by ring from the rim inwards: each is first put on the
+   tangent plane of the nearest known point, then moved to the peak of surface saliency along
+   that point's normal, found from seven imaginary points ``d`` apart (dense votes, quadratic
+   fit). Each ring votes for the next. Growing inwards is what lets large holes (radius up to
+   20 d and beyond) fill to the centre: the paper's single pass only reaches ``3σ`` from the rim.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _validate
+from .core import eigh3, knn
+from .detect import Detection, Hole, _Frame, _inside, detect_holes
+from .voting import TensorField, vote, vote_at
+
+Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
+
+#: Imaginary points along the search direction (the paper's Eq. 13): offsets -3d .. 3d.
+SEARCH_OFFSETS = np.arange(-3, 4, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class FilledHole:
+    """A hole and the points that filled it."""
+
+    hole: Hole
+    new_points: Indices  #: indices (into FillResult.points) of the points added for this hole
+    feature_points: Indices  #: the subset of new_points on rebuilt edges and corners
+
+
+@dataclass(frozen=True, eq=False)
+class FillResult:
+    """The input points, unchanged and in order, followed by the new ones."""
+
+    points: Array  #: (n + m, 3)
+    normals: Array  #: (n + m, 3) unit normals, oriented per hole (input points: voted normals)
+    is_filled: NDArray[np.bool_]  #: (n + m,) True for new points
+    confidence: Array  #: (n + m,) 1 for input points; normalised surface saliency of new ones
+    holes: list[FilledHole]
+    detection: Detection
+    field: TensorField
+
+    @property
+    def new_points(self) -> Array:
+        return self.points[self.is_filled]
+
+
+def fill_holes(
+    points: Any,
+    normals: Any = None,
+    *,
+    sigma: float | None = None,
+    fill_unclosed: bool = False,
+    max_hole_radius: float | None = None,
+    progress: bool = False,
+    workers: int | None = None,
+) -> FillResult:
+    """Find every hole of a cloud and fill it (the whole pipeline in one call).
+
+    Parameters
+    ----------
+    points : (n, 3) array-like, model units
+    normals : (n, 3) array-like, optional known normals (any sign); voted otherwise
+    sigma : voting scale in model units (default 2.8 d)
+    fill_unclosed : also fill notches cut into the scan's border (left alone by default)
+    max_hole_radius : leave holes larger than this (model units) unfilled
+    progress : print one line per hole on stderr
+    """
+    cloud = _validate.points(points, min_count=17)
+    given = None if normals is None else _validate.normals(normals, len(cloud))
+    chosen = None if sigma is None else _validate.positive(sigma, "sigma")
+    limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
+    field = vote(cloud, sigma=chosen, normals=given, workers=workers)
+    detection = detect_holes(cloud, field, workers=workers)
+    known_normals = field.normals.copy()
+    all_points, all_normals, all_confidence = [cloud], [known_normals], [np.ones(len(cloud))]
+    filled, count = [], len(cloud)
+    for number, hole in enumerate(detection.holes):
+        if (hole.kind == "unclosed" and not fill_unclosed) or (limit is not None and hole.radius > limit):
+            filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64)))
+            continue
+        added, added_normals, confidence, on_features = fill_hole(cloud, hole, detection, workers=workers)
+        indices = np.arange(count, count + len(added))
+        filled.append(FilledHole(hole, indices, indices[on_features]))
+        all_points.append(added)
+        all_normals.append(added_normals)
+        all_confidence.append(confidence)
+        count += len(added)
+        if progress:
+            import sys
+
+            print(f"hole {number + 1}/{len(detection.holes)}: {hole.kind}, {len(added)} points", file=sys.stderr)
+    merged = np.vstack(all_points)
+    is_filled = np.zeros(len(merged), dtype=bool)
+    is_filled[len(cloud):] = True
+    return FillResult(
+        merged, np.vstack(all_normals), is_filled, np.concatenate(all_confidence), filled, detection, field
+    )
+
+
+# --------------------------------------------------------------------------- feature curves
+
+
+@dataclass(frozen=True)
+class FeatureCurve:
+    """A rebuilt piece of sharp edge: new points, and the polyline that splits the hole."""
+
+    new_points: Array  #: (m, 3) points on the missing part of the edge (and the corner, if any)
+    polylines: list[Array]  #: the edge's polylines through the hole, existing ends included
+    corner: Array | None  #: (3,) the recovered corner, if the edges meet at one
+
+
+def _end_tangent(cloud: Array, members: Indices, end: int, centroid: Array) -> Array:
+    """Principal direction of the 6 set points nearest the end, pointing into the hole."""
+    near = members[np.argsort(np.linalg.norm(cloud[members] - cloud[end], axis=1))[:6]]
+    centred = cloud[near] - cloud[near].mean(axis=0)
+    direction = np.linalg.eigh(centred.T @ centred)[1][:, 2]
+    return direction if direction @ (centroid - cloud[end]) > 0 else -direction
+
+
+def _hermite(a: Array, ta: Array, b: Array, tb: Array, spacing: float) -> Array:
+    """Points of the cubic Hermite curve from a (tangent ta) to b (arriving along tb), about
+    `spacing` apart, ends excluded."""
+    length = float(np.linalg.norm(b - a))
+    count = max(int(round(length / spacing)), 1)
+    u = (np.arange(1, count) / count)[:, None]
+    h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+    h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+    return h00 * a + h10 * length * ta + h01 * b + h11 * length * tb
+
+
+def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> FeatureCurve | None:
+    """Rebuild the sharp edges (and corner) missing inside a featured hole (SPEC §6).
+
+    Ends are paired when each one's tangent points at the other within 30° and the lateral
+    offsets are small (tangent projection); three or more unpaired ends whose tangent lines
+    nearly meet recover a corner (least-squares meeting point), joined to each end.
+    """
+    if len(hole.feature_ends) < 2:
+        return None
+    d = detection.boundary.spacing
+    sets = {int(end): next(s for s in detection.features.sets if end in s) for end in hole.feature_ends}
+    ends = list(sets)
+    tangents = {e: _end_tangent(cloud, sets[e], e, hole.centroid) for e in ends}
+    cos30 = np.cos(np.radians(30.0))
+    pairs = []
+    for i, a in enumerate(ends):
+        for b in ends[i + 1:]:
+            offset = cloud[b] - cloud[a]
+            length = float(np.linalg.norm(offset))
+            u = offset / length
+            if tangents[a] @ u < cos30 or -tangents[b] @ u < cos30:
+                continue
+            lateral = max(np.linalg.norm(offset - (offset @ tangents[a]) * tangents[a]),
+                          np.linalg.norm(offset - (offset @ tangents[b]) * tangents[b]))
+            if lateral > max(2 * d, 0.25 * length):
+                continue
+            score = 2 * lateral / length + (1 - tangents[a] @ u) + (1 + tangents[b] @ u)
+            pairs.append((score, a, b))
+    matched: set[int] = set()
+    new_points, polylines = [], []
+    for _, a, b in sorted(pairs):
+        if a in matched or b in matched:
+            continue
+        matched.update((a, b))
+        middle = _hermite(cloud[a], tangents[a], cloud[b], -tangents[b], d)
+        new_points.append(middle)
+        polylines.append(np.vstack([_set_towards(cloud, sets[a], a), middle, _set_towards(cloud, sets[b], b)[::-1]]))
+    corner = None
+    rest = [e for e in ends if e not in matched]
+    if len(rest) >= 3:
+        corner = _corner(cloud, rest, tangents, hole, d)
+        if corner is not None:
+            new_points.append(corner[None])
+            for e in rest:
+                leg = _hermite(cloud[e], tangents[e], corner, tangents[e], d)
+                new_points.append(leg)
+                polylines.append(np.vstack([_set_towards(cloud, sets[e], e), leg, corner[None]]))
+    if not new_points:
+        return None
+    return FeatureCurve(np.vstack(new_points), polylines, corner)
+
+
+def _set_towards(cloud: Array, members: Indices, end: int) -> Array:
+    """The set's points ordered so that the last one is `end`."""
+    positions = cloud[members]
+    if members[0] == end:
+        positions = positions[::-1]
+    elif members[-1] != end:  # the end is inside the chain: keep the part up to it
+        at = int(np.flatnonzero(members == end)[0])
+        positions = positions[: at + 1]
+    return positions
+
+
+def _corner(cloud: Array, ends: list[int], tangents: dict[int, Array], hole: Hole, d: float) -> Array | None:
+    """The point nearest all the ends' tangent lines, if they nearly meet inside the hole."""
+    system, right = np.zeros((3, 3)), np.zeros(3)
+    for e in ends:
+        across = np.eye(3) - np.outer(tangents[e], tangents[e])
+        system += across
+        right += across @ cloud[e]
+    corner = np.linalg.solve(system, right)
+    for e in ends:
+        offset = corner - cloud[e]
+        if np.linalg.norm(offset - (offset @ tangents[e]) * tangents[e]) > max(2 * d, 0.2 * hole.radius):
+            return None
+    if np.linalg.norm(corner - hole.centroid) > 1.5 * hole.radius:
+        return None
+    return corner
+
+
+# --------------------------------------------------------------------------- filling
+
+
+def fill_hole(
+    cloud: Array, hole: Hole, detection: Detection, *, surface: str = "quadric", workers: int | None = None
+) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """New points for one hole: `(points, normals, confidence, on_feature)`.
+
+    Featured holes get their edges rebuilt first and are filled face by face (sub-holes).
+    """
+    field = detection.field
+    d, sigma = field.spacing, field.sigma
+    frame = _Frame(hole.centroid, hole.normal, *_axes(hole.normal))
+    reach = hole.radius + 3 * sigma
+    around = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)
+    strength = _stick_strength(field, around)
+    curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
+    outline = frame.project(cloud[hole.boundary])
+    islands = [frame.project(cloud[i]) for i in hole.islands]
+
+    if curve is None:
+        sides = np.zeros(len(around), dtype=np.int64)
+        side_count, curve_points = 1, np.empty((0, 3))
+    else:
+        sides, side_count = _sides(frame, curve, cloud[around])
+        curve_points = curve.new_points
+    is_feature = detection.features.mask[around]
+
+    results = []
+    for side in range(side_count):
+        voters = around[(sides == side) & ~is_feature]
+        if len(voters) < 3:
+            continue
+        voter_normals = _oriented_like(field.normals[voters], hole.normal)
+        side_normal = _unit(voter_normals.sum(axis=0))
+        seeds_points, seeds_normals = cloud[voters], voter_normals
+        seeds_strength = strength[(sides == side) & ~is_feature]
+        if len(curve_points):
+            seeds_points = np.vstack([seeds_points, curve_points])
+            seeds_normals = np.vstack([seeds_normals, np.tile(side_normal, (len(curve_points), 1))])
+            seeds_strength = np.concatenate([seeds_strength, np.ones(len(curve_points))])
+        lattice = _lattice(frame, side_normal, outline, islands, hole.radius, d)
+        if curve is not None:
+            lattice = lattice[_sides(frame, curve, lattice)[0] == side]
+        # Lattice points closer than 0.7 d to a known point of the region are already covered.
+        known = np.vstack([cloud[around], curve_points])
+        if len(lattice):
+            lattice = lattice[knn(known, 1, lattice)[1][:, 0] >= 0.7 * d]
+        grown = _grow(lattice, seeds_points, seeds_normals, seeds_strength, sigma, d, surface, workers)
+        results.append(grown)
+    if curve is not None:
+        feature_normals = np.tile(hole.normal, (len(curve_points), 1))
+        results.append((curve_points, feature_normals, np.ones(len(curve_points)), np.ones(len(curve_points), bool)))
+    if not results:
+        return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
+    points, normals, confidence, on_feature = (np.concatenate(parts) for parts in zip(*results))
+    return points, normals, confidence, on_feature
+
+
+def _axes(normal: Array) -> tuple[Array, Array]:
+    u = np.cross(normal, [1.0, 0, 0] if abs(normal[0]) < 0.6 else [0, 1.0, 0])
+    u /= np.linalg.norm(u)
+    return u, np.cross(normal, u)
+
+
+def _unit(v: Array) -> Array:
+    return v / np.linalg.norm(v)
+
+
+def _oriented_like(normals: Array, reference: Array) -> Array:
+    return normals * np.where(normals @ reference < 0, -1.0, 1.0)[:, None]
+
+
+def _stick_strength(field: TensorField, indices: Indices) -> Array:
+    """``(λ1 − λ2)/λ1``: how surely a point lies on a smooth surface (SPEC §8)."""
+    values = np.maximum(field.eigenvalues[indices], 0.0)
+    return (values[:, 0] - values[:, 1]) / np.where(values[:, 0] > 0, values[:, 0], 1.0)
+
+
+def _sides(frame: _Frame, curve: FeatureCurve, points: Array) -> tuple[Indices, int]:
+    """Which face each point belongs to: the region of the hole's plane, cut by the rebuilt
+    edges, that holds its projection (SPEC §7). Returns labels and their count."""
+    flat = frame.project(points)
+    if curve.corner is not None:
+        # Sectors around the corner, between the directions of the edges leaving it.
+        centre = frame.project(curve.corner[None])[0]
+        directions = [frame.project(line[:1])[0] - centre for line in curve.polylines]
+        bounds = np.sort([np.arctan2(v[1], v[0]) for v in directions])
+        angles = np.arctan2(flat[:, 1] - centre[1], flat[:, 0] - centre[0])
+        labels = np.searchsorted(bounds, angles) % len(bounds)
+        return labels.astype(np.int64), len(bounds)
+    labels = np.zeros(len(points), dtype=np.int64)
+    for bit, line in enumerate(curve.polylines):
+        path = frame.project(line)
+        nearest = knn(path, 1, flat)[0][:, 0]
+        segment_start = np.clip(nearest, 0, len(path) - 2)
+        tangent = path[segment_start + 1] - path[segment_start]
+        offset = flat - path[nearest]
+        cross = tangent[:, 0] * offset[:, 1] - tangent[:, 1] * offset[:, 0]
+        labels |= (cross > 0).astype(np.int64) << bit
+    return labels, 2 ** len(curve.polylines)
+
+
+def _lattice(frame: _Frame, normal: Array, outline: Array, islands: list[Array], radius: float, d: float) -> Array:
+    """Square lattice of spacing d in the plane through the hole's centroid with `normal`,
+    kept where its projection on the hole's plane falls inside the outline and outside islands."""
+    u, v = _axes(normal)
+    steps = np.arange(-np.ceil(radius / d) - 1, np.ceil(radius / d) + 2) * d
+    a, b = np.meshgrid(steps, steps, indexing="ij")
+    lattice = frame.origin + a.reshape(-1, 1) * u + b.reshape(-1, 1) * v
+    flat = frame.project(lattice)
+    keep = _inside(outline, flat)
+    for island in islands:
+        keep &= ~_inside(island, flat)
+    return lattice[keep]
+
+
+def _grow(
+    lattice: Array, seeds: Array, seed_normals: Array, seed_strength: Array, sigma: float, d: float,
+    surface: str, workers: int | None,
+) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """Place the lattice points on the surface ring by ring from the known points inwards."""
+    voters, normals, strength = seeds.copy(), seed_normals.copy(), seed_strength.copy()
+    placed, placed_normals, placed_confidence = [], [], []
+    remaining = lattice
+    while len(remaining):
+        nearest, distance = knn(voters, 1, remaining)
+        ring = distance[:, 0] <= distance[:, 0].min() + 1.5 * d
+        guess, search = _lift(remaining[ring], voters[nearest[ring, 0]], normals[nearest[ring, 0]])
+        if surface == "voting":
+            points = _saliency_peak(guess, search, voters, normals, strength, sigma, d, workers)
+        else:
+            points = _quadric_height(guess, search, voters, strength, d)
+        new_normals, confidence = _voted_normals(points, search, voters, normals, strength, sigma, workers)
+        placed.append(points)
+        placed_normals.append(new_normals)
+        placed_confidence.append(confidence)
+        voters = np.vstack([voters, points])
+        normals = np.vstack([normals, new_normals])
+        strength = np.concatenate([strength, confidence])
+        remaining = remaining[~ring]
+    if not placed:
+        return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
+    points = np.vstack(placed)
+    return points, np.vstack(placed_normals), np.concatenate(placed_confidence), np.zeros(len(points), bool)
+
+
+def _lift(lattice: Array, anchors: Array, anchor_normals: Array) -> tuple[Array, Array]:
+    """Lattice points moved along the anchors' normals onto the anchors' tangent planes."""
+    offset = np.einsum("ij,ij->i", lattice - anchors, anchor_normals)
+    return lattice - offset[:, None] * anchor_normals, anchor_normals
+
+
+def _saliency_peak(
+    guess: Array, search: Array, voters: Array, normals: Array, strength: Array, sigma: float, d: float,
+    workers: int | None,
+) -> Array:
+    """Each guess moved along its search direction to the peak of surface saliency (SPEC §8
+    steps 3–4): dense votes at seven imaginary points d apart, least-squares parabola."""
+    tokens = normals[:, :, None] * normals[:, None, :] * strength[:, None, None]
+    peak = np.zeros(len(guess))
+    for spacing in (d, d / 4):
+        # Seven imaginary points (Eq. 13) around the current estimate, then again 4x finer.
+        offsets = SEARCH_OFFSETS * spacing
+        centre = guess + peak[:, None] * search
+        probes = (centre[:, None, :] + offsets[None, :, None] * search[:, None, :]).reshape(-1, 3)
+        saliency = _normalised_saliency(vote_at(probes, voters, tokens, sigma=sigma, workers=workers), workers)
+        saliency = saliency.reshape(len(guess), len(offsets))
+        peak = peak + _parabola_peak(saliency, spacing)
+    return guess + peak[:, None] * search
+
+
+def _quadric_height(guess: Array, search: Array, voters: Array, strength: Array, d: float) -> Array:
+    """Each guess moved along its search direction onto the quadric height field fitted, by
+    weighted least squares, to its 32 nearest known points (weights: Gaussian of scale 2 d
+    times the points' stick strength). Falls back to a plane where the quadric is ill posed."""
+    k = min(32, len(voters))
+    neighbours, distances = knn(voters, k, guess)
+    w = search
+    u = np.cross(w, np.where(np.abs(w[:, :1]) < 0.6, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(w, u)
+    offsets = voters[neighbours] - guess[:, None, :]
+    a = np.einsum("mkj,mj->mk", offsets, u) / d
+    b = np.einsum("mkj,mj->mk", offsets, v) / d
+    h = np.einsum("mkj,mj->mk", offsets, w) / d
+    weight = np.exp(-((distances / (2 * d)) ** 2)) * strength[neighbours]
+    ones = np.ones_like(a)
+    basis = np.stack([ones, a, b, a * a, a * b, b * b], axis=2)  # (m, k, 6)
+    normal_matrix = np.einsum("mki,mk,mkj->mij", basis, weight, basis)
+    right = np.einsum("mki,mk,mk->mi", basis, weight, h)
+    height = np.zeros(len(guess))
+    conditioned = np.linalg.cond(normal_matrix) < 1e8
+    if np.any(conditioned):
+        height[conditioned] = np.linalg.solve(normal_matrix[conditioned], right[conditioned][..., None])[:, 0, 0]
+    plane = ~conditioned
+    if np.any(plane):
+        m3 = normal_matrix[plane][:, :3, :3] + 1e-12 * np.eye(3)
+        height[plane] = np.linalg.solve(m3, right[plane][:, :3, None])[:, 0, 0]
+    return guess + (height * d)[:, None] * search
+
+
+def _voted_normals(
+    points: Array, search: Array, voters: Array, normals: Array, strength: Array, sigma: float,
+    workers: int | None,
+) -> tuple[Array, Array]:
+    """Normals (e1 of the dense vote, signed like `search`) and confidence ((λ1 − λ2)/λ1)."""
+    tokens = normals[:, :, None] * normals[:, None, :] * strength[:, None, None]
+    values, vectors = eigh3(vote_at(points, voters, tokens, sigma=sigma, workers=workers), workers=workers)
+    values = np.maximum(values, 0.0)
+    confidence = (values[:, 0] - values[:, 1]) / np.where(values[:, 0] > 0, values[:, 0], 1.0)
+    return _oriented_rows(vectors[:, :, 0], search), confidence
+
+
+def _normalised_saliency(tensors: Array, workers: int | None) -> Array:
+    """``(λ1 − λ2)/λ1`` of every tensor (0 where there is no vote).
+
+    Not the paper's ``λ1 − λ2``: the raw saliency also grows with the vote strength, which is
+    larger nearer the voters, so on curved surfaces its peak is pulled towards the rim's side.
+    Measured at the centre of a hole of radius 5 d in a sphere of radius 20 d (exact normals):
+    raw peak 0.27 d inside the sphere, normalised 0.03 d.
+    """
+    values = np.maximum(eigh3(tensors, workers=workers)[0], 0.0)
+    return (values[:, 0] - values[:, 1]) / np.where(values[:, 0] > 0, values[:, 0], 1.0)
+
+
+def _parabola_peak(saliency: Array, spacing: float) -> Array:
+    """Offset of the peak of each row of samples (spacing apart, centred on 0): the parabola
+    through the best sample and its two neighbours (SPEC §8's "local3", measured better than
+    the 7-point fit)."""
+    count = saliency.shape[1]
+    best = np.clip(np.argmax(saliency, axis=1), 1, count - 2)
+    rows = np.arange(len(saliency))
+    left, mid, right = saliency[rows, best - 1], saliency[rows, best], saliency[rows, best + 1]
+    curvature = left - 2 * mid + right
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.where(curvature < 0, 0.5 * (left - right) / curvature, 0.0)
+    return (best - count // 2 + np.clip(shift, -1, 1)) * spacing
+
+
+def _oriented_rows(normals: Array, reference: Array) -> Array:
+    return normals * np.where(np.einsum("ij,ij->i", normals, reference) < 0, -1.0, 1.0)[:, None]
