@@ -121,19 +121,99 @@ def fill_holes(
 
 @dataclass(frozen=True)
 class FeatureCurve:
-    """A rebuilt piece of sharp edge: new points, and the polyline that splits the hole."""
+    """The sharp edges rebuilt inside a hole: new points, and the polylines that split it."""
 
-    new_points: Array  #: (m, 3) points on the missing part of the edge (and the corner, if any)
-    polylines: list[Array]  #: the edge's polylines through the hole, existing ends included
+    pieces: list[Array]  #: new points of each rebuilt edge, one array per polyline
+    polylines: list[Array]  #: each edge's polyline through the hole, its existing part included
     corner: Array | None  #: (3,) the recovered corner, if the edges meet at one
 
+    @property
+    def new_points(self) -> Array:
+        """(m, 3) every new point on the edges, and the corner."""
+        corner = [] if self.corner is None else [self.corner[None]]
+        return np.vstack(self.pieces + corner)
 
-def _end_tangent(cloud: Array, members: Indices, end: int, centroid: Array) -> Array:
-    """Principal direction of the 6 set points nearest the end, pointing into the hole."""
-    near = members[np.argsort(np.linalg.norm(cloud[members] - cloud[end], axis=1))[:6]]
-    centred = cloud[near] - cloud[near].mean(axis=0)
-    direction = np.linalg.eigh(centred.T @ centred)[1][:, 2]
-    return direction if direction @ (centroid - cloud[end]) > 0 else -direction
+    def bounding(self, side: int) -> Array:
+        """The new points on the edges that bound face `side` (see :func:`_sides`): at a corner
+        the two legs either side of the sector and the corner; otherwise every edge."""
+        if self.corner is None:
+            return self.new_points
+        legs = [self.pieces[(side - 1) % len(self.pieces)], self.pieces[side % len(self.pieces)]]
+        return np.vstack([*legs, self.corner[None]])
+
+
+@dataclass(frozen=True)
+class _FeatureEnd:
+    """Where a sharp edge enters a hole: a point on the edge's line and the way into the hole."""
+
+    position: Array
+    tangent: Array
+    approach: Array  #: the set's points leading to the end, ordered towards it
+
+
+def _feature_end(
+    cloud: Array, members: Indices, end: int, hole: Hole, detection: Detection
+) -> _FeatureEnd:
+    """Where an edge enters the hole: the line where the two faces beside it meet.
+
+    The thinned edge points themselves drift off the true edge near a rim (the field there is
+    one-sided), so the line is rebuilt from the faces: the non-feature, non-boundary points
+    within 3σ of the end are split in two by their normals (2-means on unoriented normals),
+    a plane is fitted to each, and the planes are intersected. Where that is ill posed (faces
+    nearly parallel, one face missing) the line is fitted to the edge points instead.
+    """
+    field, d = detection.field, detection.boundary.spacing
+    approx = cloud[end]
+    near = np.flatnonzero(np.linalg.norm(cloud - approx, axis=1) <= 3 * field.sigma)
+    # Only the faces behind the end, seen from the hole: across the hole there may be a third
+    # face (a corner hole).
+    behind = (cloud[near] - approx) @ (approx - hole.centroid) >= 0
+    near = near[behind & ~detection.features.mask[near] & ~detection.boundary.mask[near]]
+    line = _face_intersection(cloud[near], field.normals[near], approx) if len(near) >= 6 else None
+    if line is None:
+        clean = members[~detection.boundary.mask[members]]
+        clean = clean if len(clean) >= 3 else members
+        closest = clean[np.argsort(np.linalg.norm(cloud[clean] - approx, axis=1), kind="stable")[:8]]
+        centre = cloud[closest].mean(axis=0)
+        line = (centre, np.linalg.eigh(np.cov((cloud[closest] - centre).T))[1][:, 2])
+    origin, tangent = line
+    if tangent @ (hole.centroid - approx) < 0:
+        tangent = -tangent
+    # The end: the set point farthest into the hole, dropped onto the line.
+    along = (cloud[members] - origin) @ tangent
+    position = origin + along.max() * tangent
+    approach = origin + np.sort(along)[:, None] * tangent
+    return _FeatureEnd(position, tangent, approach)
+
+
+def _face_intersection(points: Array, normals: Array, near: Array) -> tuple[Array, Array] | None:
+    """The line where the two faces of `points` meet (faces told apart by their normals)."""
+    outer = np.abs(normals @ normals.T)
+    i, j = np.unravel_index(np.argmin(outer), outer.shape)
+    centres = normals[[i, j]]
+    for _ in range(10):
+        labels = np.argmax(np.abs(normals @ centres.T), axis=1)
+        if np.bincount(labels, minlength=2).min() < 3:
+            return None
+        updated = []
+        for side in (0, 1):
+            group = normals[labels == side]
+            updated.append(np.linalg.eigh(group.T @ group)[1][:, 2])
+        centres = np.array(updated)
+    planes = []
+    for side in (0, 1):
+        group = points[labels == side]
+        centre = group.mean(axis=0)
+        planes.append((centre, np.linalg.eigh(np.cov((group - centre).T))[1][:, 0]))
+    (c1, n1), (c2, n2) = planes
+    direction = np.cross(n1, n2)
+    if np.linalg.norm(direction) < np.sin(np.radians(15.0)):  # faces nearly parallel: no edge
+        return None
+    direction /= np.linalg.norm(direction)
+    # The point of the line nearest `near`: on both planes, and level with `near` along the line.
+    system = np.array([n1, n2, direction])
+    origin = np.linalg.solve(system, [n1 @ c1, n2 @ c2, direction @ near])
+    return origin, direction
 
 
 def _hermite(a: Array, ta: Array, b: Array, tb: Array, spacing: float) -> Array:
@@ -157,70 +237,63 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
     if len(hole.feature_ends) < 2:
         return None
     d = detection.boundary.spacing
-    sets = {int(end): next(s for s in detection.features.sets if end in s) for end in hole.feature_ends}
-    ends = list(sets)
-    tangents = {e: _end_tangent(cloud, sets[e], e, hole.centroid) for e in ends}
+    ends = [
+        _feature_end(cloud, next(s for s in detection.features.sets if end in s), int(end), hole, detection)
+        for end in hole.feature_ends
+    ]
     cos30 = np.cos(np.radians(30.0))
     pairs = []
     for i, a in enumerate(ends):
-        for b in ends[i + 1:]:
-            offset = cloud[b] - cloud[a]
+        for j in range(i + 1, len(ends)):
+            b = ends[j]
+            offset = b.position - a.position
             length = float(np.linalg.norm(offset))
             u = offset / length
-            if tangents[a] @ u < cos30 or -tangents[b] @ u < cos30:
+            if a.tangent @ u < cos30 or -b.tangent @ u < cos30:
                 continue
-            lateral = max(np.linalg.norm(offset - (offset @ tangents[a]) * tangents[a]),
-                          np.linalg.norm(offset - (offset @ tangents[b]) * tangents[b]))
+            lateral = max(np.linalg.norm(offset - (offset @ a.tangent) * a.tangent),
+                          np.linalg.norm(offset - (offset @ b.tangent) * b.tangent))
             if lateral > max(2 * d, 0.25 * length):
                 continue
-            score = 2 * lateral / length + (1 - tangents[a] @ u) + (1 + tangents[b] @ u)
-            pairs.append((score, a, b))
+            score = 2 * lateral / length + (1 - a.tangent @ u) + (1 + b.tangent @ u)
+            pairs.append((score, i, j))
     matched: set[int] = set()
-    new_points, polylines = [], []
-    for _, a, b in sorted(pairs):
-        if a in matched or b in matched:
+    pieces, polylines = [], []
+    for _, i, j in sorted(pairs):
+        if i in matched or j in matched:
             continue
-        matched.update((a, b))
-        middle = _hermite(cloud[a], tangents[a], cloud[b], -tangents[b], d)
-        new_points.append(middle)
-        polylines.append(np.vstack([_set_towards(cloud, sets[a], a), middle, _set_towards(cloud, sets[b], b)[::-1]]))
+        matched.update((i, j))
+        a, b = ends[i], ends[j]
+        middle = _hermite(a.position, a.tangent, b.position, -b.tangent, d)
+        pieces.append(np.vstack([a.position, middle, b.position]))
+        polylines.append(np.vstack([a.approach, middle, b.approach[::-1]]))
     corner = None
-    rest = [e for e in ends if e not in matched]
+    rest = [ends[i] for i in range(len(ends)) if i not in matched]
     if len(rest) >= 3:
-        corner = _corner(cloud, rest, tangents, hole, d)
+        corner = _corner(rest, hole, d)
         if corner is not None:
-            new_points.append(corner[None])
+            if pieces:  # a corner together with a paired edge: not handled, fill as one face
+                return None
             for e in rest:
-                leg = _hermite(cloud[e], tangents[e], corner, tangents[e], d)
-                new_points.append(leg)
-                polylines.append(np.vstack([_set_towards(cloud, sets[e], e), leg, corner[None]]))
-    if not new_points:
+                leg = _hermite(e.position, e.tangent, corner, e.tangent, d)
+                pieces.append(np.vstack([e.position, leg]))
+                polylines.append(np.vstack([e.approach, leg, corner[None]]))
+    if not pieces:
         return None
-    return FeatureCurve(np.vstack(new_points), polylines, corner)
+    return FeatureCurve(pieces, polylines, corner)
 
 
-def _set_towards(cloud: Array, members: Indices, end: int) -> Array:
-    """The set's points ordered so that the last one is `end`."""
-    positions = cloud[members]
-    if members[0] == end:
-        positions = positions[::-1]
-    elif members[-1] != end:  # the end is inside the chain: keep the part up to it
-        at = int(np.flatnonzero(members == end)[0])
-        positions = positions[: at + 1]
-    return positions
-
-
-def _corner(cloud: Array, ends: list[int], tangents: dict[int, Array], hole: Hole, d: float) -> Array | None:
+def _corner(ends: list[_FeatureEnd], hole: Hole, d: float) -> Array | None:
     """The point nearest all the ends' tangent lines, if they nearly meet inside the hole."""
     system, right = np.zeros((3, 3)), np.zeros(3)
     for e in ends:
-        across = np.eye(3) - np.outer(tangents[e], tangents[e])
+        across = np.eye(3) - np.outer(e.tangent, e.tangent)
         system += across
-        right += across @ cloud[e]
+        right += across @ e.position
     corner = np.linalg.solve(system, right)
     for e in ends:
-        offset = corner - cloud[e]
-        if np.linalg.norm(offset - (offset @ tangents[e]) * tangents[e]) > max(2 * d, 0.2 * hole.radius):
+        offset = corner - e.position
+        if np.linalg.norm(offset - (offset @ e.tangent) * e.tangent) > max(2 * d, 0.2 * hole.radius):
             return None
     if np.linalg.norm(corner - hole.centroid) > 1.5 * hole.radius:
         return None
@@ -244,6 +317,9 @@ def fill_hole(
     around = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)
     strength = _stick_strength(field, around)
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
+    if curve is not None and curve.corner is not None:
+        order = np.argsort(_leg_angles(frame, curve))
+        curve = FeatureCurve([curve.pieces[i] for i in order], [curve.polylines[i] for i in order], curve.corner)
     outline = frame.project(cloud[hole.boundary])
     islands = [frame.project(cloud[i]) for i in hole.islands]
 
@@ -254,6 +330,12 @@ def fill_hole(
         sides, side_count = _sides(frame, curve, cloud[around])
         curve_points = curve.new_points
     is_feature = detection.features.mask[around]
+    step = _sample_spacing(cloud, around, d)
+    known = np.vstack([cloud[around], curve_points])
+    if len(curve_points):
+        # Curve points right next to the existing edge points add nothing.
+        curve_points = curve_points[knn(cloud, 1, curve_points)[1][:, 0] >= 0.7 * step]
+        known = np.vstack([cloud[around], curve_points])
 
     results = []
     for side in range(side_count):
@@ -264,17 +346,21 @@ def fill_hole(
         side_normal = _unit(voter_normals.sum(axis=0))
         seeds_points, seeds_normals = cloud[voters], voter_normals
         seeds_strength = strength[(sides == side) & ~is_feature]
-        if len(curve_points):
-            seeds_points = np.vstack([seeds_points, curve_points])
-            seeds_normals = np.vstack([seeds_normals, np.tile(side_normal, (len(curve_points), 1))])
-            seeds_strength = np.concatenate([seeds_strength, np.ones(len(curve_points))])
-        lattice = _lattice(frame, side_normal, outline, islands, hole.radius, d)
+        if curve is not None:
+            edge = curve.bounding(side)
+            seeds_points = np.vstack([seeds_points, edge])
+            seeds_normals = np.vstack([seeds_normals, np.tile(side_normal, (len(edge), 1))])
+            seeds_strength = np.concatenate([seeds_strength, np.ones(len(edge))])
+        # The side's lattice lies in the plane of its own rim points (a face of a featured
+        # hole does not pass through the hole's centroid).
+        rim = voters[np.linalg.norm(cloud[voters] - hole.centroid, axis=1) <= hole.radius + 2 * d]
+        origin = cloud[rim].mean(axis=0) if len(rim) else hole.centroid
+        lattice = _lattice(frame, origin, side_normal, outline, islands, hole.radius, step)
         if curve is not None:
             lattice = lattice[_sides(frame, curve, lattice)[0] == side]
-        # Lattice points closer than 0.7 d to a known point of the region are already covered.
-        known = np.vstack([cloud[around], curve_points])
+        # Lattice points closer than 0.7 spacings to a known point are already covered.
         if len(lattice):
-            lattice = lattice[knn(known, 1, lattice)[1][:, 0] >= 0.7 * d]
+            lattice = lattice[knn(known, 1, lattice)[1][:, 0] >= 0.7 * step]
         grown = _grow(lattice, seeds_points, seeds_normals, seeds_strength, sigma, d, surface, workers)
         results.append(grown)
     if curve is not None:
@@ -312,16 +398,17 @@ def _sides(frame: _Frame, curve: FeatureCurve, points: Array) -> tuple[Indices, 
     flat = frame.project(points)
     if curve.corner is not None:
         # Sectors around the corner, between the directions of the edges leaving it.
+        # Legs are ordered by angle (reconstruct_features sorts them), so sector m lies
+        # between legs m - 1 and m.
         centre = frame.project(curve.corner[None])[0]
-        directions = [frame.project(line[:1])[0] - centre for line in curve.polylines]
-        bounds = np.sort([np.arctan2(v[1], v[0]) for v in directions])
+        bounds = np.array(_leg_angles(frame, curve))
         angles = np.arctan2(flat[:, 1] - centre[1], flat[:, 0] - centre[0])
         labels = np.searchsorted(bounds, angles) % len(bounds)
         return labels.astype(np.int64), len(bounds)
     labels = np.zeros(len(points), dtype=np.int64)
     for bit, line in enumerate(curve.polylines):
         path = frame.project(line)
-        nearest = knn(path, 1, flat)[0][:, 0]
+        nearest = knn(_lifted(path), 1, _lifted(flat))[0][:, 0]
         segment_start = np.clip(nearest, 0, len(path) - 2)
         tangent = path[segment_start + 1] - path[segment_start]
         offset = flat - path[nearest]
@@ -330,13 +417,38 @@ def _sides(frame: _Frame, curve: FeatureCurve, points: Array) -> tuple[Indices, 
     return labels, 2 ** len(curve.polylines)
 
 
-def _lattice(frame: _Frame, normal: Array, outline: Array, islands: list[Array], radius: float, d: float) -> Array:
-    """Square lattice of spacing d in the plane through the hole's centroid with `normal`,
-    kept where its projection on the hole's plane falls inside the outline and outside islands."""
+def _leg_angles(frame: _Frame, curve: FeatureCurve) -> list[float]:
+    """Angle, in the hole's plane about the corner, of each leg's far end."""
+    assert curve.corner is not None
+    centre = frame.project(curve.corner[None])[0]
+    far = [frame.project(line[:1])[0] - centre for line in curve.polylines]
+    return [float(np.arctan2(v[1], v[0])) for v in far]
+
+
+def _lifted(flat: Array) -> Array:
+    """(m, 2) plane coordinates as (m, 3) points with z = 0, for the 3-D neighbour search."""
+    return np.column_stack([flat, np.zeros(len(flat))])
+
+
+def _sample_spacing(cloud: Array, around: Indices, d: float) -> float:
+    """The lattice spacing that matches the density around the hole: the square root of the
+    area per point, counted within 3 d (median over the points around the hole)."""
+    k = min(64, len(cloud) - 1)
+    distances = knn(cloud, k, cloud[around])[1]
+    count = np.count_nonzero(distances <= 3 * d, axis=1) + 1  # the point itself
+    return float(np.sqrt(np.median(np.pi * (3 * d) ** 2 / count)))
+
+
+def _lattice(
+    frame: _Frame, origin: Array, normal: Array, outline: Array, islands: list[Array], radius: float, step: float
+) -> Array:
+    """Square lattice of spacing `step` in the plane through `origin` with `normal`, kept where
+    its projection on the hole's plane falls inside the outline and outside the islands."""
     u, v = _axes(normal)
-    steps = np.arange(-np.ceil(radius / d) - 1, np.ceil(radius / d) + 2) * d
+    reach = np.ceil(1.5 * radius / step) + 1
+    steps = np.arange(-reach, reach + 1) * step
     a, b = np.meshgrid(steps, steps, indexing="ij")
-    lattice = frame.origin + a.reshape(-1, 1) * u + b.reshape(-1, 1) * v
+    lattice = origin + a.reshape(-1, 1) * u + b.reshape(-1, 1) * v
     flat = frame.project(lattice)
     keep = _inside(outline, flat)
     for island in islands:
