@@ -309,60 +309,54 @@ def fill_hole(
     """New points for one hole: `(points, normals, confidence, on_feature)`.
 
     Featured holes get their edges rebuilt first and are filled face by face (sub-holes).
+    `surface` picks how a new point finds the surface along its normal: ``"quadric"`` (a
+    weighted quadric fit to the known points near it; default) or ``"voting"`` (the peak of
+    normalised surface saliency of dense votes, the paper's plane-guided search).
     """
+    if surface not in ("quadric", "voting"):
+        raise ValueError(f"surface must be 'quadric' or 'voting', got {surface!r}")
     field = detection.field
     d, sigma = field.spacing, field.sigma
     frame = _Frame(hole.centroid, hole.normal, *_axes(hole.normal))
-    reach = hole.radius + 3 * sigma
-    around = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)
+    # The surface around the hole: points within 3σ of its rim (not of its centroid, which on
+    # a deep hole would also take in the far side of the object).
+    rims = np.concatenate([hole.boundary, *hole.islands])
+    around = np.flatnonzero(knn(cloud[rims], 1, cloud)[1][:, 0] <= 3 * sigma)
     strength = _stick_strength(field, around)
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
     if curve is not None and curve.corner is not None:
         order = np.argsort(_leg_angles(frame, curve))
         curve = FeatureCurve([curve.pieces[i] for i in order], [curve.polylines[i] for i in order], curve.corner)
-    outline = frame.project(cloud[hole.boundary])
-    islands = [frame.project(cloud[i]) for i in hole.islands]
+    region = _Region(frame, frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands],
+                     hole.centroid, hole.radius, curve)
+    step = _sample_spacing(cloud, around, d)
 
     if curve is None:
-        sides = np.zeros(len(around), dtype=np.int64)
-        side_count, curve_points = 1, np.empty((0, 3))
+        sides, side_count, curve_points = np.zeros(len(around), dtype=np.int64), 1, np.empty((0, 3))
     else:
         sides, side_count = _sides(frame, curve, cloud[around])
-        curve_points = curve.new_points
+        # Curve points right next to existing edge points add nothing.
+        curve_points = curve.new_points[knn(cloud, 1, curve.new_points)[1][:, 0] >= 0.7 * step]
     is_feature = detection.features.mask[around]
-    step = _sample_spacing(cloud, around, d)
-    known = np.vstack([cloud[around], curve_points])
-    if len(curve_points):
-        # Curve points right next to the existing edge points add nothing.
-        curve_points = curve_points[knn(cloud, 1, curve_points)[1][:, 0] >= 0.7 * step]
-        known = np.vstack([cloud[around], curve_points])
+    on_rim = np.isin(around, rims)
 
     results = []
     for side in range(side_count):
-        voters = around[(sides == side) & ~is_feature]
-        if len(voters) < 3:
+        own = (sides == side) & ~is_feature
+        if np.count_nonzero(own) < 3:
             continue
-        voter_normals = _oriented_like(field.normals[voters], hole.normal)
-        side_normal = _unit(voter_normals.sum(axis=0))
-        seeds_points, seeds_normals = cloud[voters], voter_normals
-        seeds_strength = strength[(sides == side) & ~is_feature]
+        normals = _oriented_like(field.normals[around[own]], hole.normal)
+        seeds, seed_normals, seed_strength = cloud[around[own]], normals, strength[own]
+        front = cloud[around[own & on_rim]]
+        front_normals = _oriented_like(field.normals[around[own & on_rim]], hole.normal)
         if curve is not None:
             edge = curve.bounding(side)
-            seeds_points = np.vstack([seeds_points, edge])
-            seeds_normals = np.vstack([seeds_normals, np.tile(side_normal, (len(edge), 1))])
-            seeds_strength = np.concatenate([seeds_strength, np.ones(len(edge))])
-        # The side's lattice lies in the plane of its own rim points (a face of a featured
-        # hole does not pass through the hole's centroid).
-        rim = voters[np.linalg.norm(cloud[voters] - hole.centroid, axis=1) <= hole.radius + 2 * d]
-        origin = cloud[rim].mean(axis=0) if len(rim) else hole.centroid
-        lattice = _lattice(frame, origin, side_normal, outline, islands, hole.radius, step)
-        if curve is not None:
-            lattice = lattice[_sides(frame, curve, lattice)[0] == side]
-        # Lattice points closer than 0.7 spacings to a known point are already covered.
-        if len(lattice):
-            lattice = lattice[knn(known, 1, lattice)[1][:, 0] >= 0.7 * step]
-        grown = _grow(lattice, seeds_points, seeds_normals, seeds_strength, sigma, d, surface, workers)
-        results.append(grown)
+            edge_normals = np.tile(_unit(normals.sum(axis=0)), (len(edge), 1))
+            seeds, seed_normals = np.vstack([seeds, edge]), np.vstack([seed_normals, edge_normals])
+            seed_strength = np.concatenate([seed_strength, np.ones(len(edge))])
+            front, front_normals = np.vstack([front, edge]), np.vstack([front_normals, edge_normals])
+        known = KnownSurface(np.vstack([cloud[around], curve_points]), seeds, seed_normals, seed_strength)
+        results.append(_advance(front, front_normals, known, region, side, step, sigma, surface, workers))
     if curve is not None:
         feature_normals = np.tile(hole.normal, (len(curve_points), 1))
         results.append((curve_points, feature_normals, np.ones(len(curve_points)), np.ones(len(curve_points), bool)))
@@ -370,6 +364,132 @@ def fill_hole(
         return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
     points, normals, confidence, on_feature = (np.concatenate(parts) for parts in zip(*results))
     return points, normals, confidence, on_feature
+
+
+@dataclass(frozen=True)
+class _Region:
+    """Where new points of a hole may go: inside the hole's outline (in its plane), outside its
+    islands, near its centroid, and on the right face of a featured hole."""
+
+    frame: _Frame
+    outline: Array
+    islands: list[Array]
+    centroid: Array
+    radius: float
+    curve: FeatureCurve | None
+
+    def holds(self, points: Array, side: int, step: float) -> NDArray[np.bool_]:
+        flat = self.frame.project(points)
+        inside = _inside(self.outline, flat)
+        for island in self.islands:
+            inside &= ~_inside(island, flat)
+        inside &= np.linalg.norm(points - self.centroid, axis=1) <= self.radius + step
+        if self.curve is not None:
+            inside &= _sides(self.frame, self.curve, points)[0] == side
+        return inside
+
+
+@dataclass
+class KnownSurface:
+    """The points a face of a hole is filled from: every point near the hole (for spacing
+    checks) and, as voters, the face's own points with their normals and stick strengths."""
+
+    everything: Array
+    voters: Array
+    normals: Array
+    strength: Array
+
+    def add(self, points: Array, normals: Array, strength: Array) -> None:
+        self.everything = np.vstack([self.everything, points])
+        self.voters = np.vstack([self.voters, points])
+        self.normals = np.vstack([self.normals, normals])
+        self.strength = np.concatenate([self.strength, strength])
+
+
+#: Directions stepped from every front point, in its tangent plane (a hexagonal pattern).
+_STEPS = np.radians(np.arange(0, 360, 60))
+
+
+def _advance(
+    front: Array, front_normals: Array, known: KnownSurface, region: _Region, side: int, step: float,
+    sigma: float, surface: str, workers: int | None,
+) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """Grow new points into the hole from its rim, front by front (an advancing front).
+
+    Every front point proposes six points one hexagon spacing away in its tangent plane; each
+    proposal is moved onto the surface along that normal, kept if it lies in the region and
+    no known point is nearer than 0.75 spacings, and thinned against the other proposals. The
+    kept points vote for the next front. The front follows the surface, so deep holes on
+    curved surfaces fill as well as flat ones.
+    """
+    spacing = step * np.sqrt(2 / np.sqrt(3))  # a hexagonal pattern with the density of `step`
+    placed, placed_normals, placed_confidence = [], [], []
+    for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
+        if len(front) == 0:
+            break
+        a, b = _axes_rows(front_normals)
+        offsets = np.cos(_STEPS)[None, :, None] * a[:, None, :] + np.sin(_STEPS)[None, :, None] * b[:, None, :]
+        guess = (front[:, None, :] + spacing * offsets).reshape(-1, 3)
+        search = np.repeat(front_normals, len(_STEPS), axis=0)
+        keep = region.holds(guess, side, spacing) & (knn(known.everything, 1, guess)[1][:, 0] >= 0.75 * spacing)
+        guess, search = guess[keep], search[keep]
+        if len(guess) == 0:
+            break
+        if surface == "voting":
+            points = _saliency_peak(guess, search, known.voters, known.normals, known.strength, sigma,
+                                    spacing, workers)
+        else:
+            points = _quadric_height(guess, search, known.voters, known.strength, spacing)
+        fresh = region.holds(points, side, spacing) & (knn(known.everything, 1, points)[1][:, 0] >= 0.75 * spacing)
+        points, search = _thin(points[fresh], search[fresh], 0.75 * spacing)
+        if len(points) == 0:
+            break
+        normals, confidence = _voted_normals(points, search, known.voters, known.normals, known.strength,
+                                             sigma, workers)
+        known.add(points, normals, confidence)
+        placed.append(points)
+        placed_normals.append(normals)
+        placed_confidence.append(confidence)
+        front, front_normals = points, normals
+    if not placed:
+        return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
+    points = np.vstack(placed)
+    return points, np.vstack(placed_normals), np.concatenate(placed_confidence), np.zeros(len(points), bool)
+
+
+def _thin(points: Array, search: Array, distance: float) -> tuple[Array, Array]:
+    """Greedy thinning in the given order: keep a point only if no kept point is nearer than
+    `distance` (a hash grid of cell `distance` keeps it linear)."""
+    cells: dict[tuple[int, int, int], list[int]] = {}
+    kept: list[int] = []
+    keys = np.floor(points / distance).astype(np.int64)
+    for i, key in enumerate(map(tuple, keys)):
+        close = False
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for dz in (-1, 0, 1):
+                    for j in cells.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
+                        if np.sum((points[i] - points[j]) ** 2) < distance * distance:
+                            close = True
+                            break
+                    if close:
+                        break
+                if close:
+                    break
+            if close:
+                break
+        if not close:
+            cells.setdefault(key, []).append(i)
+            kept.append(i)
+    return points[kept], search[kept]
+
+
+def _axes_rows(normals: Array) -> tuple[Array, Array]:
+    """Two unit tangent axes for every unit normal."""
+    helper = np.where(np.abs(normals[:, :1]) < 0.6, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    a = np.cross(normals, helper)
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    return a, np.cross(normals, a)
 
 
 def _axes(normal: Array) -> tuple[Array, Array]:
@@ -437,59 +557,6 @@ def _sample_spacing(cloud: Array, around: Indices, d: float) -> float:
     distances = knn(cloud, k, cloud[around])[1]
     count = np.count_nonzero(distances <= 3 * d, axis=1) + 1  # the point itself
     return float(np.sqrt(np.median(np.pi * (3 * d) ** 2 / count)))
-
-
-def _lattice(
-    frame: _Frame, origin: Array, normal: Array, outline: Array, islands: list[Array], radius: float, step: float
-) -> Array:
-    """Square lattice of spacing `step` in the plane through `origin` with `normal`, kept where
-    its projection on the hole's plane falls inside the outline and outside the islands."""
-    u, v = _axes(normal)
-    reach = np.ceil(1.5 * radius / step) + 1
-    steps = np.arange(-reach, reach + 1) * step
-    a, b = np.meshgrid(steps, steps, indexing="ij")
-    lattice = origin + a.reshape(-1, 1) * u + b.reshape(-1, 1) * v
-    flat = frame.project(lattice)
-    keep = _inside(outline, flat)
-    for island in islands:
-        keep &= ~_inside(island, flat)
-    return lattice[keep]
-
-
-def _grow(
-    lattice: Array, seeds: Array, seed_normals: Array, seed_strength: Array, sigma: float, d: float,
-    surface: str, workers: int | None,
-) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
-    """Place the lattice points on the surface ring by ring from the known points inwards."""
-    voters, normals, strength = seeds.copy(), seed_normals.copy(), seed_strength.copy()
-    placed, placed_normals, placed_confidence = [], [], []
-    remaining = lattice
-    while len(remaining):
-        nearest, distance = knn(voters, 1, remaining)
-        ring = distance[:, 0] <= distance[:, 0].min() + 1.5 * d
-        guess, search = _lift(remaining[ring], voters[nearest[ring, 0]], normals[nearest[ring, 0]])
-        if surface == "voting":
-            points = _saliency_peak(guess, search, voters, normals, strength, sigma, d, workers)
-        else:
-            points = _quadric_height(guess, search, voters, strength, d)
-        new_normals, confidence = _voted_normals(points, search, voters, normals, strength, sigma, workers)
-        placed.append(points)
-        placed_normals.append(new_normals)
-        placed_confidence.append(confidence)
-        voters = np.vstack([voters, points])
-        normals = np.vstack([normals, new_normals])
-        strength = np.concatenate([strength, confidence])
-        remaining = remaining[~ring]
-    if not placed:
-        return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
-    points = np.vstack(placed)
-    return points, np.vstack(placed_normals), np.concatenate(placed_confidence), np.zeros(len(points), bool)
-
-
-def _lift(lattice: Array, anchors: Array, anchor_normals: Array) -> tuple[Array, Array]:
-    """Lattice points moved along the anchors' normals onto the anchors' tangent planes."""
-    offset = np.einsum("ij,ij->i", lattice - anchors, anchor_normals)
-    return lattice - offset[:, None] * anchor_normals, anchor_normals
 
 
 def _saliency_peak(
