@@ -55,7 +55,7 @@ def test_one_round_hole_in_a_plane(seed, radius, cx, cy, noise, offset):
     assert np.count_nonzero(mask & rim) / np.count_nonzero(rim) >= 0.75
     assert np.count_nonzero(mask & rim) / np.count_nonzero(mask) >= 0.6
     assert set(hole.boundary) <= set(np.flatnonzero(found.boundary.mask))
-    assert -0.5 * d <= hole.radius - radius <= 2.0 * d  # boundary points sit just outside the cut
+    assert -0.5 * d <= hole.radius - radius <= 2.5 * d  # the farthest boundary point: up to ~2 rows out
     rotation, translation = motion(seed, offset)
     assert np.linalg.norm(hole.centroid - (rotation @ centre + translation)) <= 1.5 * d
     assert abs(hole.normal @ rotation[:, 2]) > 0.999

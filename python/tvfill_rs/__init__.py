@@ -9,6 +9,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .core import eigh3, knn, spacing
 from .detect import Boundary, Detection, Features, Hole, detect_boundary, detect_features, detect_holes, find_holes
+from .fill import FilledHole, FillResult, fill_hole, fill_holes, reconstruct_features
 from .io import PointCloud, read, write
 from .voting import DEFAULT_SIGMA_PER_SPACING, TensorField, vote, vote_at
 
@@ -22,16 +23,21 @@ __all__ = [
     "Boundary",
     "Detection",
     "Features",
+    "FillResult",
+    "FilledHole",
     "Hole",
     "detect_boundary",
     "detect_features",
     "detect_holes",
+    "fill_hole",
+    "fill_holes",
     "find_holes",
     "PointCloud",
     "TensorField",
     "eigh3",
     "knn",
     "read",
+    "reconstruct_features",
     "spacing",
     "vote",
     "vote_at",

@@ -415,7 +415,7 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
     """
     positions = cloud[members]
     tangent = np.cross(boundary.normals[members], boundary.gap_directions[members])
-    k = min(12, len(members) - 1)
+    k = min(24, len(members) - 1)
     neighbours, distances = knn(positions, k)
 
     def walk(start: int, heading: Array, visited: NDArray[np.bool_]) -> tuple[list[int], bool]:
@@ -423,9 +423,10 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
         visited[start] = True
         farthest = 0.0
         while True:
-            ahead = tangent[current] if tangent[current] @ heading >= 0 else -tangent[current]
-            if not np.any(ahead):
-                ahead = heading
+            # The boundary's tangent signed to continue, blended with the last step: a second-row
+            # point's gap can point askew, and its tangent alone would stop the walk.
+            aligned = tangent[current] if tangent[current] @ heading >= 0 else -tangent[current]
+            ahead = aligned + heading
             step = positions[neighbours[current]] - positions[current]
             forward = (distances[current] <= link) & (step @ ahead > 0)
             home = neighbours[current] == start
@@ -438,7 +439,10 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
             nxt = int(neighbours[current][choices[0]])  # nearest first
             if nxt == start:
                 return path, True
-            heading = positions[nxt] - positions[current]
+            # Smoothed, so that one step across the band (to a second-row point) does not turn
+            # the walk round.
+            stepped = positions[nxt] - positions[current]
+            heading = heading + stepped / (np.linalg.norm(stepped) or 1.0)
             heading /= np.linalg.norm(heading) or 1.0
             visited[nxt] = True
             path.append(nxt)
@@ -454,11 +458,20 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
         forward = backward[::-1] + forward[1:]
     path = np.array(forward, dtype=np.int64)
     if not closed:
-        # Dead ends close to each other after going around: a loop with a short gap in it.
-        extent = np.ptp(positions[path], axis=0).max()
+        # Dead ends close to each other after going at least three quarters of the way around
+        # (in the points' own plane): a loop with a short gap in it.
         gap = np.linalg.norm(positions[path[0]] - positions[path[-1]])
-        closed = bool(len(path) >= 6 and gap <= 2 * link and gap < 0.5 * extent)
+        closed = bool(len(path) >= 6 and gap <= 2 * link and abs(_winding(positions[path])) >= 1.5 * np.pi)
     return members[_along_path(positions, path)], closed
+
+
+def _winding(path: Array) -> float:
+    """Total angle (radians) that an ordered path turns about its centroid, in its best-fit plane."""
+    centred = path - path.mean(axis=0)
+    axes = np.linalg.eigh(centred.T @ centred)[1]
+    flat = centred @ axes[:, 1:]
+    angles = np.unwrap(np.arctan2(flat[:, 1], flat[:, 0]))
+    return float(angles[-1] - angles[0])
 
 
 def _inside(polygon: Array, queries: Array) -> NDArray[np.bool_]:

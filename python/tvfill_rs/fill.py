@@ -422,7 +422,7 @@ def _advance(
     kept points vote for the next front. The front follows the surface, so deep holes on
     curved surfaces fill as well as flat ones.
     """
-    spacing = step * np.sqrt(2 / np.sqrt(3))  # a hexagonal pattern with the density of `step`
+    spacing = step  # measured: the hexagonal spacing of equal density left gaps at rims
     placed, placed_normals, placed_confidence = [], [], []
     for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
         if len(front) == 0:

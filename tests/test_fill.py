@@ -1,0 +1,209 @@
+"""Hole filling on analytic shapes: errors in units of d against the true surface, coverage,
+density, sharp edges and corners, and what must never happen (moved input, points elsewhere)."""
+
+import numpy as np
+import pytest
+import shapes
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tvfill_rs as tv
+
+seeds = st.integers(0, 2**32 - 2)
+offsets = st.floats(-1e6, 1e6)
+
+
+def motion(seed, offset):
+    rng = np.random.default_rng(seed)
+    return shapes.random_rotation(rng), rng.uniform(-1, 1, 3) * offset
+
+
+def filled(points, removed, seed=0, offset=0.0, **options):
+    """Fill `points` moved by `motion(seed, offset)`; return the result, the new points moved
+    back to the shape's own frame, and the spacing."""
+    rotation, translation = motion(seed, offset)
+    result = tv.fill_holes(points @ rotation.T + translation, **options)
+    np.testing.assert_array_equal(result.points[: len(points)], points @ rotation.T + translation)
+    new = (result.new_points - translation) @ rotation
+    return result, new, result.field.spacing
+
+
+def covered(points_kept, new, removed, d):
+    outputs = np.vstack([points_kept, new])
+    return np.mean(tv.knn(outputs, 1, removed)[1][:, 0] <= d)
+
+
+def check_quality(kept, new, removed, d):
+    assert covered(kept, new, removed, d) >= 0.97
+    assert 0.7 <= len(new) / len(removed) <= 1.5
+    assert tv.knn(removed, 1, new)[1][:, 0].max() <= 2 * d  # nothing away from the hole
+
+
+def noisy(points, normals, seed, noise):
+    rng = np.random.default_rng(seed + 1)
+    return points + normals * rng.uniform(-noise, noise, (len(points), 1))
+
+
+@given(seed=seeds, radius=st.floats(3, 8), cx=st.floats(-5, 5), cy=st.floats(-5, 5), offset=offsets)
+def test_plane_is_exact(seed, radius, cx, cy, offset):
+    plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(seed))
+    centre = [cx, cy, 0.0]
+    kept, removed = shapes.cut(plane, centre, radius), plane[np.linalg.norm(plane - centre, axis=1) <= radius]
+    result, new, d = filled(kept, removed, seed, offset)
+    assert len(result.holes) == 1
+    assert np.abs(new[:, 2]).max() <= 1e-6 * d
+    check_quality(kept, new, removed, d)
+
+
+@given(seed=seeds, radius=st.floats(3, 8), big=st.floats(20, 30), noise=st.floats(0, 0.01), offset=offsets)
+def test_sphere(seed, radius, big, noise, offset):
+    sphere, normals = shapes.sphere(big, 1.0)
+    sphere = noisy(sphere, normals, seed, noise * 0.93)
+    centre = sphere[np.random.default_rng(seed).integers(len(sphere))]
+    kept, removed = shapes.cut(sphere, centre, radius), sphere[np.linalg.norm(sphere - centre, axis=1) <= radius]
+    _, new, d = filled(kept, removed, seed, offset)
+    error = np.abs(np.linalg.norm(new, axis=1) - big) / d
+    assert error.max() <= 0.15 and error.mean() <= 0.05
+    check_quality(kept, new, removed, d)
+
+
+@given(seed=seeds, radius=st.floats(3, 8), big=st.floats(15, 25), noise=st.floats(0, 0.01), offset=offsets)
+def test_cylinder(seed, radius, big, noise, offset):
+    cylinder, normals = shapes.cylinder(big, 50.0, 1.0, np.random.default_rng(seed))
+    cylinder = noisy(cylinder, normals, seed, noise * 0.93)
+    centre = np.array([big, 0.0, 0.0])
+    kept, removed = shapes.cut(cylinder, centre, radius), cylinder[np.linalg.norm(cylinder - centre, axis=1) <= radius]
+    _, new, d = filled(kept, removed, seed, offset)
+    error = np.abs(np.linalg.norm(new[:, :2], axis=1) - big) / d
+    assert error.max() <= 0.15 and error.mean() <= 0.05
+    check_quality(kept, new, removed, d)
+
+
+@settings(max_examples=10)
+@given(seed=seeds, radius=st.floats(8, 20), shape=st.sampled_from(["plane", "sphere", "cylinder"]))
+def test_large_holes_fill_to_the_centre(seed, radius, shape):
+    rng = np.random.default_rng(seed)
+    if shape == "plane":
+        points, _ = shapes.plane(70.0, 1.0, rng)
+        centre, surface = np.zeros(3), lambda q: np.abs(q[:, 2])
+    elif shape == "sphere":
+        points, _ = shapes.sphere(25.0, 1.0)
+        centre, surface = np.array([0, 0, 25.0]), lambda q: np.abs(np.linalg.norm(q, axis=1) - 25)
+    else:
+        points, _ = shapes.cylinder(15.0, 80.0, 1.0, rng)
+        centre, surface = np.array([15.0, 0, 0]), lambda q: np.abs(np.linalg.norm(q[:, :2], axis=1) - 15)
+    kept, removed = shapes.cut(points, centre, radius), points[np.linalg.norm(points - centre, axis=1) <= radius]
+    _, new, d = filled(kept, removed, seed)
+    assert surface(new).max() <= 0.5 * d
+    middle = removed[np.argmin(np.linalg.norm(removed - centre, axis=1))]
+    assert tv.knn(new, 1, middle[None])[1][0, 0] <= d  # covered to the centre
+    check_quality(kept, new, removed, d)
+
+
+def on_faces_error(points, faces):
+    """Distance to the nearest of the half-planes (origin on the edge, normal, in-plane direction)."""
+    best = np.full(len(points), np.inf)
+    for normal, inward in faces:
+        height = np.abs(points @ normal)
+        beyond = np.minimum(points @ inward, 0.0)  # past the edge line: distance to the line
+        best = np.minimum(best, np.hypot(height, beyond))
+    return best
+
+
+@given(seed=seeds, radius=st.floats(3, 8), angle=st.sampled_from([90.0, 120.0]), shift=st.floats(-5, 5),
+       offset=offsets, noise=st.floats(0, 0.01))
+def test_hole_across_a_sharp_edge(seed, radius, angle, shift, offset, noise):
+    points, _, _ = shapes.wedge(50.0, 1.0, np.random.default_rng(seed), angle_deg=angle)
+    theta = np.radians(angle)
+    faces = [(np.array([0, 0, 1.0]), np.array([0, 1.0, 0])),
+             (np.array([0, -np.sin(theta), np.cos(theta)]), np.array([0, np.cos(theta), np.sin(theta)]))]
+    points = points + np.random.default_rng(seed + 1).uniform(-noise, noise, points.shape) * 0.93
+    centre = np.array([shift, 0.0, 0.0])
+    kept, removed = shapes.cut(points, centre, radius), points[np.linalg.norm(points - centre, axis=1) <= radius]
+    result, new, d = filled(kept, removed, seed, offset)
+    assert len(result.holes) == 1 and result.holes[0].hole.featured
+    edge = new[np.isin(np.flatnonzero(result.is_filled), result.holes[0].feature_points)]
+    assert len(edge) >= 2 * radius - 3
+    assert np.linalg.norm(edge[:, 1:], axis=1).max() <= 0.1 * d  # on the edge line (the x axis)
+    assert on_faces_error(new, faces).max() <= 0.2 * d  # no rounding
+    check_quality(kept, new, removed, d)
+
+
+@given(seed=seeds, radius=st.floats(4, 8), offset=offsets)
+def test_hole_at_a_cube_corner(seed, radius, offset):
+    cube = shapes.cube(30.0, 1.0, np.random.default_rng(seed))
+    centre = np.array([30.0, 30, 30])
+    kept, removed = shapes.cut(cube, centre, radius), cube[np.linalg.norm(cube - centre, axis=1) <= radius]
+    result, new, d = filled(kept, removed, seed, offset)
+    assert len(result.holes) == 1 and len(result.holes[0].hole.feature_ends) == 3
+    assert tv.knn(new, 1, centre[None])[1][0, 0] <= 0.25 * d  # the corner is rebuilt
+    face_error = np.min(np.minimum(np.abs(new), np.abs(new - 30)), axis=1)
+    assert face_error.max() <= 0.3 * d
+    check_quality(kept, new, removed, d)
+
+
+def test_island_hole_is_filled_around_its_island():
+    plane, _ = shapes.plane(60.0, 1.0, np.random.default_rng(0))
+    ring, island = shapes.cut(plane, [0, 0, 0], 12), plane[np.linalg.norm(plane, axis=1) < 5]
+    points = np.vstack([ring, island])
+    removed = plane[(np.linalg.norm(plane, axis=1) <= 12) & (np.linalg.norm(plane, axis=1) >= 5)]
+    result, new, d = filled(points, removed)
+    assert [h.hole.kind for h in result.holes] == ["island"]
+    assert np.abs(new[:, 2]).max() <= 1e-9
+    check_quality(points, new, removed, d)
+
+
+def test_unclosed_holes_only_on_request():
+    plane, _ = shapes.plane(60.0, 1.0, np.random.default_rng(0))
+    notch = shapes.cut(plane, [30, 5, 0], 6)
+    assert tv.fill_holes(notch).is_filled.sum() == 0
+    result = tv.fill_holes(notch, fill_unclosed=True)
+    new = result.new_points
+    assert len(new) > 30 and np.abs(new[:, 2]).max() <= 1e-9
+    assert new[:, 0].max() <= 30.5  # not filled outwards, past the border
+
+
+def test_no_hole_no_new_point_and_input_kept():
+    rng = np.random.default_rng(0)
+    for points in [shapes.sphere(15.0, 1.0)[0], shapes.cube(20.0, 1.0, rng), shapes.plane(30.0, 1.0, rng)[0]]:
+        result = tv.fill_holes(points)
+        assert not result.is_filled.any()
+        np.testing.assert_array_equal(result.points, points)
+        assert np.all(result.confidence == 1)
+
+
+def test_result_fields_and_limits():
+    plane, _ = shapes.plane(50.0, 1.0, np.random.default_rng(2))
+    points = shapes.cut(shapes.cut(plane, [-10, 0, 0], 4), [10, 0, 0], 8)
+    result = tv.fill_holes(points)
+    n = len(points)
+    assert result.points.shape == result.normals.shape and len(result.confidence) == len(result.points)
+    assert np.allclose(np.linalg.norm(result.normals, axis=1), 1)
+    assert np.all((result.confidence[n:] > 0.5) & (result.confidence[n:] <= 1))
+    assert sorted(len(h.new_points) > 0 for h in result.holes) == [True, True]
+    assert np.array_equal(np.sort(np.concatenate([h.new_points for h in result.holes])), np.arange(n, len(result.points)))
+    small_only = tv.fill_holes(points, max_hole_radius=6.0)
+    assert sorted(len(h.new_points) > 0 for h in small_only.holes) == [False, True]
+
+
+def test_same_result_on_one_and_two_threads():
+    plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(4))
+    points = shapes.cut(plane, [2, 1, 0], 6)
+    one, two = tv.fill_holes(points, workers=1), tv.fill_holes(points, workers=2)
+    np.testing.assert_array_equal(one.points, two.points)
+    np.testing.assert_array_equal(one.normals, two.normals)
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: tv.fill_holes(np.zeros((0, 3))), "empty"),
+        (lambda: tv.fill_holes(np.full((50, 3), np.inf)), "infinite"),
+        (lambda: tv.fill_holes(np.zeros((50, 3)), sigma=-1), "sigma"),
+        (lambda: tv.fill_holes(np.random.default_rng(0).random((50, 3)), normals=np.ones((3, 3))), "normals"),
+        (lambda: tv.fill_holes(np.random.default_rng(0).random((50, 3)), max_hole_radius=0), "max_hole_radius"),
+    ],
+)
+def test_bad_input(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
