@@ -33,10 +33,16 @@ def covered(points_kept, new, removed, d):
     return np.mean(tv.knn(outputs, 1, removed)[1][:, 0] <= d)
 
 
-def check_quality(kept, new, removed, d):
-    assert covered(kept, new, removed, d) >= 0.97
+def check_quality(kept, new, removed, d, truth):
+    """Coverage of the hole's true surface (`truth`: the surface sampled 4x finer, inside the
+    cut), density against the points removed, and no new point away from the hole."""
+    assert covered(kept, new, truth, d) >= 0.97
     assert 0.7 <= len(new) / len(removed) <= 1.5
-    assert tv.knn(removed, 1, new)[1][:, 0].max() <= 2 * d  # nothing away from the hole
+    assert tv.knn(truth, 1, new)[1][:, 0].max() <= 2 * d
+
+
+def inside(points, centre, radius):
+    return points[np.linalg.norm(points - np.asarray(centre), axis=1) <= radius]
 
 
 def noisy(points, normals, seed, noise):
@@ -52,7 +58,8 @@ def test_plane_is_exact(seed, radius, cx, cy, offset):
     result, new, d = filled(kept, removed, seed, offset)
     assert len(result.holes) == 1
     assert np.abs(new[:, 2]).max() <= 1e-6 * d
-    check_quality(kept, new, removed, d)
+    truth = inside(shapes.plane(40.0, 0.25, np.random.default_rng(seed))[0], centre, radius)
+    check_quality(kept, new, removed, d, truth)
 
 
 @given(seed=seeds, radius=st.floats(3, 8), big=st.floats(20, 30), noise=st.floats(0, 0.01), offset=offsets)
@@ -64,7 +71,7 @@ def test_sphere(seed, radius, big, noise, offset):
     _, new, d = filled(kept, removed, seed, offset)
     error = np.abs(np.linalg.norm(new, axis=1) - big) / d
     assert error.max() <= 0.15 and error.mean() <= 0.05
-    check_quality(kept, new, removed, d)
+    check_quality(kept, new, removed, d, inside(shapes.sphere(big, 0.25)[0], centre, radius))
 
 
 @given(seed=seeds, radius=st.floats(3, 8), big=st.floats(15, 25), noise=st.floats(0, 0.01), offset=offsets)
@@ -76,7 +83,8 @@ def test_cylinder(seed, radius, big, noise, offset):
     _, new, d = filled(kept, removed, seed, offset)
     error = np.abs(np.linalg.norm(new[:, :2], axis=1) - big) / d
     assert error.max() <= 0.15 and error.mean() <= 0.05
-    check_quality(kept, new, removed, d)
+    fine = shapes.cylinder(big, 50.0, 0.25, np.random.default_rng(seed))[0]
+    check_quality(kept, new, removed, d, inside(fine, centre, radius))
 
 
 @settings(max_examples=10)
@@ -84,20 +92,21 @@ def test_cylinder(seed, radius, big, noise, offset):
 def test_large_holes_fill_to_the_centre(seed, radius, shape):
     rng = np.random.default_rng(seed)
     if shape == "plane":
-        points, _ = shapes.plane(70.0, 1.0, rng)
+        sample = lambda h: shapes.plane(70.0, h, rng)[0]  # noqa: E731
         centre, surface = np.zeros(3), lambda q: np.abs(q[:, 2])
     elif shape == "sphere":
-        points, _ = shapes.sphere(25.0, 1.0)
+        sample = lambda h: shapes.sphere(25.0, h)[0]  # noqa: E731
         centre, surface = np.array([0, 0, 25.0]), lambda q: np.abs(np.linalg.norm(q, axis=1) - 25)
     else:
-        points, _ = shapes.cylinder(15.0, 80.0, 1.0, rng)
+        sample = lambda h: shapes.cylinder(15.0, 80.0, h, rng)[0]  # noqa: E731
         centre, surface = np.array([15.0, 0, 0]), lambda q: np.abs(np.linalg.norm(q[:, :2], axis=1) - 15)
+    points = sample(1.0)
     kept, removed = shapes.cut(points, centre, radius), points[np.linalg.norm(points - centre, axis=1) <= radius]
     _, new, d = filled(kept, removed, seed)
     assert surface(new).max() <= 0.5 * d
     middle = removed[np.argmin(np.linalg.norm(removed - centre, axis=1))]
     assert tv.knn(new, 1, middle[None])[1][0, 0] <= d  # covered to the centre
-    check_quality(kept, new, removed, d)
+    check_quality(kept, new, removed, d, inside(sample(0.25), centre, radius))
 
 
 def on_faces_error(points, faces):
@@ -126,7 +135,8 @@ def test_hole_across_a_sharp_edge(seed, radius, angle, shift, offset, noise):
     assert len(edge) >= 2 * radius - 3
     assert np.linalg.norm(edge[:, 1:], axis=1).max() <= 0.1 * d  # on the edge line (the x axis)
     assert on_faces_error(new, faces).max() <= 0.2 * d  # no rounding
-    check_quality(kept, new, removed, d)
+    fine = shapes.wedge(50.0, 0.25, np.random.default_rng(seed), angle_deg=angle)[0]
+    check_quality(kept, new, removed, d, inside(fine, centre, radius))
 
 
 @given(seed=seeds, radius=st.floats(4, 8), offset=offsets)
@@ -139,7 +149,7 @@ def test_hole_at_a_cube_corner(seed, radius, offset):
     assert tv.knn(new, 1, centre[None])[1][0, 0] <= 0.25 * d  # the corner is rebuilt
     face_error = np.min(np.minimum(np.abs(new), np.abs(new - 30)), axis=1)
     assert face_error.max() <= 0.3 * d
-    check_quality(kept, new, removed, d)
+    check_quality(kept, new, removed, d, inside(shapes.cube(30.0, 0.25, np.random.default_rng(seed)), centre, radius))
 
 
 def test_island_hole_is_filled_around_its_island():
@@ -150,7 +160,9 @@ def test_island_hole_is_filled_around_its_island():
     result, new, d = filled(points, removed)
     assert [h.hole.kind for h in result.holes] == ["island"]
     assert np.abs(new[:, 2]).max() <= 1e-9
-    check_quality(points, new, removed, d)
+    fine, _ = shapes.plane(60.0, 0.25, np.random.default_rng(0))
+    truth = fine[(np.linalg.norm(fine, axis=1) <= 12) & (np.linalg.norm(fine, axis=1) >= 5)]
+    check_quality(points, new, removed, d, truth)
 
 
 def test_unclosed_holes_only_on_request():

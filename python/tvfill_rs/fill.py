@@ -422,7 +422,9 @@ def _advance(
     kept points vote for the next front. The front follows the surface, so deep holes on
     curved surfaces fill as well as flat ones.
     """
-    spacing = step  # measured: the hexagonal spacing of equal density left gaps at rims
+    # Measured: proposals one `step` apart, thinned at 0.75 of it, give 0.8-0.9 of the density
+    # around the hole and leave gaps at rims; 0.92 of it gives about the same density.
+    spacing = 0.92 * step
     placed, placed_normals, placed_confidence = [], [], []
     for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
         if len(front) == 0:
