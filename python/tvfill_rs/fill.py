@@ -164,26 +164,36 @@ def _feature_end(
     """
     field, d = detection.field, detection.boundary.spacing
     approx = cloud[end]
-    near = np.flatnonzero(np.linalg.norm(cloud - approx, axis=1) <= 3 * field.sigma)
+    clean = members[~detection.boundary.mask[members]]
+    clean = clean if len(clean) >= 3 else members
+    closest = clean[np.argsort(np.linalg.norm(cloud[clean] - approx, axis=1), kind="stable")[:8]]
+    centre = cloud[closest].mean(axis=0)
+    fitted = (centre, np.linalg.eigh(np.cov((cloud[closest] - centre).T))[1][:, 2])
+    near = np.flatnonzero(np.linalg.norm(cloud - approx, axis=1) <= 2 * field.sigma)
     # Only the faces behind the end, seen from the hole: across the hole there may be a third
     # face (a corner hole).
     behind = (cloud[near] - approx) @ (approx - hole.centroid) >= 0
     near = near[behind & ~detection.features.mask[near] & ~detection.boundary.mask[near]]
     line = _face_intersection(cloud[near], field.normals[near], approx) if len(near) >= 6 else None
-    if line is None:
-        clean = members[~detection.boundary.mask[members]]
-        clean = clean if len(clean) >= 3 else members
-        closest = clean[np.argsort(np.linalg.norm(cloud[clean] - approx, axis=1), kind="stable")[:8]]
-        centre = cloud[closest].mean(axis=0)
-        line = (centre, np.linalg.eigh(np.cov((cloud[closest] - centre).T))[1][:, 2])
+    # Trust the faces' line only where it agrees with the edge points (on curved faces a plane
+    # fit is poor): within 20° of their direction and 1.5 d of the end.
+    if line is None or abs(line[1] @ fitted[1]) < np.cos(np.radians(20.0)) or _off_line(approx, line) > 1.5 * d:
+        line = fitted
     origin, tangent = line
     if tangent @ (hole.centroid - approx) < 0:
         tangent = -tangent
-    # The end: the set point farthest into the hole, dropped onto the line.
-    along = (cloud[members] - origin) @ tangent
+    # The end: the set point near the end (within 3σ) farthest into the hole, dropped onto
+    # the line; the line is only good near the end (the edge may curve further away).
+    local = members[np.linalg.norm(cloud[members] - approx, axis=1) <= 3 * field.sigma]
+    along = (cloud[local] - origin) @ tangent
     position = origin + along.max() * tangent
     approach = origin + np.sort(along)[:, None] * tangent
     return _FeatureEnd(position, tangent, approach)
+
+
+def _off_line(point: Array, line: tuple[Array, Array]) -> float:
+    offset = point - line[0]
+    return float(np.linalg.norm(offset - (offset @ line[1]) * line[1]))
 
 
 def _face_intersection(points: Array, normals: Array, near: Array) -> tuple[Array, Array] | None:
@@ -582,9 +592,11 @@ def _saliency_peak(
 
 def _quadric_height(guess: Array, search: Array, voters: Array, strength: Array, d: float) -> Array:
     """Each guess moved along its search direction onto the quadric height field fitted, by
-    weighted least squares, to its 32 nearest known points (weights: Gaussian of scale 2 d
-    times the points' stick strength). Falls back to a plane where the quadric is ill posed."""
-    k = min(32, len(voters))
+    weighted least squares, to its 64 nearest known points (weights: Gaussian of scale 3 d
+    times the points' stick strength). Falls back to a plane where the quadric is ill posed.
+    Measured on a hole of radius 19 d in a cylinder of radius 15 d: 32 points at scale 2 d
+    gave a max error of 0.60 d, 64 at 3 d 0.10 d."""
+    k = min(64, len(voters))
     neighbours, distances = knn(voters, k, guess)
     w = search
     u = np.cross(w, np.where(np.abs(w[:, :1]) < 0.6, [[1.0, 0, 0]], [[0, 1.0, 0]]))
@@ -594,7 +606,7 @@ def _quadric_height(guess: Array, search: Array, voters: Array, strength: Array,
     a = np.einsum("mkj,mj->mk", offsets, u) / d
     b = np.einsum("mkj,mj->mk", offsets, v) / d
     h = np.einsum("mkj,mj->mk", offsets, w) / d
-    weight = np.exp(-((distances / (2 * d)) ** 2)) * strength[neighbours]
+    weight = np.exp(-((distances / (3 * d)) ** 2)) * strength[neighbours]
     ones = np.ones_like(a)
     basis = np.stack([ones, a, b, a * a, a * b, b * b], axis=2)  # (m, k, 6)
     normal_matrix = np.einsum("mki,mk,mkj->mij", basis, weight, basis)

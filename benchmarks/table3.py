@@ -1,0 +1,107 @@
+"""The paper's Table 3 on Fandisk: errors of the new points in holes I–V, ours beside Open3D's
+screened Poisson reconstruction, then the σ sweep of the paper's Fig. 16 and the timings.
+
+    pip install ".[bench]" && python benchmarks/table3.py
+
+Data: ../shared/data/models/common-3d-test-models/fandisk.obj (SPEC §10). The cloud is the
+mesh's vertex set (no normals given to us); the holes remove every vertex within 0.35 of the
+five centres of SPEC §10.2. Error of a new point: its distance to the original, uncut mesh.
+Poisson (depth 9, normals estimated and oriented by Open3D) is measured on its mesh vertices
+inside each hole (within 0.35 of the centre) — the stand-in for the paper's baselines.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+from meshes import FANDISK, FANDISK_HOLES, read_mesh, sample_evenly  # noqa: E402
+
+import tvfill_rs as tv  # noqa: E402
+from tvfill_rs.evaluate import distance_to_mesh  # noqa: E402
+
+RADIUS = 0.35
+
+
+def cut_holes(points):
+    keep = np.ones(len(points), bool)
+    for centre, _ in FANDISK_HOLES.values():
+        keep &= np.linalg.norm(points - centre, axis=1) > RADIUS
+    return points[keep]
+
+
+def ours(points, vertices, faces, sigma=None):
+    result = tv.fill_holes(points, sigma=sigma)
+    rows = {}
+    for name, (centre, _) in FANDISK_HOLES.items():
+        hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre))
+        new = result.points[hole.new_points]
+        error = distance_to_mesh(new, vertices, faces) if len(new) else np.array([np.nan])
+        rows[name] = (error.max(), error.mean(), len(new))
+    return rows, result
+
+
+def poisson(points, vertices, faces, depth=9):
+    import open3d as o3d
+
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    start = time.perf_counter()
+    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16))
+    cloud.orient_normals_consistent_tangent_plane(16)
+    mesh, _ = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=depth)
+    elapsed = time.perf_counter() - start
+    made = np.asarray(mesh.vertices)
+    rows = {}
+    for name, (centre, _) in FANDISK_HOLES.items():
+        inside = made[np.linalg.norm(made - centre, axis=1) <= RADIUS]
+        error = distance_to_mesh(inside, vertices, faces) if len(inside) else np.array([np.nan])
+        rows[name] = (error.max(), error.mean(), len(inside))
+    return rows, elapsed
+
+
+def main() -> None:
+    vertices, faces = read_mesh(FANDISK)
+    points = cut_holes(vertices)
+    d = tv.spacing(points)
+    print(f"Fandisk vertex cloud: {len(vertices)} points, {len(points)} after cutting holes I-V "
+          f"(radius {RADIUS}); spacing d = {d:.4f}\n")
+    mine, result = ours(points, vertices, faces)
+    theirs, _ = poisson(points, vertices, faces)
+    print("| hole | kind | ours max | ours mean | ours max (d) | Poisson max | Poisson mean | Poisson max (d) | max ratio |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, (centre, featured) in FANDISK_HOLES.items():
+        hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre)).hole
+        (m1, a1, _), (m2, a2, _) = mine[name], theirs[name]
+        kind = ("featured" if hole.featured else "plain") + f", {len(hole.feature_ends)} ends"
+        print(f"| {name} | {kind} | {m1:.4f} | {a1:.4f} | {m1 / d:.3f} | {m2:.4f} | {a2:.4f} | {m2 / d:.3f} | {m2 / m1:.1f}x |")
+
+    print("\nσ sweep (paper Fig. 16): max and mean error over the new points of all five holes")
+    print("| σ | σ/d | max | mean | max (d) |")
+    print("|---|---|---|---|---|")
+    for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
+        rows, _ = ours(points, vertices, faces, sigma=sigma)
+        worst = max(r[0] for r in rows.values())
+        mean = np.nanmean([r[1] for r in rows.values()])
+        print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} |")
+
+    print("\nTime on a 100k-point even sample of Fandisk with the five holes (best of 3):")
+    dense = cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0)))
+    ours_time = min(_timed(lambda: tv.fill_holes(dense)) for _ in range(3))
+    poisson_time = min(poisson(dense, vertices, faces)[1] for _ in range(3))
+    print(f"  {len(dense)} points: ours {ours_time:.2f} s, Open3D Poisson depth 9 {poisson_time:.2f} s "
+          f"(normals + orientation + reconstruction): ratio {poisson_time / ours_time:.1f}x")
+
+
+def _timed(work) -> float:
+    start = time.perf_counter()
+    work()
+    return time.perf_counter() - start
+
+
+if __name__ == "__main__":
+    main()
