@@ -53,8 +53,10 @@ def poisson(points, vertices, faces, depth=9):
     start = time.perf_counter()
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16))
     cloud.orient_normals_consistent_tangent_plane(16)
+    reconstruct = time.perf_counter()
     mesh, _ = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=depth)
-    elapsed = time.perf_counter() - start
+    end = time.perf_counter()
+    elapsed = (end - start, end - reconstruct)
     made = np.asarray(mesh.vertices)
     rows = {}
     for name, (centre, _) in FANDISK_HOLES.items():
@@ -64,23 +66,30 @@ def poisson(points, vertices, faces, depth=9):
     return rows, elapsed
 
 
-def main() -> None:
-    vertices, faces = read_mesh(FANDISK)
-    points = cut_holes(vertices)
+def table(label, points, vertices, faces):
     d = tv.spacing(points)
-    print(f"Fandisk vertex cloud: {len(vertices)} points, {len(points)} after cutting holes I-V "
-          f"(radius {RADIUS}); spacing d = {d:.4f}\n")
+    print(f"{label}: {len(points)} points after cutting holes I-V (radius {RADIUS}); spacing d = {d:.4f}\n")
     mine, result = ours(points, vertices, faces)
     theirs, _ = poisson(points, vertices, faces)
-    print("| hole | kind | ours max | ours mean | ours max (d) | Poisson max | Poisson mean | Poisson max (d) | max ratio |")
+    print("| hole | found | ours max | ours mean | ours max (d) | Poisson max | Poisson mean | Poisson max (d) | max ratio |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name, (centre, featured) in FANDISK_HOLES.items():
         hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre)).hole
         (m1, a1, _), (m2, a2, _) = mine[name], theirs[name]
         kind = ("featured" if hole.featured else "plain") + f", {len(hole.feature_ends)} ends"
-        print(f"| {name} | {kind} | {m1:.4f} | {a1:.4f} | {m1 / d:.3f} | {m2:.4f} | {a2:.4f} | {m2 / d:.3f} | {m2 / m1:.1f}x |")
+        ratio = f"{m2 / m1:.1f}x" if m1 > 1e-3 * m2 else "> 1000x"
+        print(f"| {name} | {kind} | {m1:.4f} | {a1:.4f} | {m1 / d:.3f} | {m2:.4f} | {a2:.4f} | {m2 / d:.3f} | {ratio} |")
+    print()
+    return d
 
-    print("\nσ sweep (paper Fig. 16): max and mean error over the new points of all five holes")
+
+def main() -> None:
+    vertices, faces = read_mesh(FANDISK)
+    points = cut_holes(vertices)
+    d = table("Fandisk vertex cloud (6475 mesh vertices, uneven)", points, vertices, faces)
+    even = cut_holes(sample_evenly(vertices, faces, 20000, np.random.default_rng(0)))
+    table("Fandisk sampled evenly (about 20k points)", even, vertices, faces)
+    print("σ sweep on the vertex cloud (paper Fig. 16): max and mean error over the new points of the five holes")
     print("| σ | σ/d | max | mean | max (d) |")
     print("|---|---|---|---|---|")
     for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
@@ -92,9 +101,10 @@ def main() -> None:
     print("\nTime on a 100k-point even sample of Fandisk with the five holes (best of 3):")
     dense = cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0)))
     ours_time = min(_timed(lambda: tv.fill_holes(dense)) for _ in range(3))
-    poisson_time = min(poisson(dense, vertices, faces)[1] for _ in range(3))
-    print(f"  {len(dense)} points: ours {ours_time:.2f} s, Open3D Poisson depth 9 {poisson_time:.2f} s "
-          f"(normals + orientation + reconstruction): ratio {poisson_time / ours_time:.1f}x")
+    total, alone = (min(t) for t in zip(*(poisson(dense, vertices, faces)[1] for _ in range(3))))
+    print(f"  {len(dense)} points: ours {ours_time:.2f} s (everything from raw points); Open3D Poisson "
+          f"depth 9: {alone:.2f} s for the reconstruction alone (ratio {alone / ours_time:.1f}x), "
+          f"{total:.2f} s with the normal estimation and orientation it needs (ratio {total / ours_time:.1f}x)")
 
 
 def _timed(work) -> float:

@@ -123,9 +123,24 @@ def fill_holes(
 class FeatureCurve:
     """The sharp edges rebuilt inside a hole: new points, and the polylines that split it."""
 
-    pieces: list[Array]  #: new points of each rebuilt edge, one array per polyline
-    polylines: list[Array]  #: each edge's polyline through the hole, its existing part included
+    pieces: list[Array]  #: new points of each rebuilt edge
+    heads: list[Array]  #: the existing edge leading into each piece
+    tails: list[Array]  #: what follows each piece: the existing edge beyond it, or the corner
     corner: Array | None  #: (3,) the recovered corner, if the edges meet at one
+
+    @property
+    def polylines(self) -> list[Array]:
+        """Each edge's polyline through the hole, its existing parts included."""
+        return [np.vstack([h, p, t]) for h, p, t in zip(self.heads, self.pieces, self.tails)]
+
+    def with_pieces(self, pieces: list[Array], corner: Array | None) -> FeatureCurve:
+        tails = self.tails if corner is None else [corner[None] for _ in pieces]
+        return FeatureCurve(pieces, self.heads, tails, corner)
+
+    def reordered(self, order: Any) -> FeatureCurve:
+        pick = [int(i) for i in order]
+        return FeatureCurve([self.pieces[i] for i in pick], [self.heads[i] for i in pick],
+                            [self.tails[i] for i in pick], self.corner)
 
     @property
     def new_points(self) -> Array:
@@ -185,10 +200,32 @@ def _feature_end(
     # The end: the set point near the end (within 3σ) farthest into the hole, dropped onto
     # the line; the line is only good near the end (the edge may curve further away).
     local = members[np.linalg.norm(cloud[members] - approx, axis=1) <= 3 * field.sigma]
+    local = local[~detection.boundary.mask[local]] if np.count_nonzero(~detection.boundary.mask[local]) >= 3 else local
     along = (cloud[local] - origin) @ tangent
     position = origin + along.max() * tangent
-    approach = origin + np.sort(along)[:, None] * tangent
+    # The edge as found, towards the end (raw points: on a curved edge the line is only a
+    # tangent), finished by the end itself.
+    approach = _without_kinks(np.vstack([cloud[local][np.argsort(along)][:-1], position[None]]), d)
     return _FeatureEnd(position, tangent, approach)
+
+
+def _without_kinks(chain: Array, d: float) -> Array:
+    """`chain` without points that stand off the line through their two neighbours by more than
+    d/2 (the thinned edge keeps the odd point of the next row; a straight or gently curved
+    edge has none). The ends stay."""
+    chain = chain.copy()
+    while len(chain) >= 3:
+        a, b, c = chain[:-2], chain[1:-1], chain[2:]
+        direction = c - a
+        length = np.linalg.norm(direction, axis=1, keepdims=True)
+        direction = direction / np.where(length > 0, length, 1.0)
+        offset = b - a
+        off = np.linalg.norm(offset - np.sum(offset * direction, axis=1, keepdims=True) * direction, axis=1)
+        worst = int(np.argmax(off))
+        if off[worst] <= 0.5 * d:
+            break
+        chain = np.delete(chain, worst + 1, axis=0)
+    return chain
 
 
 def _off_line(point: Array, line: tuple[Array, Array]) -> float:
@@ -226,6 +263,29 @@ def _face_intersection(points: Array, normals: Array, near: Array) -> tuple[Arra
     return origin, direction
 
 
+def _edge_between(a: _FeatureEnd, b: _FeatureEnd, spacing: float) -> Array:
+    """Points on the missing stretch of edge between two matched ends, `spacing` apart.
+
+    A cubic (in chord length) fitted by least squares to the edge points leading to both ends
+    follows a curved edge; where both ends lie on one line (within 10° and 1 d), or with fewer
+    than 4 points on a side, the Hermite curve of the end tangents (a straight edge exactly). (The end tangents of a curved edge are 20° or more off; measured on the demo's
+    cap-fillet edge the Hermite curve bulged 1 d off the edge.)"""
+    offset = b.position - a.position
+    lateral = np.linalg.norm(offset - (offset @ a.tangent) * a.tangent)
+    straight = -a.tangent @ b.tangent >= np.cos(np.radians(10.0)) and lateral <= spacing
+    if straight or len(a.approach) < 4 or len(b.approach) < 4:
+        return _hermite(a.position, a.tangent, b.position, -b.tangent, spacing)
+    path = np.vstack([a.approach[-8:], b.approach[-8:][::-1]])
+    t = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    t_a, t_b = t[min(len(a.approach), 8) - 1], t[min(len(a.approach), 8)]
+    scale = t[-1] or 1.0
+    design = np.vander(t / scale, 4)
+    coefficients = np.linalg.lstsq(design, path, rcond=None)[0]
+    count = max(int(round((t_b - t_a) / spacing)), 1)
+    samples = t_a + (t_b - t_a) * np.arange(1, count) / count
+    return np.vander(samples / scale, 4) @ coefficients
+
+
 def _hermite(a: Array, ta: Array, b: Array, tb: Array, spacing: float) -> Array:
     """Points of the cubic Hermite curve from a (tangent ta) to b (arriving along tb), about
     `spacing` apart, ends excluded."""
@@ -251,7 +311,9 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
         _feature_end(cloud, next(s for s in detection.features.sets if end in s), int(end), hole, detection)
         for end in hole.feature_ends
     ]
-    cos30 = np.cos(np.radians(30.0))
+    # Two ends only: they can only be each other's; allow 60° and any lateral offset, so that
+    # a curved edge matches (its end tangents are 20-50° off the chord).
+    limit = np.cos(np.radians(60.0 if len(ends) == 2 else 30.0))
     pairs = []
     for i, a in enumerate(ends):
         for j in range(i + 1, len(ends)):
@@ -259,24 +321,25 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
             offset = b.position - a.position
             length = float(np.linalg.norm(offset))
             u = offset / length
-            if a.tangent @ u < cos30 or -b.tangent @ u < cos30:
+            if a.tangent @ u < limit or -b.tangent @ u < limit:
                 continue
             lateral = max(np.linalg.norm(offset - (offset @ a.tangent) * a.tangent),
                           np.linalg.norm(offset - (offset @ b.tangent) * b.tangent))
-            if lateral > max(2 * d, 0.25 * length):
+            if lateral > max(2 * d, 0.25 * length) and len(ends) > 2:
                 continue
             score = 2 * lateral / length + (1 - a.tangent @ u) + (1 + b.tangent @ u)
             pairs.append((score, i, j))
     matched: set[int] = set()
-    pieces, polylines = [], []
+    pieces, heads, tails = [], [], []
     for _, i, j in sorted(pairs):
         if i in matched or j in matched:
             continue
         matched.update((i, j))
         a, b = ends[i], ends[j]
-        middle = _hermite(a.position, a.tangent, b.position, -b.tangent, d)
+        middle = _edge_between(a, b, d)
         pieces.append(np.vstack([a.position, middle, b.position]))
-        polylines.append(np.vstack([a.approach, middle, b.approach[::-1]]))
+        heads.append(a.approach[:-1])
+        tails.append(b.approach[::-1][1:])
     corner = None
     rest = [ends[i] for i in range(len(ends)) if i not in matched]
     if len(rest) >= 3:
@@ -287,10 +350,11 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
             for e in rest:
                 leg = _hermite(e.position, e.tangent, corner, e.tangent, d)
                 pieces.append(np.vstack([e.position, leg]))
-                polylines.append(np.vstack([e.approach, leg, corner[None]]))
+                heads.append(e.approach[:-1])
+                tails.append(corner[None])
     if not pieces:
         return None
-    return FeatureCurve(pieces, polylines, corner)
+    return FeatureCurve(pieces, heads, tails, corner)
 
 
 def _corner(ends: list[_FeatureEnd], hole: Hole, d: float) -> Array | None:
@@ -335,8 +399,7 @@ def fill_hole(
     strength = _stick_strength(field, around)
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
     if curve is not None and curve.corner is not None:
-        order = np.argsort(_leg_angles(frame, curve))
-        curve = FeatureCurve([curve.pieces[i] for i in order], [curve.polylines[i] for i in order], curve.corner)
+        curve = curve.reordered(np.argsort(_leg_angles(frame, curve)))
     region = _Region(frame, frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands],
                      hole.centroid, hole.radius, curve)
     step = _sample_spacing(cloud, around, d)
@@ -345,23 +408,34 @@ def fill_hole(
         sides, side_count, curve_points = np.zeros(len(around), dtype=np.int64), 1, np.empty((0, 3))
     else:
         sides, side_count = _sides(frame, curve, cloud[around])
-        # Curve points right next to existing edge points add nothing.
-        curve_points = curve.new_points[knn(cloud, 1, curve.new_points)[1][:, 0] >= 0.7 * step]
+        curve_points = np.empty((0, 3))  # set once the curve is refined below
     is_feature = detection.features.mask[around]
     on_rim = np.isin(around, rims)
-
-    results = []
+    faces = []
     for side in range(side_count):
         own = (sides == side) & ~is_feature
-        if np.count_nonzero(own) < 3:
-            continue
         normals = _oriented_like(field.normals[around[own]], hole.normal)
-        seeds, seed_normals, seed_strength = cloud[around[own]], normals, strength[own]
+        faces.append((own, cloud[around[own]], normals, strength[own]))
+    if curve is not None:
+        # Refine the edges on the faces as split by the first guess, then split again.
+        curve = _refine_curve(curve, faces, step)
+        curve_points = curve.new_points[knn(cloud, 1, curve.new_points)[1][:, 0] >= 0.7 * step]
+        sides, _ = _sides(frame, curve, cloud[around])
+        faces = []
+        for side in range(side_count):
+            own = (sides == side) & ~is_feature
+            faces.append((own, cloud[around[own]], _oriented_like(field.normals[around[own]], hole.normal),
+                          strength[own]))
+
+    results = []
+    for side, (own, seeds, seed_normals, seed_strength) in enumerate(faces):
+        if len(seeds) < 3:
+            continue
         front = cloud[around[own & on_rim]]
         front_normals = _oriented_like(field.normals[around[own & on_rim]], hole.normal)
         if curve is not None:
             edge = curve.bounding(side)
-            edge_normals = np.tile(_unit(normals.sum(axis=0)), (len(edge), 1))
+            edge_normals = seed_normals[knn(seeds, 1, edge)[0][:, 0]]  # the face's normal beside it
             seeds, seed_normals = np.vstack([seeds, edge]), np.vstack([seed_normals, edge_normals])
             seed_strength = np.concatenate([seed_strength, np.ones(len(edge))])
             front, front_normals = np.vstack([front, edge]), np.vstack([front_normals, edge_normals])
@@ -374,6 +448,39 @@ def fill_hole(
         return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
     points, normals, confidence, on_feature = (np.concatenate(parts) for parts in zip(*results))
     return points, normals, confidence, on_feature
+
+
+def _refine_curve(curve: FeatureCurve, faces: list, step: float) -> FeatureCurve:
+    """Rebuilt edge points moved onto the edge: projected in turn onto the surfaces (quadric
+    fits) of the faces that meet there, which converges to where the faces intersect. The
+    Hermite curve between the ends only follows the edge as well as the end tangents allow;
+    measured on the demo's curved edge (a cap meeting a fillet of radius 10 d) its points
+    sat up to 0.6 d off before this step."""
+    def faces_near(points: Array) -> list[int]:
+        near = []
+        for side, (_, seeds, _, _) in enumerate(faces):
+            if len(seeds) >= 6 and knn(seeds, 1, points)[1][:, 0].min() <= 3 * step:
+                near.append(side)
+        return near
+
+    def project(points: Array, sides: list[int]) -> Array:
+        for _ in range(8):
+            for side in sides:
+                _, seeds, normals, strength = faces[side]
+                direction = normals[knn(seeds, 1, points)[0][:, 0]]
+                points = _quadric_height(points, direction, seeds, strength, step)
+        return points
+
+    pieces = []
+    for piece in curve.pieces:
+        sides = faces_near(piece)
+        pieces.append(project(piece, sides) if len(sides) == 2 else piece)
+    corner = curve.corner
+    if corner is not None:
+        sides = faces_near(corner[None])
+        if len(sides) >= 3:
+            corner = project(corner[None], sides)[0]
+    return curve.with_pieces(pieces, corner)
 
 
 @dataclass(frozen=True)
