@@ -16,7 +16,9 @@ from typing import Any
 import numpy as np
 
 from . import io
+from .core import knn, spacing
 from .detect import Detection, detect_holes
+from .fill import FillResult, fill_holes
 
 
 class UsageError(Exception):
@@ -99,6 +101,124 @@ def _detect(args: argparse.Namespace) -> None:
         )
 
 
+def _filled_cloud(cloud: io.PointCloud, result: FillResult) -> io.PointCloud:
+    """The input cloud with the new points appended: every input attribute kept (new points get
+    zeros), normals added where the input had none, plus is_filled and confidence."""
+    added = int(result.is_filled.sum())
+    attributes: dict[str, np.ndarray] = {}
+    for name, values in cloud.attributes.items():
+        pad = np.zeros((added, *values.shape[1:]), dtype=values.dtype)
+        attributes[name] = np.concatenate([values, pad])
+    if cloud.normals is not None:
+        attributes["normals"][len(cloud):] = result.normals[len(cloud):]
+    else:
+        attributes["normals"] = result.normals
+    attributes["is_filled"] = result.is_filled.astype(np.uint8)
+    attributes["confidence"] = result.confidence
+    return io.PointCloud(result.points, attributes)
+
+
+def _fill(args: argparse.Namespace) -> None:
+    source = Path(args.input)
+    output = _output_path(args.output, [source])
+    for extra in (args.report, args.png):
+        if extra:
+            _output_path(extra, [source, output])
+    cloud = io.read(source)
+    result = fill_holes(cloud.points, sigma=args.sigma, fill_unclosed=args.fill_unclosed, progress=not args.quiet)
+    io.write(output, _filled_cloud(cloud, result))
+    rows = hole_table(result.detection, cloud.points)
+    for row, hole in zip(rows, result.holes):
+        row["new_points"] = len(hole.new_points)
+    if not args.quiet:
+        _print_table(rows, len(result.detection.borders), result.field.spacing)
+        print(f"wrote {output}: {len(cloud)} input points + {int(result.is_filled.sum())} new")
+    if args.report:
+        _write_json(Path(args.report), {"input": str(source), "output": str(output), "points": len(cloud),
+                                        "new_points": int(result.is_filled.sum()), "holes": rows})
+    if args.png:
+        from .render import render_holes
+
+        render_holes(result, args.png)
+
+
+def _demo(args: argparse.Namespace) -> None:
+    import time
+
+    from . import demo
+    from .render import render_holes
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    part = demo.sample_part()
+    cut, removed = demo.cut(part)
+    print(f"demo part: {len(part)} points; cut the paper's five holes ({len(part) - len(cut)} points removed)")
+    result = fill_holes(cut)
+    d = result.field.spacing
+    print(f"spacing d = {d:.4f}; found {len(result.holes)} holes; filled in {time.perf_counter() - start:.1f} s\n")
+    print(f"{'hole':<5} {'what':<30} {'found':<22} {'new':>4} {'max err':>9} {'mean err':>9} {'max (d)':>8} {'coverage':>9}")
+    names = []
+    for (name, what, centre, _), lost in zip(demo.HOLES, removed):
+        filled = min(result.holes, key=lambda h: float(np.linalg.norm(h.hole.centroid - np.array(centre))))
+        new = result.points[filled.new_points]
+        error = demo.surface_distance(new) if len(new) else np.array([np.nan])
+        coverage = float(np.mean(knn(result.points, 1, lost)[1][:, 0] <= d))
+        found = f"{filled.hole.kind}, " + (f"{len(filled.hole.feature_ends)} edges in" if filled.hole.featured else "no edge")
+        print(f"{name:<5} {what:<30} {found:<22} {len(new):>4} {error.max():>9.4f} {error.mean():>9.4f} "
+              f"{error.max() / d:>8.3f} {coverage:>9.1%}")
+        names.append(f"{name} ({what})")
+    cloud_path, picture = out / "demo_filled.ply", out / "demo.png"
+    io.write(cloud_path, _filled_cloud(io.PointCloud(cut), result))
+    render_holes(result, picture, names=_names_in_hole_order(result, names))
+    print(f"\nerrors: distance of the new points to the exact surface, in model units and in d; coverage:")
+    print("share of the removed points within 1 d of an output point.")
+    print(f"wrote {cloud_path} and {picture} ({time.perf_counter() - start:.1f} s in all)")
+
+
+def _names_in_hole_order(result: FillResult, names: list[str]) -> list[str]:
+    """The demo's hole names in the order of result.holes (filled ones only)."""
+    from . import demo
+
+    labelled = []
+    for hole in result.holes:
+        if len(hole.new_points) == 0:
+            continue
+        nearest = min(range(len(demo.HOLES)), key=lambda i: float(np.linalg.norm(hole.hole.centroid - np.array(demo.HOLES[i][2]))))
+        labelled.append(names[nearest])
+    return labelled
+
+
+def _eval(args: argparse.Namespace) -> None:
+    from .evaluate import distance_to_mesh, read_mesh, sample_mesh
+
+    cloud = io.read(args.filled)
+    if "is_filled" not in cloud.attributes:
+        raise UsageError(f"{args.filled} has no is_filled property; give a cloud written by tvfill fill")
+    vertices, faces = read_mesh(args.reference)
+    filled = cloud.attributes["is_filled"].astype(bool)
+    original, new = cloud.points[~filled], cloud.points[filled]
+    d = spacing(original)
+    error = distance_to_mesh(new, vertices, faces) if len(new) else np.zeros(0)
+    # Where the reference surface has no input point within 1.5 d, something was missing: the
+    # holes. Coverage: the share of that surface within 1 d of a new point.
+    surface = sample_mesh(vertices, faces, 200_000)
+    missing = surface[knn(original, 1, surface)[1][:, 0] > 1.5 * d]
+    coverage = float(np.mean(knn(new, 1, missing)[1][:, 0] <= d)) if len(missing) and len(new) else float("nan")
+    report = {
+        "filled": str(args.filled), "reference": str(args.reference), "new_points": int(len(new)),
+        "spacing": d, "max_error": float(error.max()) if len(error) else 0.0,
+        "mean_error": float(error.mean()) if len(error) else 0.0, "coverage": coverage,
+    }
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(f"{len(new)} new points; spacing d = {d:.6g}")
+        print(f"max error  {report['max_error']:.6g} ({report['max_error'] / d:.3f} d)")
+        print(f"mean error {report['mean_error']:.6g} ({report['mean_error'] / d:.3f} d)")
+        print(f"coverage of the holes: {coverage:.1%}")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tvfill", description="Find and fill holes in 3-D scans.")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -108,6 +228,26 @@ def _parser() -> argparse.ArgumentParser:
                         help="output cloud with per-point boundary, feature and hole_id")
     detect.add_argument("--json", help="also write a JSON report of the holes")
     detect.set_defaults(run=_detect)
+
+    fill = commands.add_parser("fill", help="find the holes of a scan and fill them")
+    fill.add_argument("input", help="input point cloud (.ply, .xyz, .txt, .csv)")
+    fill.add_argument("-o", "--output", required=True, help="output cloud: input points, then the new ones")
+    fill.add_argument("--sigma", type=float, help="voting scale in model units (default 2.8 d)")
+    fill.add_argument("--fill-unclosed", action="store_true", help="also fill notches cut into the scan's border")
+    fill.add_argument("--report", help="write a JSON report of the holes")
+    fill.add_argument("--png", help="write a picture of every hole before and after")
+    fill.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    fill.set_defaults(run=_fill)
+
+    demo = commands.add_parser("demo", help="fill the five kinds of hole in a built-in CAD-like part")
+    demo.add_argument("--out", default="tvfill-demo", help="folder for the filled cloud and the picture")
+    demo.set_defaults(run=_demo)
+
+    evaluate = commands.add_parser("eval", help="errors of filled points against a reference mesh")
+    evaluate.add_argument("filled", help="a cloud written by tvfill fill (with is_filled)")
+    evaluate.add_argument("--reference", required=True, help="reference mesh (.ply, .obj, .off)")
+    evaluate.add_argument("--json", action="store_true", help="print the numbers as JSON")
+    evaluate.set_defaults(run=_eval)
     return parser
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -72,3 +74,64 @@ def distance_to_mesh(points: Any, vertices: Any, faces: Any, *, chunk: int = 2_0
         p = (queries[start : start + block] - origin)[:, None, :]
         best[start : start + block] = np.sqrt(_closest_on_triangles(p, a[None], b[None], c[None]).min(axis=1))
     return best
+
+
+def read_mesh(path: str | os.PathLike[str]) -> tuple[Array, NDArray[np.int64]]:
+    """Vertices (n, 3) and triangles (t, 3) of an OBJ, OFF or PLY mesh (polygons are fanned)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    if path.is_dir():
+        raise ValueError(f"{path} is a directory, not a mesh file")
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".ply":
+            from plyfile import PlyData
+
+            data = PlyData.read(str(path))
+            vertex = data["vertex"]
+            vertices = np.column_stack([np.asarray(vertex[a], dtype=np.float64) for a in "xyz"])
+            face = data["face"]
+            name = face.properties[0].name
+            polygons = [list(p) for p in face[name]]
+        elif suffix in (".obj", ".off"):
+            vertices, polygons = _read_text_mesh(path, suffix)
+        else:
+            raise ValueError(f"unknown mesh format {suffix!r} (use .ply, .obj or .off)")
+    except (KeyError, IndexError, ValueError) as error:
+        raise ValueError(f"{path}: not a readable mesh ({error})") from None
+    triangles = [[p[0], p[i], p[i + 1]] for p in polygons for i in range(1, len(p) - 1)]
+    if not triangles:
+        raise ValueError(f"{path}: the mesh has no faces")
+    return np.asarray(vertices, dtype=np.float64), np.asarray(triangles, dtype=np.int64)
+
+
+def _read_text_mesh(path: Path, suffix: str) -> tuple[list[list[float]], list[list[int]]]:
+    lines = path.read_text().splitlines()
+    if suffix == ".off":
+        rows = [line.split() for line in lines if line.strip() and not line.lstrip().startswith("#")]
+        start = 1 if rows[0][0].upper() == "OFF" else 0
+        nv, nf = int(rows[start][0]), int(rows[start][1])
+        vertices = [[float(x) for x in r[:3]] for r in rows[start + 1 : start + 1 + nv]]
+        polygons = [[int(x) for x in r[1 : 1 + int(r[0])]] for r in rows[start + 1 + nv : start + 1 + nv + nf]]
+        return vertices, polygons
+    vertices, polygons = [], []
+    for line in lines:
+        parts = line.split()
+        if parts and parts[0] == "v":
+            vertices.append([float(x) for x in parts[1:4]])
+        elif parts and parts[0] == "f":
+            polygons.append([int(p.split("/")[0]) - 1 for p in parts[1:]])
+    return vertices, polygons
+
+
+def sample_mesh(vertices: Array, faces: NDArray[np.int64], count: int, seed: int = 0) -> Array:
+    """`count` points uniformly distributed (by area) over the mesh's surface."""
+    rng = np.random.default_rng(seed)
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    areas = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    chosen = rng.choice(len(faces), size=count, p=areas / areas.sum())
+    u, v = rng.random(count), rng.random(count)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    return a[chosen] + u[:, None] * (b - a)[chosen] + v[:, None] * (c - a)[chosen]
