@@ -40,8 +40,9 @@ def test_detect_writes_cloud_and_report(holed_plane, tmp_path):
     assert sorted(round(h["radius"]) for h in holes) == [5, 7]
 
 
-@pytest.mark.parametrize("case", ["missing", "same", "directory", "empty", "nan", "text"])
-def test_detect_bad_input(holed_plane, tmp_path, case):
+@pytest.mark.parametrize("command", ["detect", "fill"])
+@pytest.mark.parametrize("case", ["missing", "same", "directory", "empty", "nan", "text", "truncated", "huge"])
+def test_bad_input(holed_plane, tmp_path, case, command):
     scan, _ = holed_plane
     out = tmp_path / "out.ply"
     if case == "missing":
@@ -58,11 +59,19 @@ def test_detect_bad_input(holed_plane, tmp_path, case):
     elif case == "nan":
         source, expected = tmp_path / "nan.xyz", "NaN"
         source.write_text("0 0 0\n1 nan 0\n" * 20)
-    else:
+    elif case == "text":
         source, expected = tmp_path / "words.xyz", "number"
         source.write_text("1 2 3\n1 x 3\n")
+    elif case == "truncated":
+        source, expected = tmp_path / "cut.ply", "end-of-file"
+        source.write_bytes(scan.read_bytes()[: scan.stat().st_size // 2])
+    else:  # a header that claims 10^12 vertices
+        source, expected = tmp_path / "huge.ply", "PLY"
+        head, body = scan.read_bytes().split(b"end_header\n", 1)
+        head = head.replace(f"element vertex {len(tv.read(scan))}".encode(), b"element vertex 1000000000000")
+        source.write_bytes(head + b"end_header\n" + body)
     before = scan.read_bytes()
-    result = tvfill("detect", source, "-o", out)
+    result = tvfill(command, source, "-o", out)
     assert result.returncode == 2
     assert expected in result.stderr.lower() or expected in result.stderr
     assert "Traceback" not in result.stderr
@@ -70,3 +79,87 @@ def test_detect_bad_input(holed_plane, tmp_path, case):
     assert scan.read_bytes() == before
     if case != "same":
         assert not out.exists()
+
+
+def test_fill_keeps_every_point_and_attribute(holed_plane, tmp_path):
+    scan, points = holed_plane
+    out, report, picture = tmp_path / "filled.ply", tmp_path / "report.json", tmp_path / "holes.png"
+    result = tvfill("fill", scan, "-o", out, "--report", report, "--png", picture)
+    assert result.returncode == 0, result.stderr
+    cloud = tv.read(out)
+    n = len(points)
+    np.testing.assert_array_equal(cloud.points[:n], points)
+    filled = cloud.attributes["is_filled"].astype(bool)
+    assert not filled[:n].any() and filled[n:].all() and filled.sum() > 50
+    np.testing.assert_array_equal(cloud.attributes["intensity"][:n], np.arange(n, dtype=np.float32))
+    assert np.abs(cloud.points[n:, 2]).max() < 1e-9  # on the plane
+    assert json.loads(report.read_text())["new_points"] == filled.sum()
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_xyz_round_trip_through_fill(tmp_path):
+    plane, _ = shapes.plane(30.0, 1.0, np.random.default_rng(1))
+    points = shapes.cut(plane, [0, 0, 0], 5) + [500000.0, 4000000.0, 10.0]  # georeferenced
+    source = tmp_path / "scan.xyz"
+    tv.write(source, points)
+    out = tmp_path / "out.csv"
+    assert tvfill("fill", source, "-o", out, "--quiet").returncode == 0
+    cloud = tv.read(out)
+    np.testing.assert_array_equal(cloud.points[: len(points)], points)
+    assert np.abs(cloud.points[len(points):, 2] - 10.0).max() < 1e-6
+
+
+def test_demo(tmp_path):
+    import time
+
+    start = time.perf_counter()
+    result = tvfill("demo", "--out", tmp_path / "demo")
+    assert result.returncode == 0, result.stderr
+    assert time.perf_counter() - start < 60
+    for name in ("I", "II", "III", "IV", "V"):
+        assert any(line.startswith(name + " ") for line in result.stdout.splitlines())
+    assert (tmp_path / "demo" / "demo.png").stat().st_size > 10_000
+    cloud = tv.read(tmp_path / "demo" / "demo_filled.ply")
+    assert cloud.attributes["is_filled"].sum() > 150
+
+
+def _point_triangle_distance(p, a, b, c):
+    """Independent exact distance: the plane if the foot is inside, else the nearest edge."""
+    normal = np.cross(b - a, c - a)
+    normal /= np.linalg.norm(normal)
+    foot = p - ((p - a) @ normal) * normal
+    # Barycentric coordinates of the foot by areas.
+    area = np.cross(b - a, c - a) @ normal
+    u = np.cross(c - b, foot - b) @ normal / area
+    v = np.cross(a - c, foot - c) @ normal / area
+    if u >= 0 and v >= 0 and u + v <= 1:
+        return abs((p - a) @ normal)
+
+    def segment(x, y):
+        t = np.clip((p - x) @ (y - x) / ((y - x) @ (y - x)), 0, 1)
+        return np.linalg.norm(p - (x + t * (y - x)))
+
+    return min(segment(a, b), segment(b, c), segment(c, a))
+
+
+def test_eval_matches_brute_force(tmp_path):
+    from tvfill_rs.evaluate import distance_to_mesh
+
+    rng = np.random.default_rng(3)
+    vertices = rng.normal(size=(30, 3)) * 5
+    faces = np.array([rng.choice(30, 3, replace=False) for _ in range(40)])
+    queries = rng.normal(size=(200, 3)) * 6
+    expected = np.array([min(_point_triangle_distance(q, *vertices[f]) for f in faces) for q in queries])
+    np.testing.assert_allclose(distance_to_mesh(queries, vertices, faces), expected, rtol=0, atol=1e-9)
+    # The command line reports the same numbers.
+    mesh = tmp_path / "mesh.off"
+    mesh.write_text("OFF\n30 40 0\n" + "\n".join(" ".join(f"{x:.17g}" for x in v) for v in vertices) + "\n"
+                    + "\n".join("3 " + " ".join(map(str, f)) for f in faces) + "\n")
+    cloud = tmp_path / "cloud.ply"
+    tv.write(cloud, np.vstack([vertices, queries]),
+             is_filled=np.r_[np.zeros(30), np.ones(200)].astype(np.uint8))
+    result = tvfill("eval", cloud, "--reference", mesh, "--json")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["max_error"] == pytest.approx(expected.max(), abs=1e-9)
+    assert report["mean_error"] == pytest.approx(expected.mean(), abs=1e-9)

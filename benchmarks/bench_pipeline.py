@@ -1,6 +1,6 @@
-"""find_holes on a 1M-point scan with 20 holes, stage by stage (2 cores; not a test).
+"""find_holes and fill_holes on a 1M-point scan with 20 holes, stage by stage (not a test).
 
-    python benchmarks/bench_detect.py [--points 1000000]
+    python benchmarks/bench_pipeline.py [--points 1000000]
 """
 
 from __future__ import annotations
@@ -46,6 +46,9 @@ def main() -> None:
     total = timed("find_holes, everything", lambda: tv.find_holes(points))
     print(f"found {len(total)} holes ({sum(h.kind == 'closed' for h in found.holes)} closed), "
           f"{len(found.borders)} border(s)")
+    result = timed("fill_holes, everything", lambda: tv.fill_holes(points))
+    print(f"added {int(result.is_filled.sum())} points; max |z - 100| of the new points: "
+          f"{np.abs(result.new_points[:, 2] - 100.0).max() / result.field.spacing:.2e} d")
 
 
 if __name__ == "__main__":
