@@ -25,3 +25,14 @@ def vote_at(
     sigma: float,
     workers: int | None = None,
 ) -> NDArray[np.float64]: ...
+def boundary_criteria(
+    points: NDArray[np.float64], k: int, workers: int | None = None
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+]: ...
