@@ -73,7 +73,7 @@ def table(label, points, vertices, faces):
     theirs, _ = poisson(points, vertices, faces)
     print("| hole | found | ours max | ours mean | ours max (d) | Poisson max | Poisson mean | Poisson max (d) | max ratio |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, (centre, featured) in FANDISK_HOLES.items():
+    for name, (centre, _) in FANDISK_HOLES.items():
         hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre)).hole
         (m1, a1, _), (m2, a2, _) = mine[name], theirs[name]
         kind = ("featured" if hole.featured else "plain") + f", {len(hole.feature_ends)} ends"

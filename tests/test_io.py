@@ -105,3 +105,15 @@ def test_missing_file_and_directory(tmp_path):
     (tmp_path / "folder.ply").mkdir()
     with pytest.raises(ValueError, match="directory"):
         tv.read(tmp_path / "folder.ply")
+
+
+def test_written_files_get_the_usual_permissions(tmp_path):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        path = tmp_path / "cloud.ply"
+        tv.write(path, np.zeros((3, 3)))
+        assert path.stat().st_mode & 0o777 == 0o644  # not the temporary file's private 0600
+    finally:
+        os.umask(umask)

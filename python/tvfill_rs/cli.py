@@ -36,13 +36,11 @@ def _output_path(value: str, inputs: Sequence[Path]) -> Path:
 
 
 def _write_json(path: Path, report: dict[str, Any]) -> None:
-    text = json.dumps(report, indent=2) + "\n"
-    temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(text)
-    temporary.replace(path)
+    with io.atomic_file(path, "w") as handle:
+        handle.write(json.dumps(report, indent=2) + "\n")
 
 
-def hole_table(found: Detection, points: np.ndarray) -> list[dict[str, Any]]:
+def hole_table(found: Detection) -> list[dict[str, Any]]:
     """One row per hole (and per border), for printing and for the JSON report."""
     d = found.boundary.spacing
     rows = []
@@ -91,7 +89,7 @@ def _detect(args: argparse.Namespace) -> None:
         "hole_id": found.hole_ids().astype(np.int32),
     }
     io.write(output, cloud, **attributes)
-    rows = hole_table(found, cloud.points)
+    rows = hole_table(found)
     _print_table(rows, len(found.borders), found.boundary.spacing)
     if report_path:
         _write_json(
@@ -131,7 +129,7 @@ def _fill(args: argparse.Namespace) -> None:
     cloud = io.read(source)
     result = fill_holes(cloud.points, sigma=args.sigma, fill_unclosed=args.fill_unclosed, progress=not args.quiet)
     io.write(output, _filled_cloud(cloud, result))
-    rows = hole_table(result.detection, cloud.points)
+    rows = hole_table(result.detection)
     for row, hole in zip(rows, result.holes):
         row["new_points"] = len(hole.new_points)
     if not args.quiet:
@@ -175,7 +173,7 @@ def _demo(args: argparse.Namespace) -> None:
     cloud_path, picture = out / "demo_filled.ply", out / "demo.png"
     io.write(cloud_path, _filled_cloud(io.PointCloud(cut), result))
     render_holes(result, picture, names=_names_in_hole_order(result, names))
-    print(f"\nerrors: distance of the new points to the exact surface, in model units and in d; coverage:")
+    print("\nerrors: distance of the new points to the exact surface, in model units and in d; coverage:")
     print("share of the removed points within 1 d of an output point.")
     print(f"wrote {cloud_path} and {picture} ({time.perf_counter() - start:.1f} s in all)")
 

@@ -9,8 +9,6 @@ spacing about 1, with every point exactly on the surface, so errors are known ex
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -31,8 +29,8 @@ HOLES = [
 ]
 
 
-def _profile_walk(spacing: float) -> tuple[Array, Array]:
-    """Points along the closed profile about `spacing` apart (x, z), and their arc lengths."""
+def _profile_walk(spacing: float) -> Array:
+    """Points along the closed profile, about `spacing` apart, as (x, z)."""
     pieces = [
         ((0.0, 0.0), (LENGTH, 0.0)),  # bottom
         ((LENGTH, 0.0), (LENGTH, HEIGHT - FILLET)),  # right
@@ -50,8 +48,7 @@ def _profile_walk(spacing: float) -> tuple[Array, Array]:
             start, end = np.array(piece[0]), np.array(piece[1])
             count = int(round(np.linalg.norm(end - start) / spacing))
             points.append(start + (np.arange(count) / count)[:, None] * (end - start))
-    walk = np.vstack(points)
-    return walk, np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(walk, axis=0), axis=1))]
+    return np.vstack(points)
 
 
 def _inside_profile(xz: Array) -> NDArray[np.bool_]:
@@ -90,32 +87,18 @@ def surface_distance(points: Array) -> Array:
 def sample_part(spacing: float = 1.0, seed: int = 0) -> Array:
     """Points spread evenly over the part's surface, jittered along it by up to 0.1 spacing."""
     rng = np.random.default_rng(seed)
-    walk, arc = _profile_walk(spacing)
+    walk = _profile_walk(spacing)
     rows = int(round(WIDTH / spacing))
     y = np.arange(rows + 1) * (WIDTH / rows)
     wall_y = np.repeat(y[None], len(walk), axis=0)
     inner = (wall_y > 0) & (wall_y < WIDTH)
     wall_y = wall_y + inner * rng.uniform(-0.1, 0.1, wall_y.shape) * spacing
     walls = np.column_stack([np.repeat(walk[:, 0], rows + 1), wall_y.ravel(), np.repeat(walk[:, 1], rows + 1)])
-    del arc
     grid = np.stack(np.meshgrid(np.arange(0, LENGTH, spacing), np.arange(0, HEIGHT, spacing), indexing="ij"), -1)
     grid = grid.reshape(-1, 2) + rng.uniform(-0.1, 0.1, (grid.size // 2, 2)) * spacing
     grid = grid[_inside_profile(grid) & (_profile_distance(grid) > 0.6 * spacing)]
     caps = [np.column_stack([grid[:, 0], np.full(len(grid), c), grid[:, 1]]) for c in (0.0, WIDTH)]
     return np.vstack([walls, *caps])
-
-
-@dataclass(frozen=True)
-class HoleScore:
-    """How one hole was filled: errors against the exact surface and coverage."""
-
-    name: str
-    what: str
-    found: str
-    new_points: int
-    max_error: float
-    mean_error: float
-    coverage: float
 
 
 def cut(points: Array) -> tuple[Array, list[Array]]:

@@ -439,7 +439,7 @@ def fill_hole(
             seeds, seed_normals = np.vstack([seeds, edge]), np.vstack([seed_normals, edge_normals])
             seed_strength = np.concatenate([seed_strength, np.ones(len(edge))])
             front, front_normals = np.vstack([front, edge]), np.vstack([front_normals, edge_normals])
-        known = KnownSurface(np.vstack([cloud[around], curve_points]), seeds, seed_normals, seed_strength)
+        known = _KnownSurface(np.vstack([cloud[around], curve_points]), seeds, seed_normals, seed_strength)
         results.append(_advance(front, front_normals, known, region, side, step, sigma, surface, workers))
     if curve is not None:
         feature_normals = np.tile(hole.normal, (len(curve_points), 1))
@@ -507,7 +507,7 @@ class _Region:
 
 
 @dataclass
-class KnownSurface:
+class _KnownSurface:
     """The points a face of a hole is filled from: every point near the hole (for spacing
     checks) and, as voters, the face's own points with their normals and stick strengths."""
 
@@ -528,7 +528,7 @@ _STEPS = np.radians(np.arange(0, 360, 60))
 
 
 def _advance(
-    front: Array, front_normals: Array, known: KnownSurface, region: _Region, side: int, step: float,
+    front: Array, front_normals: Array, known: _KnownSurface, region: _Region, side: int, step: float,
     sigma: float, surface: str, workers: int | None,
 ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
     """Grow new points into the hole from its rim, front by front (an advancing front).
@@ -615,10 +615,6 @@ def _axes(normal: Array) -> tuple[Array, Array]:
     u = np.cross(normal, [1.0, 0, 0] if abs(normal[0]) < 0.6 else [0, 1.0, 0])
     u /= np.linalg.norm(u)
     return u, np.cross(normal, u)
-
-
-def _unit(v: Array) -> Array:
-    return v / np.linalg.norm(v)
 
 
 def _oriented_like(normals: Array, reference: Array) -> Array:

@@ -168,7 +168,10 @@ def _read_text(path: Path) -> PointCloud:
 
 
 @contextmanager
-def _atomic(path: Path, mode: str) -> Iterator[IO[Any]]:
+def atomic_file(path: Path, mode: str) -> Iterator[IO[Any]]:
+    """A file object whose content replaces `path` only once it is complete (the one place
+    where tvfill_rs writes files). The new file gets the usual permissions (0666 less the
+    umask), not the temporary file's private 0600."""
     folder = path.parent if str(path.parent) else Path(".")
     handle = tempfile.NamedTemporaryFile(mode, dir=folder, prefix=f".{path.name}.", suffix=".part", delete=False)
     try:
@@ -176,6 +179,9 @@ def _atomic(path: Path, mode: str) -> Iterator[IO[Any]]:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(handle.name, 0o666 & ~umask)
         os.replace(handle.name, path)
     except BaseException:
         Path(handle.name).unlink(missing_ok=True)
@@ -212,7 +218,7 @@ def _write_ply(path: Path, columns: list[tuple[str, NDArray[Any]]], ascii_text: 
     for name, values in columns:
         table[name] = values
     element = PlyElement.describe(table, "vertex")
-    with _atomic(path, "wb") as handle:
+    with atomic_file(path, "wb") as handle:
         PlyData([element], text=ascii_text).write(handle)
 
 
@@ -221,6 +227,6 @@ def _write_text(path: Path, columns: list[tuple[str, NDArray[Any]]], sep: str, c
     # %.17g prints every float64 exactly; integers (exact in float64 below 2**53) print as such.
     formats = ["%d" if values.dtype.kind in "iub" else "%.17g" for _, values in columns]
     table = np.column_stack([values.astype(np.float64) for _, values in columns])
-    with _atomic(path, "w") as handle:
+    with atomic_file(path, "w") as handle:
         handle.write(("" if csv else "# ") + sep.join(names) + "\n")
         np.savetxt(handle, table, fmt=formats, delimiter=sep)

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .fill import FillResult
+from .io import atomic_file
 
 
 def render_holes(result: FillResult, path: str | os.PathLike[str], *, names: list[str] | None = None,
@@ -41,16 +41,11 @@ def render_holes(result: FillResult, path: str | os.PathLike[str], *, names: lis
             title = names[column] if names and column < len(names) else f"hole {column}"
             axes.set_title(f"{title}: {'after' if show_new else 'before'}", fontsize=9)
     figure.tight_layout()
-    target = Path(path)
-    with tempfile.NamedTemporaryFile(dir=target.parent, prefix=f".{target.name}.", suffix=".png",
-                                     delete=False) as handle:
-        temporary = Path(handle.name)
     try:
-        figure.savefig(temporary, format="png")
-        temporary.replace(target)
+        with atomic_file(Path(path), "wb") as handle:
+            figure.savefig(handle, format="png")
     finally:
         plt.close(figure)
-        temporary.unlink(missing_ok=True)
 
 
 def _view(normal: NDArray[np.float64]) -> tuple[float, float]:
