@@ -117,3 +117,45 @@ def test_written_files_get_the_usual_permissions(tmp_path):
         assert path.stat().st_mode & 0o777 == 0o644  # not the temporary file's private 0600
     finally:
         os.umask(umask)
+
+
+@pytest.mark.parametrize("text", [False, True])
+def test_pcd_round_trip(tmp_path, cloud, text):
+    path = tmp_path / "cloud.pcd"
+    tv.write(path, cloud, text=text)
+    assert_same(tv.read(path), cloud, exact_dtypes=True)
+    assert b"normal_x" in path.read_bytes()[:300]  # PCL's names for normals
+
+
+def test_pcd_malformed(tmp_path, cloud):
+    path = tmp_path / "cloud.pcd"
+    tv.write(path, cloud)
+    raw = path.read_bytes()
+    (tmp_path / "cut.pcd").write_bytes(raw[: len(raw) - 100])
+    with pytest.raises(ValueError, match="truncated"):
+        tv.read(tmp_path / "cut.pcd")
+    huge = raw.replace(b"POINTS 50", b"POINTS 1000000000000").replace(b"WIDTH 50", b"WIDTH 1000000000000")
+    (tmp_path / "huge.pcd").write_bytes(huge)
+    with pytest.raises(ValueError, match="truncated"):
+        tv.read(tmp_path / "huge.pcd")
+    (tmp_path / "compressed.pcd").write_bytes(raw.replace(b"DATA binary", b"DATA binary_compressed"))
+    with pytest.raises(ValueError, match="not supported"):
+        tv.read(tmp_path / "compressed.pcd")
+    (tmp_path / "noheader.pcd").write_bytes(b"hello\n")
+    with pytest.raises(ValueError, match="PCD"):
+        tv.read(tmp_path / "noheader.pcd")
+
+
+def test_trimesh_conversion(cloud):
+    trimesh = pytest.importorskip("trimesh")
+    back = tv.from_trimesh(tv.to_trimesh(cloud))
+    assert_same(back, cloud, exact_dtypes=True)
+    mesh = trimesh.creation.box()
+    vertices = tv.from_trimesh(mesh)
+    assert np.array_equal(vertices.points, mesh.vertices) and vertices.normals.shape == (8, 3)
+
+
+def test_open3d_conversion(cloud):
+    pytest.importorskip("open3d")
+    back = tv.from_open3d(tv.to_open3d(cloud))
+    assert np.array_equal(back.points, cloud.points) and np.array_equal(back.normals, cloud.normals)

@@ -10,7 +10,7 @@ from importlib.metadata import PackageNotFoundError, version
 from .core import eigh3, knn, spacing
 from .detect import Boundary, Detection, Features, Hole, detect_boundary, detect_features, detect_holes, find_holes
 from .fill import FilledHole, FillResult, fill_hole, fill_holes, reconstruct_features
-from .io import PointCloud, read, write
+from .io import PointCloud, from_open3d, from_trimesh, read, to_open3d, to_trimesh, write
 from .voting import DEFAULT_SIGMA_PER_SPACING, TensorField, vote, vote_at
 
 try:
@@ -32,6 +32,8 @@ __all__ = [
     "fill_hole",
     "fill_holes",
     "find_holes",
+    "from_open3d",
+    "from_trimesh",
     "PointCloud",
     "TensorField",
     "eigh3",
@@ -39,6 +41,8 @@ __all__ = [
     "read",
     "reconstruct_features",
     "spacing",
+    "to_open3d",
+    "to_trimesh",
     "vote",
     "vote_at",
     "write",

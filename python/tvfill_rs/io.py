@@ -1,4 +1,4 @@
-"""Reading and writing point clouds: PLY (ascii and binary) and XYZ/TXT/CSV text.
+"""Reading and writing point clouds: PLY and PCD (ascii and binary) and XYZ/TXT/CSV text.
 
 Every per-point property survives a round trip: coordinates as float64, normals as
 ``nx ny nz``, every other vertex property under its own name and (in PLY) its own dtype.
@@ -93,13 +93,15 @@ def _format(path: Path) -> str:
     suffix = path.suffix.lower()
     if suffix == ".ply":
         return "ply"
+    if suffix == ".pcd":
+        return "pcd"
     if suffix in _TEXT_SUFFIXES:
         return "csv" if suffix == ".csv" else "text"
-    raise ValueError(f"{path}: unknown point cloud format {suffix!r} (use .ply, .xyz, .txt or .csv)")
+    raise ValueError(f"{path}: unknown point cloud format {suffix!r} (use .ply, .pcd, .xyz, .txt or .csv)")
 
 
 def read(path: str | os.PathLike[str]) -> PointCloud:
-    """Reads a point cloud from PLY (ascii or binary) or XYZ/TXT/CSV text.
+    """Reads a point cloud from PLY or PCD (ascii or binary) or XYZ/TXT/CSV text.
 
     Text files hold one point per line (``x y z [nx ny nz] [more...]``, separated by spaces,
     tabs or commas); a first line of names (optionally after ``#``) names the columns,
@@ -112,7 +114,8 @@ def read(path: str | os.PathLike[str]) -> PointCloud:
         raise ValueError(f"{path} is a directory, not a point cloud file")
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
-    cloud = _read_ply(path) if kind == "ply" else _read_text(path)
+    reader = {"ply": _read_ply, "pcd": _read_pcd}.get(kind, _read_text)
+    cloud = reader(path)
     finite = np.isfinite(cloud.points).all(axis=1)
     if not finite.all():
         row = int(np.argmin(finite))
@@ -193,7 +196,7 @@ def write(path: str | os.PathLike[str], points: Any, *, text: bool = False, **at
 
     Parameters
     ----------
-    path : .ply (binary, or ascii with ``text=True``), .xyz/.txt (space separated, with a
+    path : .ply or .pcd (binary, or ascii with ``text=True``), .xyz/.txt (space separated, with a
         ``# x y z ...`` header line) or .csv (with a header line)
     points : (n, 3) array-like, or a PointCloud (whose attributes are written too)
     **attributes : per-point arrays with n rows: ``normals=(n, 3)`` becomes ``nx ny nz``,
@@ -206,6 +209,8 @@ def write(path: str | os.PathLike[str], points: Any, *, text: bool = False, **at
     columns = _columns(cloud)
     if kind == "ply":
         _write_ply(path, columns, ascii_text=text)
+    elif kind == "pcd":
+        _write_pcd(path, columns, ascii_text=text)
     else:
         _write_text(path, columns, ", " if kind == "csv" else " ", kind == "csv")
 
@@ -230,3 +235,143 @@ def _write_text(path: Path, columns: list[tuple[str, NDArray[Any]]], sep: str, c
     with atomic_file(path, "w") as handle:
         handle.write(("" if csv else "# ") + sep.join(names) + "\n")
         np.savetxt(handle, table, fmt=formats, delimiter=sep)
+
+
+# PCD (the Point Cloud Library's format). Normals are stored under PCL's names.
+_PCD_NORMALS = ("normal_x", "normal_y", "normal_z")
+_PCD_TYPES = {("F", 4): "<f4", ("F", 8): "<f8", ("I", 1): "i1", ("I", 2): "<i2", ("I", 4): "<i4",
+              ("I", 8): "<i8", ("U", 1): "u1", ("U", 2): "<u2", ("U", 4): "<u4", ("U", 8): "<u8"}
+
+
+def _read_pcd(path: Path) -> PointCloud:
+    raw = path.read_bytes()
+    header: dict[str, list[str]] = {}
+    offset = 0
+    while "DATA" not in header:
+        end = raw.find(b"\n", offset)
+        if end < 0:
+            raise ValueError(f"{path}: not a PCD file (no DATA line in the header)")
+        line = raw[offset:end].decode("ascii", errors="replace").strip()
+        offset = end + 1
+        if line and not line.startswith("#"):
+            key, *values = line.split()
+            header[key.upper()] = values
+    try:
+        names, sizes, types = header["FIELDS"], [int(v) for v in header["SIZE"]], header["TYPE"]
+        counts = [int(v) for v in header.get("COUNT", ["1"] * len(names))]
+        count = int(header["POINTS"][0]) if "POINTS" in header else int(header["WIDTH"][0]) * int(header["HEIGHT"][0])
+        dtype = np.dtype([(n, _PCD_TYPES[(t.upper(), z)], (c,) if c > 1 else ())
+                          for n, z, t, c in zip(names, sizes, types, counts, strict=True)])
+    except (KeyError, ValueError, IndexError) as error:
+        raise ValueError(f"{path}: malformed PCD header ({error})") from None
+    data = header["DATA"][0].lower()
+    if data == "binary":
+        if len(raw) - offset < count * dtype.itemsize:
+            raise ValueError(f"{path}: truncated PCD file: the header claims {count} points, the data "
+                             f"holds {(len(raw) - offset) // max(dtype.itemsize, 1)}")
+        table = np.frombuffer(raw, dtype=dtype, count=count, offset=offset)
+    elif data == "ascii":
+        lines = raw[offset:].decode("ascii", errors="replace").split("\n")
+        rows = [line.split() for line in lines if line.strip()]
+        if len(rows) != count:
+            raise ValueError(f"{path}: the header claims {count} points, the data has {len(rows)} lines")
+        table = np.empty(count, dtype=dtype)
+        try:
+            flat = np.array(rows, dtype=np.float64).reshape(count, -1)
+        except ValueError as error:
+            raise ValueError(f"{path}: a data line is not all numbers ({error})") from None
+        column = 0
+        for name, c in zip(names, counts, strict=True):
+            table[name] = flat[:, column] if c == 1 else flat[:, column : column + c]
+            column += c
+    else:
+        raise ValueError(f"{path}: PCD data '{data}' is not supported (use ascii or binary)")
+    columns: dict[str, NDArray[Any]] = {}
+    for name, c in zip(names, counts, strict=True):
+        values = np.array(table[name])
+        if c == 1:
+            columns[name] = values
+        else:
+            columns.update({f"{name}_{i}": values[:, i] for i in range(c)})
+    if all(n in columns for n in _PCD_NORMALS):
+        for pcl, ours in zip(_PCD_NORMALS, _NORMAL_NAMES, strict=True):
+            columns[ours] = columns.pop(pcl)
+    return _from_columns(columns, str(path))
+
+
+def _write_pcd(path: Path, columns: list[tuple[str, NDArray[Any]]], ascii_text: bool) -> None:
+    renamed = {n: p for n, p in zip(_NORMAL_NAMES, _PCD_NORMALS, strict=True)}
+    kinds = []
+    for name, values in columns:
+        dtype = np.dtype("u1") if values.dtype == np.bool_ else values.dtype
+        if dtype.kind not in "fiu" or dtype.itemsize not in (1, 2, 4, 8):
+            raise ValueError(f"attribute {name!r} of type {dtype} cannot be stored in a PCD file")
+        kinds.append((renamed.get(name, name), dtype))
+    n = len(columns[0][1])
+    header = "\n".join([
+        "# .PCD v0.7 - written by tvfill_rs",
+        "VERSION 0.7",
+        "FIELDS " + " ".join(name for name, _ in kinds),
+        "SIZE " + " ".join(str(d.itemsize) for _, d in kinds),
+        "TYPE " + " ".join("F" if d.kind == "f" else d.kind.upper() for _, d in kinds),
+        "COUNT " + " ".join("1" for _ in kinds),
+        f"WIDTH {n}", "HEIGHT 1", "VIEWPOINT 0 0 0 1 0 0 0", f"POINTS {n}",
+        f"DATA {'ascii' if ascii_text else 'binary'}",
+    ]) + "\n"
+    table = np.empty(n, dtype=[(name, d.newbyteorder("<")) for name, d in kinds])
+    for (name, _), (_, values) in zip(kinds, columns, strict=True):
+        table[name] = values
+    with atomic_file(path, "wb") as handle:
+        handle.write(header.encode("ascii"))
+        if ascii_text:
+            formats = ["%.17g" if d.kind == "f" else "%d" for _, d in kinds]
+            body = np.column_stack([table[name].astype(np.float64) for name, _ in kinds])
+            np.savetxt(handle, body, fmt=formats, delimiter=" ")
+        else:
+            handle.write(table.tobytes())
+
+
+# Conversions from and to Open3D and trimesh objects (each imported only when used).
+
+
+def to_open3d(cloud: PointCloud) -> Any:
+    """An ``open3d.geometry.PointCloud`` with the points (and normals, if any)."""
+    import open3d as o3d
+
+    result = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud.points))
+    if cloud.normals is not None:
+        result.normals = o3d.utility.Vector3dVector(cloud.normals)
+    return result
+
+
+def from_open3d(geometry: Any) -> PointCloud:
+    """A PointCloud from an ``open3d.geometry.PointCloud`` (points, normals and colors)."""
+    attributes: dict[str, NDArray[Any]] = {}
+    if geometry.has_normals():
+        attributes["normals"] = np.asarray(geometry.normals, dtype=np.float64)
+    if geometry.has_colors():
+        colors = np.asarray(geometry.colors, dtype=np.float64)
+        attributes.update({"red": colors[:, 0], "green": colors[:, 1], "blue": colors[:, 2]})
+    return _cloud(np.asarray(geometry.points, dtype=np.float64), attributes)
+
+
+def to_trimesh(cloud: PointCloud) -> Any:
+    """A ``trimesh.PointCloud`` with the points; every attribute goes to its ``metadata``."""
+    import trimesh
+
+    return trimesh.PointCloud(cloud.points, metadata={name: np.asarray(v) for name, v in cloud.attributes.items()})
+
+
+def from_trimesh(geometry: Any) -> PointCloud:
+    """A PointCloud from a ``trimesh.PointCloud`` (or the vertices of a ``trimesh.Trimesh``,
+    with their vertex normals)."""
+    points = np.asarray(geometry.vertices, dtype=np.float64)
+    attributes: dict[str, NDArray[Any]] = {}
+    if hasattr(geometry, "faces") and hasattr(geometry, "vertex_normals"):
+        attributes["normals"] = np.asarray(geometry.vertex_normals, dtype=np.float64)
+    else:
+        for name, values in getattr(geometry, "metadata", {}).items():
+            values = np.asarray(values)
+            if values.ndim in (1, 2) and len(values) == len(points):
+                attributes[name] = values
+    return _cloud(points, attributes)
