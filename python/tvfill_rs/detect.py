@@ -249,7 +249,7 @@ def _chain(cloud: Array, members: Indices, link: float, min_size: int = 3) -> li
 def _along_path(positions: Array, path: Indices) -> Indices:
     """All positions ordered by (nearest path node, distance to it), the path's own first."""
     nearest, distance = knn(positions[path], 1, positions)
-    # Rank along the path first, then distance from the path (below 1 spacing of the rank).
+    # Rank along the path first, then distance from the path (a fraction below 1 rank).
     key = nearest[:, 0] + 0.5 * distance[:, 0] / (distance.max() + 1e-300)
     key[path] = np.arange(len(path))
     return np.argsort(key, kind="stable")

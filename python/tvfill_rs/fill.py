@@ -19,6 +19,7 @@ For every hole:
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -105,8 +106,6 @@ def fill_holes(
         all_confidence.append(confidence)
         count += len(added)
         if progress:
-            import sys
-
             print(f"hole {number + 1}/{len(detection.holes)}: {hole.kind}, {len(added)} points", file=sys.stderr)
     merged = np.vstack(all_points)
     is_filled = np.zeros(len(merged), dtype=bool)
@@ -395,7 +394,9 @@ def fill_hole(
     # The surface around the hole: points within 3σ of its rim (not of its centroid, which on
     # a deep hole would also take in the far side of the object).
     rims = np.concatenate([hole.boundary, *hole.islands])
-    around = np.flatnonzero(knn(cloud[rims], 1, cloud)[1][:, 0] <= 3 * sigma)
+    reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + 3 * sigma
+    candidates = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)  # a superset
+    around = candidates[knn(cloud[rims], 1, cloud[candidates])[1][:, 0] <= 3 * sigma]
     strength = _stick_strength(field, around)
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
     if curve is not None and curve.corner is not None:
@@ -678,8 +679,9 @@ def _saliency_peak(
     guess: Array, search: Array, voters: Array, normals: Array, strength: Array, sigma: float, d: float,
     workers: int | None,
 ) -> Array:
-    """Each guess moved along its search direction to the peak of surface saliency (SPEC §8
-    steps 3–4): dense votes at seven imaginary points d apart, least-squares parabola."""
+    """Each guess moved along its search direction to the peak of normalised surface saliency
+    (SPEC §8 steps 3–4): dense votes at seven imaginary points d apart and the parabola through
+    the best three, then the same 4x finer around that peak."""
     tokens = normals[:, :, None] * normals[:, None, :] * strength[:, None, None]
     peak = np.zeros(len(guess))
     for spacing in (d, d / 4):
