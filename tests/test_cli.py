@@ -163,3 +163,19 @@ def test_eval_matches_brute_force(tmp_path):
     report = json.loads(result.stdout)
     assert report["max_error"] == pytest.approx(expected.max(), abs=1e-9)
     assert report["mean_error"] == pytest.approx(expected.mean(), abs=1e-9)
+
+
+def test_fill_a_laz_scan_keeps_its_points_exactly(holed_plane, tmp_path):
+    pytest.importorskip("laspy")
+    scan, points = holed_plane
+    laz = tmp_path / "scan.laz"
+    tv.write(laz, tv.read(scan))
+    original = tv.read(laz)
+    out = tmp_path / "filled.laz"
+    result = tvfill("fill", laz, "-o", out, "--quiet")
+    assert result.returncode == 0, result.stderr
+    filled = tv.read(out)
+    n = len(original)
+    np.testing.assert_array_equal(filled.points[:n], original.points)
+    np.testing.assert_array_equal(filled.attributes["intensity"][:n], original.attributes["intensity"])
+    assert filled.attributes["is_filled"][n:].all() and len(filled) > n + 50

@@ -159,3 +159,26 @@ def test_open3d_conversion(cloud):
     pytest.importorskip("open3d")
     back = tv.from_open3d(tv.to_open3d(cloud))
     assert np.array_equal(back.points, cloud.points) and np.array_equal(back.normals, cloud.normals)
+
+
+@pytest.mark.parametrize("suffix", [".las", ".laz"])
+def test_las_round_trip(tmp_path, cloud, suffix):
+    pytest.importorskip("laspy")
+    first = tmp_path / f"first{suffix}"
+    tv.write(first, cloud)
+    scanned = tv.read(first)  # as a scanner's file would be: scaled integer coordinates
+    assert np.abs(scanned.points - cloud.points).max() <= 0.5e-4 + 1e-9  # rounded to the 0.1 mm scale
+    np.testing.assert_array_equal(scanned.normals, cloud.normals)
+    np.testing.assert_array_equal(scanned.attributes["label"], cloud.attributes["label"])
+    second = tmp_path / f"second{suffix}"
+    tv.write(second, scanned)
+    again = tv.read(second)
+    assert_same(again, scanned, exact_dtypes=True)  # a LAS file's own points come back bit for bit
+    assert again.metadata == scanned.metadata
+
+
+def test_las_malformed(tmp_path):
+    pytest.importorskip("laspy")
+    (tmp_path / "bad.las").write_bytes(b"LASF" + b"\0" * 50)
+    with pytest.raises(ValueError, match="LAS"):
+        tv.read(tmp_path / "bad.las")

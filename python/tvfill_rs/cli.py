@@ -117,7 +117,7 @@ def _filled_cloud(cloud: io.PointCloud, result: FillResult) -> io.PointCloud:
     for h, hole in enumerate(result.holes):
         hole_id[hole.new_points] = h
     attributes["hole_id"] = hole_id
-    return io.PointCloud(result.points, attributes)
+    return io.PointCloud(result.points, attributes, cloud.metadata)
 
 
 def _fill(args: argparse.Namespace) -> None:
@@ -234,14 +234,14 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tvfill", description="Find and fill holes in 3-D scans.")
     commands = parser.add_subparsers(dest="command", required=True)
     detect = commands.add_parser("detect", help="find and classify the holes of a scan")
-    detect.add_argument("scan", help="input point cloud (.ply, .pcd, .xyz, .txt, .csv)")
+    detect.add_argument("scan", help="input point cloud (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
     detect.add_argument("-o", "--output", required=True,
                         help="output cloud with per-point boundary, feature and hole_id")
     detect.add_argument("--json", help="also write a JSON report of the holes")
     detect.set_defaults(run=_detect)
 
     fill = commands.add_parser("fill", help="find the holes of a scan and fill them")
-    fill.add_argument("input", help="input point cloud (.ply, .pcd, .xyz, .txt, .csv)")
+    fill.add_argument("input", help="input point cloud (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
     fill.add_argument("-o", "--output", required=True, help="output cloud: input points, then the new ones")
     fill.add_argument("--sigma", type=float, help="voting scale in model units (default 2.8 d)")
     fill.add_argument("--fill-unclosed", action="store_true", help="also fill notches cut into the scan's border")

@@ -83,7 +83,7 @@ def fill_holes(
     sigma : voting scale in model units (default 2.8 d)
     fill_unclosed : also fill notches cut into the scan's border (left alone by default)
     max_hole_radius : leave holes larger than this (model units) unfilled
-    progress : print one line per hole on stderr
+    progress : show a progress bar on stderr, one step per hole
     """
     cloud = _validate.points(points, min_count=17)
     given = None if normals is None else _validate.normals(normals, len(cloud))
@@ -97,6 +97,8 @@ def fill_holes(
     for number, hole in enumerate(detection.holes):
         if (hole.kind == "unclosed" and not fill_unclosed) or (limit is not None and hole.radius > limit):
             filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64)))
+            if progress:
+                _show_progress(number + 1, len(detection.holes), f"{hole.kind}, left unfilled", 0)
             continue
         added, added_normals, confidence, on_features = fill_hole(cloud, hole, detection, workers=workers)
         indices = np.arange(count, count + len(added))
@@ -106,13 +108,24 @@ def fill_holes(
         all_confidence.append(confidence)
         count += len(added)
         if progress:
-            print(f"hole {number + 1}/{len(detection.holes)}: {hole.kind}, {len(added)} points", file=sys.stderr)
+            _show_progress(number + 1, len(detection.holes), hole.kind, len(added))
     merged = np.vstack(all_points)
     is_filled = np.zeros(len(merged), dtype=bool)
     is_filled[len(cloud):] = True
     return FillResult(
         merged, np.vstack(all_normals), is_filled, np.concatenate(all_confidence), filled, detection, field
     )
+
+
+def _show_progress(done: int, total: int, kind: str, added: int) -> None:
+    """A progress bar on stderr (redrawn in place on a terminal, one line per hole otherwise)."""
+    width = 30
+    filled = width * done // max(total, 1)
+    text = f"filling holes [{'#' * filled}{'.' * (width - filled)}] {done}/{total} ({kind}, {added} points)"
+    if sys.stderr.isatty():
+        print("\r" + text.ljust(80), end="\n" if done == total else "", file=sys.stderr, flush=True)
+    else:
+        print(text, file=sys.stderr, flush=True)
 
 
 # --------------------------------------------------------------------------- feature curves

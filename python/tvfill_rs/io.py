@@ -35,6 +35,8 @@ class PointCloud:
 
     points: NDArray[np.float64]
     attributes: dict[str, NDArray[Any]] = field(default_factory=dict)
+    #: What a format needs to write the same file again (LAS: point format, scales, offsets).
+    metadata: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.points)
@@ -72,8 +74,10 @@ def _from_columns(columns: dict[str, NDArray[Any]], source: str) -> PointCloud:
 
 
 def _cloud(points: Any, attributes: dict[str, Any]) -> PointCloud:
+    metadata: dict[str, Any] = {}
     if isinstance(points, PointCloud):
         merged = {**points.attributes, **attributes}
+        metadata = points.metadata
         points = points.points
     else:
         merged = attributes
@@ -86,7 +90,7 @@ def _cloud(points: Any, attributes: dict[str, Any]) -> PointCloud:
         if name == "normals" and values.shape[1:] != (3,):
             raise ValueError(f"attribute 'normals' must have shape ({len(array)}, 3), got {values.shape}")
         checked[name] = values
-    return PointCloud(array, checked)
+    return PointCloud(array, checked, metadata)
 
 
 def _format(path: Path) -> str:
@@ -95,9 +99,11 @@ def _format(path: Path) -> str:
         return "ply"
     if suffix == ".pcd":
         return "pcd"
+    if suffix in (".las", ".laz"):
+        return "las"
     if suffix in _TEXT_SUFFIXES:
         return "csv" if suffix == ".csv" else "text"
-    raise ValueError(f"{path}: unknown point cloud format {suffix!r} (use .ply, .pcd, .xyz, .txt or .csv)")
+    raise ValueError(f"{path}: unknown point cloud format {suffix!r} (use .ply, .pcd, .las, .laz, .xyz, .txt or .csv)")
 
 
 def read(path: str | os.PathLike[str]) -> PointCloud:
@@ -114,7 +120,7 @@ def read(path: str | os.PathLike[str]) -> PointCloud:
         raise ValueError(f"{path} is a directory, not a point cloud file")
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
-    reader = {"ply": _read_ply, "pcd": _read_pcd}.get(kind, _read_text)
+    reader = {"ply": _read_ply, "pcd": _read_pcd, "las": _read_las}.get(kind, _read_text)
     cloud = reader(path)
     finite = np.isfinite(cloud.points).all(axis=1)
     if not finite.all():
@@ -211,6 +217,8 @@ def write(path: str | os.PathLike[str], points: Any, *, text: bool = False, **at
         _write_ply(path, columns, ascii_text=text)
     elif kind == "pcd":
         _write_pcd(path, columns, ascii_text=text)
+    elif kind == "las":
+        _write_las(path, cloud)
     else:
         _write_text(path, columns, ", " if kind == "csv" else " ", kind == "csv")
 
@@ -375,3 +383,56 @@ def from_trimesh(geometry: Any) -> PointCloud:
             if values.ndim in (1, 2) and len(values) == len(points):
                 attributes[name] = values
     return _cloud(points, attributes)
+
+
+# LAS / LAZ through laspy (the optional extra "las"; LAZ also needs its lazrs backend).
+_LAS_COORDINATES = ("X", "Y", "Z")
+
+
+def _laspy() -> Any:
+    try:
+        import laspy
+    except ImportError:
+        raise ValueError('LAS/LAZ files need laspy: pip install "tvfill-rs[las]"') from None
+    return laspy
+
+
+def _read_las(path: Path) -> PointCloud:
+    laspy = _laspy()
+    try:
+        las = laspy.read(str(path))
+    except Exception as error:  # laspy raises many types for a malformed file
+        raise ValueError(f"{path}: not a readable LAS/LAZ file ({error})") from None
+    points = np.column_stack([np.asarray(las.x, np.float64), np.asarray(las.y, np.float64),
+                              np.asarray(las.z, np.float64)])
+    columns = {name: np.asarray(las[name]) for name in las.point_format.dimension_names
+               if name not in _LAS_COORDINATES}
+    cloud = _from_columns({"x": points[:, 0], "y": points[:, 1], "z": points[:, 2], **columns}, str(path))
+    cloud.metadata["las"] = {
+        "point_format": las.header.point_format.id, "version": str(las.header.version),
+        "scales": np.asarray(las.header.scales).tolist(), "offsets": np.asarray(las.header.offsets).tolist(),
+    }
+    return cloud
+
+
+def _write_las(path: Path, cloud: PointCloud) -> None:
+    """LAS stores coordinates as integers times a scale plus an offset. A cloud read from LAS
+    is written with its own point format, scales and offsets, so its points come back exactly;
+    otherwise the scale is 0.1 mm in model units (coordinates are rounded to it)."""
+    laspy = _laspy()
+    known = cloud.metadata.get("las", {})
+    header = laspy.LasHeader(point_format=known.get("point_format", 3), version=known.get("version", "1.4"))
+    lowest = cloud.points.min(axis=0) if len(cloud) else np.zeros(3)
+    header.offsets = np.asarray(known.get("offsets", np.floor(lowest)), dtype=np.float64)
+    header.scales = np.asarray(known.get("scales", [1e-4, 1e-4, 1e-4]), dtype=np.float64)
+    standard = set(header.point_format.dimension_names)
+    columns = [(name, values) for name, values in _columns(cloud) if name not in "xyz"]
+    extra = [(name, values) for name, values in columns if name not in standard]
+    header.add_extra_dims([laspy.ExtraBytesParams(name=name, type=(np.uint8 if v.dtype == np.bool_ else v.dtype))
+                           for name, v in extra])
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = (np.ascontiguousarray(cloud.points[:, i]) for i in range(3))
+    for name, values in columns:
+        las[name] = values.astype(np.uint8) if values.dtype == np.bool_ else values
+    with atomic_file(path, "wb") as handle:
+        las.write(handle, do_compress=path.suffix.lower() == ".laz")
