@@ -35,4 +35,5 @@ def boundary_criteria(
     NDArray[np.float64],
     NDArray[np.float64],
     NDArray[np.int64],
+    float,
 ]: ...

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, _graph, _validate
-from .core import knn, spacing
+from .core import knn
 from .voting import TensorField, vote
 
 Array = NDArray[np.float64]
@@ -84,7 +84,7 @@ def detect_boundary(
     threshold = float(threshold)
     if not 0.0 < threshold <= 1.0:
         raise ValueError(f"threshold must be in (0, 1], got {threshold}")
-    angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb = _core.boundary_criteria(
+    angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb, d = _core.boundary_criteria(
         cloud, k, _validate.workers(workers)
     )
     score = w[0] * angle + w[1] * half_disc + w[2] * shape
@@ -93,7 +93,6 @@ def detect_boundary(
     # corner hole V: 24 rim points with it, 28 without; a cube-corner hole of radius 4.4 d was
     # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
     mask = score >= threshold
-    d = spacing(cloud, workers=workers)
     return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d)
 
 
@@ -362,13 +361,14 @@ def detect_holes(
             islands[host].append(loop)
 
     holes = []
+    sample = cloud[:: max(1, len(cloud) // 50_000)]  # enough to tell which side is outside
     for (loop, frame), inner in zip(holes_loops, islands):
-        holes.append(_hole(cloud, loop, "island" if inner else "closed", inner, frame, features, d))
+        holes.append(_hole(cloud, loop, "island" if inner else "closed", inner, frame, features, d, sample))
     scan_area = _outline_area(cloud, border_loops)
     for loop, frame in borders:
         for notch in _notches(cloud, loop, frame, d, scan_area):
             holes.append(_hole(cloud, notch, "unclosed", [], _Frame.fit(cloud, boundary.normals, notch),
-                               features, d))
+                               features, d, sample))
     all_loops = [loop for loop, _ in loops]
     return Detection(holes, [loop for loop, _ in borders], boundary, features, field, all_loops)
 
@@ -502,6 +502,7 @@ def _empty_inside(cloud: Array, gap_directions: Array, loop: Indices, frame: _Fr
     if np.count_nonzero(usable) < 0.5 * len(loop):
         return False
     probes = polygon[usable] + 1.5 * d * steps[usable] / length[usable, None]
+    probes = probes[:: max(1, len(probes) // 256)]  # a majority vote: 256 evenly spaced probes suffice
     return bool(np.mean(_inside(polygon, probes)) > 0.5)
 
 
@@ -577,7 +578,7 @@ def _notches(cloud: Array, loop: Indices, frame: _Frame, d: float, scan_area: fl
 
 def _hole(
     cloud: Array, loop: Indices, kind: HoleKind, islands: list[Indices], frame: _Frame, features: Features,
-    d: float,
+    d: float, sample: Array,
 ) -> Hole:
     rim = cloud[loop]
     centroid = rim.mean(axis=0)
@@ -594,7 +595,7 @@ def _hole(
         featured=len(ends) > 0 or near_corner,
         feature_ends=ends,
         centroid=centroid,
-        normal=_oriented(cloud, frame.normal, centroid, radius),
+        normal=_oriented(sample, frame.normal, centroid, radius),
         radius=radius,
     )
 
@@ -613,10 +614,11 @@ def _feature_ends(cloud: Array, loop: Indices, centroid: Array, features: Featur
     return np.array(sorted(ends), dtype=np.int64)
 
 
-def _oriented(cloud: Array, normal: Array, centroid: Array, radius: float) -> Array:
+def _oriented(sample: Array, normal: Array, centroid: Array, radius: float) -> Array:
     """`normal` signed to point away from the centre of the surface around the hole (outwards
-    on a closed object); on a flat neighbourhood, away from the cloud's centre; else +largest axis."""
-    for centre in (_local_centre(cloud, centroid, 3 * radius), cloud.mean(axis=0)):
+    on a closed object); on a flat neighbourhood, away from the cloud's centre; else +largest
+    axis. `sample`: the cloud, or an even subsample of it."""
+    for centre in (_local_centre(sample, centroid, 3 * radius), sample.mean(axis=0)):
         side = float(normal @ (centroid - centre))
         if abs(side) > 1e-6 * max(radius, 1e-300):
             return normal if side > 0 else -normal

@@ -40,6 +40,8 @@ pub struct BoundaryCriteria {
     /// The two neighbours that bound the largest empty sector, `[start, end]` counter-clockwise
     /// about `normal` (input indices).
     pub gap_neighbours: Vec<[u32; 2]>,
+    /// The cloud's spacing `d` (mean nearest-neighbour distance), computed on the way.
+    pub spacing: f64,
 }
 
 /// Everything computed for one point (one row of [`BoundaryCriteria`]).
@@ -189,5 +191,6 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
         gap_direction: rows.iter().map(|r| r.gap_direction).collect(),
         normal: rows.iter().map(|r| r.normal).collect(),
         gap_neighbours: rows.iter().map(|r| r.gap_neighbours).collect(),
+        spacing,
     })
 }

@@ -171,6 +171,7 @@ type BoundaryArrays<'py> = (
     Matrix<'py>,
     Matrix<'py>,
     Bound<'py, PyArray2<i64>>,
+    f64,
 );
 
 fn vectors<'py>(py: Python<'py>, values: &[DVec3]) -> PyResult<Matrix<'py>> {
@@ -178,7 +179,7 @@ fn vectors<'py>(py: Python<'py>, values: &[DVec3]) -> PyResult<Matrix<'py>> {
 }
 
 /// Hole-boundary criteria over the `k` nearest neighbours: `(angle, half_disc, shape,
-/// mean_radius, gap_direction, normal, gap_neighbours)`.
+/// mean_radius, gap_direction, normal, gap_neighbours, spacing)`.
 #[pyfunction]
 #[pyo3(signature = (points, k, workers=None))]
 fn boundary_criteria<'py>(
@@ -199,6 +200,7 @@ fn boundary_criteria<'py>(
         vectors(py, &found.gap_direction)?,
         vectors(py, &found.normal)?,
         gaps.into_pyarray(py),
+        found.spacing,
     ))
 }
 
