@@ -7,6 +7,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from tvfill_rs import evaluate
+from tvfill_rs._geometry import spaced_subset
+
 MODELS = Path(__file__).resolve().parents[2] / "shared" / "data" / "models"
 FANDISK = MODELS / "common-3d-test-models" / "fandisk.obj"
 BLOCK = MODELS / "meshlab" / "block.off"
@@ -23,64 +26,19 @@ FANDISK_HOLES = {
 
 def read_mesh(path: Path) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Vertices (n, 3) and triangles (m, 3) of an OBJ or OFF file (polygons fanned)."""
-    lines = path.read_text().splitlines()
-    vertices, faces = [], []
-    if path.suffix == ".off":
-        rows = [line.split() for line in lines if line.strip() and not line.startswith("#")]
-        start = 1 if rows[0][0].upper() == "OFF" else 0
-        nv, nf = int(rows[start][0]), int(rows[start][1])
-        vertices = [[float(x) for x in r[:3]] for r in rows[start + 1 : start + 1 + nv]]
-        polygons = [[int(x) for x in r[1 : 1 + int(r[0])]] for r in rows[start + 1 + nv : start + 1 + nv + nf]]
-    else:
-        polygons = []
-        for line in lines:
-            parts = line.split()
-            if parts and parts[0] == "v":
-                vertices.append([float(x) for x in parts[1:4]])
-            elif parts and parts[0] == "f":
-                polygons.append([int(p.split("/")[0]) - 1 for p in parts[1:]])
-    for poly in polygons:
-        faces.extend([poly[0], poly[i], poly[i + 1]] for i in range(1, len(poly) - 1))
-    return np.array(vertices, dtype=np.float64), np.array(faces, dtype=np.int64)
+    return evaluate.read_mesh(path)
 
 
 def sample_evenly(
     vertices: NDArray[np.float64], faces: NDArray[np.int64], count: int, rng: np.random.Generator
 ) -> NDArray[np.float64]:
     """About `count` points spread evenly over the surface: uniform samples thinned to a
-    minimum distance (Poisson-disc elimination on a hash grid)."""
+    minimum distance (Poisson-disc elimination)."""
     a, b, c = (vertices[faces[:, i]] for i in range(3))
-    areas = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    candidates = 6 * count
-    chosen = rng.choice(len(faces), size=candidates, p=areas / areas.sum())
-    u, v = rng.random(candidates), rng.random(candidates)
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    samples = a[chosen] + u[:, None] * (b - a)[chosen] + v[:, None] * (c - a)[chosen]
-    radius = 0.75 * np.sqrt(areas.sum() / count)  # hexagonal packing at `count` points ≈ 0.93·sqrt(A/n)
-    cells: dict[tuple[int, int, int], list[int]] = {}
-    kept: list[int] = []
-    keys = np.floor(samples / radius).astype(np.int64)
-    for i, key in enumerate(map(tuple, keys)):
-        x, y, z = key
-        close = False
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for dz in (-1, 0, 1):
-                    for j in cells.get((x + dx, y + dy, z + dz), ()):
-                        if np.sum((samples[i] - samples[j]) ** 2) < radius * radius:
-                            close = True
-                            break
-                    if close:
-                        break
-                if close:
-                    break
-            if close:
-                break
-        if not close:
-            cells.setdefault(key, []).append(i)
-            kept.append(i)
-    return samples[kept]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum()
+    samples = evaluate.sample_mesh(vertices, faces, 6 * count, rng)
+    radius = 0.75 * np.sqrt(area / count)  # hexagonal packing at `count` points ≈ 0.93·sqrt(A/n)
+    return samples[spaced_subset(samples, radius)]
 
 
 def sharp_edges(vertices: NDArray[np.float64], faces: NDArray[np.int64], angle_deg: float = 45.0):

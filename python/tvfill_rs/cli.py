@@ -160,7 +160,7 @@ def _demo(args: argparse.Namespace) -> None:
     d = result.field.spacing
     print(f"spacing d = {d:.4f}; found {len(result.holes)} holes; filled in {time.perf_counter() - start:.1f} s\n")
     print(f"{'hole':<5} {'what':<30} {'found':<22} {'new':>4} {'max err':>9} {'mean err':>9} {'max (d)':>8} {'coverage':>9}")
-    names = []
+    names: dict[int, str] = {}  # id of a filled hole -> its demo name
     for (name, what, centre, _), lost in zip(demo.HOLES, removed):
         filled = min(result.holes, key=lambda h: float(np.linalg.norm(h.hole.centroid - np.array(centre))))
         new = result.points[filled.new_points]
@@ -169,26 +169,14 @@ def _demo(args: argparse.Namespace) -> None:
         found = f"{filled.hole.kind}, " + (f"{len(filled.hole.feature_ends)} edges in" if filled.hole.featured else "no edge")
         print(f"{name:<5} {what:<30} {found:<22} {len(new):>4} {error.max():>9.4f} {error.mean():>9.4f} "
               f"{error.max() / d:>8.3f} {coverage:>9.1%}")
-        names.append(f"{name} ({what})")
+        names[id(filled)] = f"{name} ({what})"
     cloud_path, picture = out / "demo_filled.ply", out / "demo.png"
     io.write(cloud_path, _filled_cloud(io.PointCloud(cut), result))
-    render_holes(result, picture, names=_names_in_hole_order(result, names))
+    shown = [h for h in result.holes if len(h.new_points)]  # the picture's columns
+    render_holes(result, picture, names=[names.get(id(h), f"hole {i}") for i, h in enumerate(shown)])
     print("\nerrors: distance of the new points to the exact surface, in model units and in d; coverage:")
     print("share of the removed points within 1 d of an output point.")
     print(f"wrote {cloud_path} and {picture} ({time.perf_counter() - start:.1f} s in all)")
-
-
-def _names_in_hole_order(result: FillResult, names: list[str]) -> list[str]:
-    """The demo's hole names in the order of result.holes (filled ones only)."""
-    from . import demo
-
-    labelled = []
-    for hole in result.holes:
-        if len(hole.new_points) == 0:
-            continue
-        nearest = min(range(len(demo.HOLES)), key=lambda i: float(np.linalg.norm(hole.hole.centroid - np.array(demo.HOLES[i][2]))))
-        labelled.append(names[nearest])
-    return labelled
 
 
 def _eval(args: argparse.Namespace) -> None:

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, _graph, _validate
+from ._geometry import tangent_axes
 from .core import knn
 from .voting import TensorField, vote
 
@@ -395,9 +396,7 @@ class _Frame:
         aligned = normals[members] * np.sign(normals[members] @ least + 1e-300)[:, None]
         normal = aligned.sum(axis=0)
         normal = normal / np.linalg.norm(normal) if np.linalg.norm(normal) > 0 else least
-        u = np.cross(normal, [1.0, 0, 0] if abs(normal[0]) < 0.6 else [0, 1.0, 0])
-        u /= np.linalg.norm(u)
-        return _Frame(origin, normal, u, np.cross(normal, u))
+        return _Frame(origin, normal, *tangent_axes(normal))
 
     def project(self, points: Array) -> Array:
         """(m, 2) in-plane coordinates."""

@@ -125,9 +125,12 @@ def _read_text_mesh(path: Path, suffix: str) -> tuple[list[list[float]], list[li
     return vertices, polygons
 
 
-def sample_mesh(vertices: Array, faces: NDArray[np.int64], count: int, seed: int = 0) -> Array:
-    """`count` points uniformly distributed (by area) over the mesh's surface."""
-    rng = np.random.default_rng(seed)
+def sample_mesh(
+    vertices: Array, faces: NDArray[np.int64], count: int, rng: np.random.Generator | int = 0
+) -> Array:
+    """`count` points uniformly distributed (by area) over the mesh's surface; `rng` is a
+    generator or a seed."""
+    rng = np.random.default_rng(rng)
     a, b, c = (vertices[faces[:, i]] for i in range(3))
     areas = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     chosen = rng.choice(len(faces), size=count, p=areas / areas.sum())

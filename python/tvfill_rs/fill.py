@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from . import _validate
 from .core import eigh3, knn
+from ._geometry import signed_like, spaced_subset, tangent_axes
 from .detect import Detection, Hole, _Frame, _inside, detect_holes
 from .voting import TensorField, vote, vote_at
 
@@ -403,20 +404,22 @@ def fill_hole(
         raise ValueError(f"surface must be 'quadric' or 'voting', got {surface!r}")
     field = detection.field
     d, sigma = field.spacing, field.sigma
-    frame = _Frame(hole.centroid, hole.normal, *_axes(hole.normal))
+    frame = _Frame(hole.centroid, hole.normal, *tangent_axes(hole.normal))
     # The surface around the hole: points within 3σ of its rim (not of its centroid, which on
     # a deep hole would also take in the far side of the object).
     rims = np.concatenate([hole.boundary, *hole.islands])
     reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + 3 * sigma
-    candidates = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)  # a superset
-    around = candidates[knn(cloud[rims], 1, cloud[candidates])[1][:, 0] <= 3 * sigma]
-    strength = _stick_strength(field, around)
+    # A superset of the points around the hole and of their neighbours within 3 d, so that no
+    # search below needs the whole cloud.
+    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach + 3 * d)
+    around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= 3 * sigma]
+    strength = _surface_share(field.eigenvalues[around])
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
     if curve is not None and curve.corner is not None:
         curve = curve.reordered(np.argsort(_leg_angles(frame, curve)))
     region = _Region(frame, frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands],
                      hole.centroid, hole.radius, curve)
-    step = _sample_spacing(cloud, around, d)
+    step = _sample_spacing(cloud[nearby], cloud[around], d)
 
     if curve is None:
         sides, side_count, curve_points = np.zeros(len(around), dtype=np.int64), 1, np.empty((0, 3))
@@ -425,28 +428,29 @@ def fill_hole(
         curve_points = np.empty((0, 3))  # set once the curve is refined below
     is_feature = detection.features.mask[around]
     on_rim = np.isin(around, rims)
-    faces = []
-    for side in range(side_count):
-        own = (sides == side) & ~is_feature
-        normals = _oriented_like(field.normals[around[own]], hole.normal)
-        faces.append((own, cloud[around[own]], normals, strength[own]))
+
+    def faces_of(sides: Indices) -> list[tuple[NDArray[np.bool_], Array, Array, Array]]:
+        """Each face's points (mask into `around`, positions, oriented normals, strengths)."""
+        faces = []
+        for side in range(side_count):
+            own = (sides == side) & ~is_feature
+            faces.append((own, cloud[around[own]], signed_like(field.normals[around[own]], hole.normal),
+                          strength[own]))
+        return faces
+
+    faces = faces_of(sides)
     if curve is not None:
         # Refine the edges on the faces as split by the first guess, then split again.
         curve = _refine_curve(curve, faces, step)
         curve_points = curve.new_points[knn(cloud, 1, curve.new_points)[1][:, 0] >= 0.7 * step]
-        sides, _ = _sides(frame, curve, cloud[around])
-        faces = []
-        for side in range(side_count):
-            own = (sides == side) & ~is_feature
-            faces.append((own, cloud[around[own]], _oriented_like(field.normals[around[own]], hole.normal),
-                          strength[own]))
+        faces = faces_of(_sides(frame, curve, cloud[around])[0])
 
     results = []
     for side, (own, seeds, seed_normals, seed_strength) in enumerate(faces):
         if len(seeds) < 3:
             continue
         front = cloud[around[own & on_rim]]
-        front_normals = _oriented_like(field.normals[around[own & on_rim]], hole.normal)
+        front_normals = signed_like(field.normals[around[own & on_rim]], hole.normal)
         if curve is not None:
             edge = curve.bounding(side)
             edge_normals = seed_normals[knn(seeds, 1, edge)[0][:, 0]]  # the face's normal beside it
@@ -560,7 +564,7 @@ def _advance(
     for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
         if len(front) == 0:
             break
-        a, b = _axes_rows(front_normals)
+        a, b = tangent_axes(front_normals)
         offsets = np.cos(_STEPS)[None, :, None] * a[:, None, :] + np.sin(_STEPS)[None, :, None] * b[:, None, :]
         guess = (front[:, None, :] + spacing * offsets).reshape(-1, 3)
         search = np.repeat(front_normals, len(_STEPS), axis=0)
@@ -574,7 +578,9 @@ def _advance(
         else:
             points = _quadric_height(guess, search, known.voters, known.strength, spacing)
         fresh = region.holds(points, side, spacing) & (knn(known.everything, 1, points)[1][:, 0] >= 0.75 * spacing)
-        points, search = _thin(points[fresh], search[fresh], 0.75 * spacing)
+        points, search = points[fresh], search[fresh]
+        kept = spaced_subset(points, 0.75 * spacing)
+        points, search = points[kept], search[kept]
         if len(points) == 0:
             break
         normals, confidence = _voted_normals(points, search, known.voters, known.normals, known.strength,
@@ -590,55 +596,16 @@ def _advance(
     return points, np.vstack(placed_normals), np.concatenate(placed_confidence), np.zeros(len(points), bool)
 
 
-def _thin(points: Array, search: Array, distance: float) -> tuple[Array, Array]:
-    """Greedy thinning in the given order: keep a point only if no kept point is nearer than
-    `distance` (a hash grid of cell `distance` keeps it linear)."""
-    cells: dict[tuple[int, int, int], list[int]] = {}
-    kept: list[int] = []
-    keys = np.floor(points / distance).astype(np.int64)
-    for i, key in enumerate(map(tuple, keys)):
-        close = False
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for dz in (-1, 0, 1):
-                    for j in cells.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
-                        if np.sum((points[i] - points[j]) ** 2) < distance * distance:
-                            close = True
-                            break
-                    if close:
-                        break
-                if close:
-                    break
-            if close:
-                break
-        if not close:
-            cells.setdefault(key, []).append(i)
-            kept.append(i)
-    return points[kept], search[kept]
-
-
-def _axes_rows(normals: Array) -> tuple[Array, Array]:
-    """Two unit tangent axes for every unit normal."""
-    helper = np.where(np.abs(normals[:, :1]) < 0.6, [[1.0, 0, 0]], [[0, 1.0, 0]])
-    a = np.cross(normals, helper)
-    a /= np.linalg.norm(a, axis=1, keepdims=True)
-    return a, np.cross(normals, a)
-
-
-def _axes(normal: Array) -> tuple[Array, Array]:
-    u = np.cross(normal, [1.0, 0, 0] if abs(normal[0]) < 0.6 else [0, 1.0, 0])
-    u /= np.linalg.norm(u)
-    return u, np.cross(normal, u)
-
-
-def _oriented_like(normals: Array, reference: Array) -> Array:
-    return normals * np.where(normals @ reference < 0, -1.0, 1.0)[:, None]
-
-
-def _stick_strength(field: TensorField, indices: Indices) -> Array:
-    """``(λ1 − λ2)/λ1``: how surely a point lies on a smooth surface (SPEC §8)."""
-    values = np.maximum(field.eigenvalues[indices], 0.0)
+def _surface_share(eigenvalues: Array) -> Array:
+    """``(λ1 − λ2)/λ1`` of each row of descending eigenvalues (0 where there is no vote): how
+    surely a point lies on a smooth surface (SPEC §8's stick strength)."""
+    values = np.maximum(eigenvalues, 0.0)
     return (values[:, 0] - values[:, 1]) / np.where(values[:, 0] > 0, values[:, 0], 1.0)
+
+
+def _stick_tokens(normals: Array, strength: Array) -> Array:
+    """(n, 3, 3) stick tokens ``s n nᵀ``."""
+    return normals[:, :, None] * normals[:, None, :] * strength[:, None, None]
 
 
 def _sides(frame: _Frame, curve: FeatureCurve, points: Array) -> tuple[Indices, int]:
@@ -679,11 +646,12 @@ def _lifted(flat: Array) -> Array:
     return np.column_stack([flat, np.zeros(len(flat))])
 
 
-def _sample_spacing(cloud: Array, around: Indices, d: float) -> float:
-    """The lattice spacing that matches the density around the hole: the square root of the
-    area per point, counted within 3 d (median over the points around the hole)."""
-    k = min(64, len(cloud) - 1)
-    distances = knn(cloud, k, cloud[around])[1]
+def _sample_spacing(nearby: Array, around: Array, d: float) -> float:
+    """The spacing of new points that matches the density around the hole: the square root of
+    the area per point, counted within 3 d (median over the points `around` the hole; `nearby`
+    holds every point within 3 d of them)."""
+    k = min(64, len(nearby))
+    distances = knn(nearby, k, around)[1]
     count = np.count_nonzero(distances <= 3 * d, axis=1) + 1  # the point itself
     return float(np.sqrt(np.median(np.pi * (3 * d) ** 2 / count)))
 
@@ -695,7 +663,7 @@ def _saliency_peak(
     """Each guess moved along its search direction to the peak of normalised surface saliency
     (SPEC §8 steps 3–4): dense votes at seven imaginary points d apart and the parabola through
     the best three, then the same 4x finer around that peak."""
-    tokens = normals[:, :, None] * normals[:, None, :] * strength[:, None, None]
+    tokens = _stick_tokens(normals, strength)
     peak = np.zeros(len(guess))
     for spacing in (d, d / 4):
         # Seven imaginary points (Eq. 13) around the current estimate, then again 4x finer.
@@ -717,9 +685,7 @@ def _quadric_height(guess: Array, search: Array, voters: Array, strength: Array,
     k = min(64, len(voters))
     neighbours, distances = knn(voters, k, guess)
     w = search
-    u = np.cross(w, np.where(np.abs(w[:, :1]) < 0.6, [[1.0, 0, 0]], [[0, 1.0, 0]]))
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    v = np.cross(w, u)
+    u, v = tangent_axes(w)
     offsets = voters[neighbours] - guess[:, None, :]
     a = np.einsum("mkj,mj->mk", offsets, u) / d
     b = np.einsum("mkj,mj->mk", offsets, v) / d
@@ -745,11 +711,9 @@ def _voted_normals(
     workers: int | None,
 ) -> tuple[Array, Array]:
     """Normals (e1 of the dense vote, signed like `search`) and confidence ((λ1 − λ2)/λ1)."""
-    tokens = normals[:, :, None] * normals[:, None, :] * strength[:, None, None]
+    tokens = _stick_tokens(normals, strength)
     values, vectors = eigh3(vote_at(points, voters, tokens, sigma=sigma, workers=workers), workers=workers)
-    values = np.maximum(values, 0.0)
-    confidence = (values[:, 0] - values[:, 1]) / np.where(values[:, 0] > 0, values[:, 0], 1.0)
-    return _oriented_rows(vectors[:, :, 0], search), confidence
+    return signed_like(vectors[:, :, 0], search), _surface_share(values)
 
 
 def _normalised_saliency(tensors: Array, workers: int | None) -> Array:
@@ -760,8 +724,7 @@ def _normalised_saliency(tensors: Array, workers: int | None) -> Array:
     Measured at the centre of a hole of radius 5 d in a sphere of radius 20 d (exact normals):
     raw peak 0.27 d inside the sphere, normalised 0.03 d.
     """
-    values = np.maximum(eigh3(tensors, workers=workers)[0], 0.0)
-    return (values[:, 0] - values[:, 1]) / np.where(values[:, 0] > 0, values[:, 0], 1.0)
+    return _surface_share(eigh3(tensors, workers=workers)[0])
 
 
 def _parabola_peak(saliency: Array, spacing: float) -> Array:
@@ -776,7 +739,3 @@ def _parabola_peak(saliency: Array, spacing: float) -> Array:
     with np.errstate(divide="ignore", invalid="ignore"):
         shift = np.where(curvature < 0, 0.5 * (left - right) / curvature, 0.0)
     return (best - count // 2 + np.clip(shift, -1, 1)) * spacing
-
-
-def _oriented_rows(normals: Array, reference: Array) -> Array:
-    return normals * np.where(np.einsum("ij,ij->i", normals, reference) < 0, -1.0, 1.0)[:, None]

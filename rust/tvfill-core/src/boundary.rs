@@ -11,7 +11,7 @@ use std::f64::consts::{PI, TAU};
 
 use glam::DVec3;
 
-use crate::eigen::eigh3;
+use crate::eigen::{any_orthogonal, eigh3};
 use crate::kdtree::{check_points, compute_in_order, KdTree};
 use crate::sym3::Sym3;
 use crate::{Error, Result};
@@ -100,16 +100,10 @@ fn local_shape(offsets: &[DVec3]) -> (DVec3, f64) {
     (normal, shape)
 }
 
-/// A unit vector perpendicular to unit `n`.
-fn perpendicular(n: DVec3) -> DVec3 {
-    let helper = if n.x.abs() < 0.6 { DVec3::X } else { DVec3::Y };
-    n.cross(helper).normalize()
-}
-
 /// The criteria of one point from its neighbours (`offsets` relative to it, input `indices`).
 fn criteria(offsets: &[DVec3], indices: &[u32], spacing: f64) -> Row {
     let (normal, shape) = local_shape(offsets);
-    let a = perpendicular(normal);
+    let a = any_orthogonal(normal);
     let b = normal.cross(a);
     // (angle, projected distance, index) of every neighbour that is not on top of the point.
     let mut around: Vec<(f64, f64, u32)> = offsets

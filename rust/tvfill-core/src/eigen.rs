@@ -126,7 +126,7 @@ fn isolated_eigenvalue(a: &[[f64; 3]; 3]) -> f64 {
 }
 
 /// A unit vector orthogonal to the unit vector `u`.
-fn any_orthogonal(u: DVec3) -> DVec3 {
+pub(crate) fn any_orthogonal(u: DVec3) -> DVec3 {
     let helper = if u.x.abs() < 0.6 { DVec3::X } else { DVec3::Y };
     (helper - u * u.dot(helper)).normalize()
 }

@@ -1,0 +1,42 @@
+"""Small geometric helpers shared by detection, filling and the test helpers."""
+
+from __future__ import annotations
+
+from itertools import product
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+_NEIGHBOUR_CELLS = list(product((-1, 0, 1), repeat=3))
+
+
+def tangent_axes(normals: Array) -> tuple[Array, Array]:
+    """Two unit axes completing each unit normal (rows of `normals`, or one (3,) normal) to a
+    right-handed orthonormal frame."""
+    helper = np.where(np.abs(normals[..., :1]) < 0.6, [1.0, 0, 0], [0, 1.0, 0])
+    a = np.cross(normals, helper)
+    a /= np.linalg.norm(a, axis=-1, keepdims=True)
+    return a, np.cross(normals, a)
+
+
+def signed_like(vectors: Array, reference: Array) -> Array:
+    """Each row of `vectors` flipped, where needed, to point the way of `reference` (one (3,)
+    vector, or one per row)."""
+    return vectors * np.where(np.sum(vectors * reference, axis=-1) < 0, -1.0, 1.0)[:, None]
+
+
+def spaced_subset(points: Array, distance: float) -> NDArray[np.int64]:
+    """Indices of the points kept by greedy thinning in the given order: a point is kept when
+    no kept point is nearer than `distance`. A hash grid of cell `distance` keeps it linear."""
+    cells: dict[tuple[int, int, int], list[int]] = {}
+    kept: list[int] = []
+    limit = distance * distance
+    for i, (x, y, z) in enumerate(map(tuple, np.floor(points / distance).astype(np.int64))):
+        near = (j for dx, dy, dz in _NEIGHBOUR_CELLS for j in cells.get((x + dx, y + dy, z + dz), ()))
+        if any(np.sum((points[i] - points[j]) ** 2) < limit for j in near):
+            continue
+        cells.setdefault((x, y, z), []).append(i)
+        kept.append(i)
+    return np.array(kept, dtype=np.int64)
