@@ -39,8 +39,9 @@ def main() -> None:
         points = shapes.cut(points, [c[0], c[1], 0.0], rng.uniform(3, 12))
     points = points[rng.permutation(len(points))] + [500000.0, 4000000.0, 100.0]
     print(f"{len(points)} points, 20 holes cut (some may overlap), random order, georeferenced offset")
-    field = timed("tensor field (vote)", lambda: tv.vote(points))
-    timed("features (stick pass + thin)", lambda: tv.detect_features(points, field))
+    timed("tensor field (vote)", lambda: tv.vote(points))
+    field = timed("field + stick field", lambda: tv.vote(points, stick_field=True))
+    timed("features (from stick field)", lambda: tv.detect_features(points, field))
     timed("boundary criteria", lambda: tv.detect_boundary(points))
     found = timed("find_holes, field given", lambda: detect.detect_holes(points, field))
     total = timed("find_holes, everything", lambda: tv.find_holes(points))

@@ -156,7 +156,7 @@ def test_trimesh_conversion(cloud):
 
 
 def test_open3d_conversion(cloud):
-    pytest.importorskip("open3d")
+    pytest.importorskip("open3d", exc_type=ImportError)  # a wheel without its libusb is absent too
     back = tv.from_open3d(tv.to_open3d(cloud))
     assert np.array_equal(back.points, cloud.points) and np.array_equal(back.normals, cloud.normals)
 

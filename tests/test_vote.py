@@ -140,6 +140,26 @@ def test_known_normals_vote_once_as_sticks():
     np.testing.assert_allclose(dense, field.tensors, rtol=1e-12, atol=1e-12 * np.abs(dense).max())
 
 
+def test_stick_field_separates_faces_from_the_edge():
+    rng = np.random.default_rng(11)
+    points, _, on_edge = shapes.wedge(30.0, 1.0, rng)
+    plain = tv.vote(points)
+    field = tv.vote(points, stick_field=True)
+    assert plain.stick_field is None
+    np.testing.assert_array_equal(field.tensors, plain.tensors)  # asking for it changes nothing else
+    values, _ = tv.eigh3(field.stick_field)
+    ratio = values[:, 1] / values[:, 0]
+    faces = np.abs(points[:, 1:]).max(axis=1) > 3 * field.sigma  # far from the edge and its ends
+    inner = on_edge & (np.abs(points[:, 0]) <= 15.0 - 3 * field.sigma)
+    # λ2/λ1 of the stick field: ≈ 0 on faces, up to tan²(45°) = 1 on the 90° edge; the refined
+    # field keeps plate parts on the faces.
+    assert ratio[faces].max() < 1e-3 < (plain.eigenvalues[faces, 1] / plain.eigenvalues[faces, 0]).max()
+    assert ratio[inner].min() > 0.5  # measured 0.67; features need >= tan²(20°) = 0.13
+    # With normals given the tokens are unit sticks, and the stick field is the field.
+    oriented = tv.vote(points, normals=field.normals, stick_field=True)
+    assert oriented.stick_field is oriented.tensors
+
+
 def test_dense_votes_at_receiver_only_points():
     points, normals = shapes.plane(20.0, 1.0, np.random.default_rng(11))
     sticks = normals[:, :, None] * normals[:, None, :]

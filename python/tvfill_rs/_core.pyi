@@ -17,7 +17,10 @@ def tensor_field(
     sigma: float | None = None,
     normals: NDArray[np.float64] | None = None,
     workers: int | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, float]: ...
+    stick_field: bool = False,
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, float, NDArray[np.float64] | None
+]: ...
 def vote_at(
     queries: NDArray[np.float64],
     voters: NDArray[np.float64],

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from . import _core, _graph, _validate
 from ._geometry import tangent_axes
-from .core import knn
+from .core import eigh3, knn
 from .voting import TensorField, vote
 
 Array = NDArray[np.float64]
@@ -153,15 +153,22 @@ def detect_features(
     cloud = _validate.points(points, min_count=2)
     field = _field(cloud, field, workers)
     d = field.spacing
-    # One more pass, every point a unit stick along the field's normal. Measured on Fandisk
-    # (20k points): the ball-then-refined field has λ2/λ1 ≈ 0.10 on flat faces (the refined
-    # tokens keep a plate part), too close to the edge threshold; after the stick pass it is
-    # ≈ 0.00 on faces and tan²(φ/2) on edges. Edge precision 0.53 → 0.85, recall 0.86 → 0.95.
-    sticks = vote(cloud, sigma=field.sigma, normals=field.normals, workers=workers)
-    values = np.maximum(sticks.eigenvalues, 0.0)
+    # The stick field: every point a unit stick along its normal. Measured on Fandisk (20k
+    # points): the refined field has λ2/λ1 ≈ 0.10 on flat faces (the refined tokens keep a
+    # plate part), too close to the edge threshold; the stick field has ≈ 0.00 on faces and
+    # tan²(φ/2) on edges (edge precision 0.53 → 0.85, recall 0.86 → 0.95). Sticks along the
+    # first-pass normals (voted in the field's own second pass) did as well as a third pass
+    # along the refined normals: Fandisk edge precision 0.952 vs 0.953, recall 0.994 vs 0.991;
+    # block 0.944 vs 0.937, 0.961 vs 0.959.
+    if field.stick_field is not None:
+        stick_values, stick_vectors = eigh3(field.stick_field, workers=workers)
+    else:
+        sticks = vote(cloud, sigma=field.sigma, normals=field.normals, workers=workers)
+        stick_values, stick_vectors = sticks.eigenvalues, sticks.eigenvectors
+    values = np.maximum(stick_values, 0.0)
     top = np.where(values[:, 0] > 0, values[:, 0], 1.0)
     rho2, rho3 = values[:, 1] / top, values[:, 2] / top
-    tangents = sticks.tangents
+    tangents = stick_vectors[:, :, 2]
     corner_candidates = np.flatnonzero(rho3 >= corner_ratio)
     edge_candidates = np.flatnonzero((rho2 >= edge_ratio) & (rho3 < corner_ratio))
 
@@ -186,7 +193,7 @@ def detect_features(
 
 def _field(cloud: Array, field: TensorField | None, workers: int | None) -> TensorField:
     if field is None:
-        return vote(cloud, workers=workers)
+        return vote(cloud, workers=workers, stick_field=True)
     if len(field) != len(cloud):
         raise ValueError(f"field has {len(field)} tensors but the cloud has {len(cloud)} points")
     return field

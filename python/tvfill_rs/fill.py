@@ -90,7 +90,7 @@ def fill_holes(
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
     limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
-    field = vote(cloud, sigma=chosen, normals=given, workers=workers)
+    field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
     detection = detect_holes(cloud, field, workers=workers)
     known_normals = field.normals.copy()
     all_points, all_normals, all_confidence = [cloud], [known_normals], [np.ones(len(cloud))]

@@ -32,6 +32,11 @@ class TensorField:
     eigenvectors: NDArray[np.float64]  #: (n, 3, 3), columns are eigenvectors
     sigma: float  #: the voting scale used
     spacing: float  #: the cloud's spacing d (mean nearest-neighbour distance)
+    #: (n, 3, 3) when asked for (``vote(..., stick_field=True)``): the votes each point receives
+    #: when every point votes as a unit stick along its first-pass normal. Its ``λ2/λ1`` is
+    #: ≈ 0 on faces and ``tan²(φ/2)`` on an edge of angle φ (no plate parts, unlike ``tensors``);
+    #: :func:`detect_features` reads it. With normals given it is ``tensors`` itself.
+    stick_field: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return len(self.tensors)
@@ -69,7 +74,12 @@ class TensorField:
 
 
 def vote(
-    points: Any, *, sigma: float | None = None, normals: Any = None, workers: int | None = None
+    points: Any,
+    *,
+    sigma: float | None = None,
+    normals: Any = None,
+    workers: int | None = None,
+    stick_field: bool = False,
 ) -> TensorField:
     """The tensor field of a point cloud by sparse tensor voting.
 
@@ -85,14 +95,19 @@ def vote(
         votes once as a unit stick.
     workers : int, optional
         Threads to use (default: one per core). The result does not depend on it.
+    stick_field : bool
+        Also compute :attr:`TensorField.stick_field` (in the same pass as the refined votes:
+        about 10 % more time, 72 more bytes per point).
     """
     cloud = _validate.points(points, min_count=2)
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
-    tensors, values, vectors, used_sigma, spacing = _core.tensor_field(
-        cloud, chosen, given, _validate.workers(workers)
+    tensors, values, vectors, used_sigma, spacing, sticks = _core.tensor_field(
+        cloud, chosen, given, _validate.workers(workers), bool(stick_field)
     )
-    return TensorField(tensors, values, vectors, used_sigma, spacing)
+    if stick_field and given is not None:
+        sticks = tensors  # the tokens were unit sticks already
+    return TensorField(tensors, values, vectors, used_sigma, spacing, sticks)
 
 
 def vote_at(

@@ -37,7 +37,8 @@ fn main() {
     println!("  {} neighbours each", count as f64 / 1e5);
     for s in [0.76, 2.28] {
         let start = Instant::now();
-        let field = tensor_field(&points, None, VoteParams { sigma: Some(s * d) }).unwrap();
+        let field =
+            tensor_field(&points, None, VoteParams { sigma: Some(s * d), ..Default::default() }).unwrap();
         time(&format!("field sigma {s} d"), start);
         let start = Instant::now();
         let _ = eigh3_batch(&field.tensors);

@@ -18,7 +18,8 @@ fn main() {
         .collect();
     for sigma in [2.0, 2.8] {
         let start = Instant::now();
-        let field = tensor_field(&points, None, VoteParams { sigma: Some(sigma) }).expect("valid input");
+        let field = tensor_field(&points, None, VoteParams { sigma: Some(sigma), ..Default::default() })
+            .expect("valid input");
         println!("sigma {sigma}: {:.2} s for {} points", start.elapsed().as_secs_f64(), field.tensors.len());
     }
 }

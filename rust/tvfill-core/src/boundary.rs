@@ -11,13 +11,13 @@ use std::f64::consts::{PI, TAU};
 
 use glam::DVec3;
 
-use crate::eigen::{any_orthogonal, eigh3};
+use crate::eigen::{any_orthogonal, eigh3_batch, Eigen3};
 use crate::kdtree::{check_points, compute_in_order, KdTree};
 use crate::sym3::Sym3;
 use crate::{Error, Result};
 
-/// Neighbours nearer than this (in spacings) to the point in projection are dropped: they
-/// carry no direction.
+/// Neighbours nearer to the point in projection than this fraction of the farthest neighbour's
+/// distance are dropped: they carry no direction.
 const COINCIDENT: f64 = 1e-4;
 
 /// The boundary criteria of every point, in input order.
@@ -70,51 +70,62 @@ impl Default for Row {
     }
 }
 
-/// The least principal direction of `offsets` (relative to the point) and the
-/// Gaussian-weighted covariance shape criterion `f_T`.
-fn local_shape(offsets: &[DVec3]) -> (DVec3, f64) {
+/// The covariance of `offsets` (relative to the point) about their mean, and their
+/// Gaussian-weighted covariance about the weighted centroid (the point itself included, with
+/// weight 1; scale = the farthest neighbour: SPEC §2.2's "weighted_cov", measured 0.89 on a
+/// straight border row, 0.03 inside).
+fn covariances(offsets: &[DVec3], weights: &mut Vec<f64>) -> [Sym3; 2] {
     let mean = offsets.iter().copied().sum::<DVec3>() / offsets.len() as f64;
     let mut covariance = Sym3::ZERO;
     for &r in offsets {
         covariance.add_scaled(&Sym3::outer(r - mean, 1.0), 1.0);
     }
-    let normal = eigh3(&covariance).vectors[2];
-    // Weighted about the weighted centroid, scale = the farthest neighbour (SPEC §2.2's
-    // "weighted_cov": measured 0.89 on a straight border row, 0.03 inside).
     let scale2 = offsets.iter().map(|r| r.length_squared()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
-    let weights: Vec<f64> = offsets.iter().map(|r| (-r.length_squared() / scale2).exp()).collect();
-    let total: f64 = 1.0 + weights.iter().sum::<f64>(); // the point itself has weight 1
-    let centroid = offsets.iter().zip(&weights).map(|(&r, &w)| r * w).sum::<DVec3>() / total;
+    weights.clear();
+    weights.extend(offsets.iter().map(|r| (-r.length_squared() / scale2).exp()));
+    let total: f64 = 1.0 + weights.iter().sum::<f64>();
+    let centroid = offsets.iter().zip(weights.iter()).map(|(&r, &w)| r * w).sum::<DVec3>() / total;
     let mut weighted = Sym3::outer(centroid, 1.0); // the point itself, at offset 0
-    for (&r, &w) in offsets.iter().zip(&weights) {
+    for (&r, &w) in offsets.iter().zip(weights.iter()) {
         weighted.add_scaled(&Sym3::outer(r - centroid, 1.0), w);
     }
-    let values = eigh3(&weighted).values.map(|v| v.max(0.0).sqrt());
+    [covariance, weighted]
+}
+
+/// The shape criterion `f_T = 9(η1 − η2)(η2 − η3)` of a weighted covariance's decomposition.
+fn shape_criterion(weighted: &Eigen3) -> f64 {
+    let values = weighted.values.map(|v| v.max(0.0).sqrt());
     let sum = values[0] + values[1] + values[2];
-    let shape = if sum > 0.0 {
+    if sum > 0.0 {
         let eta = values.map(|v| v / sum);
         (9.0 * (eta[0] - eta[1]) * (eta[1] - eta[2])).clamp(0.0, 1.0)
     } else {
         0.0
-    };
-    (normal, shape)
+    }
 }
 
-/// The criteria of one point from its neighbours (`offsets` relative to it, input `indices`).
-fn criteria(offsets: &[DVec3], indices: &[u32], spacing: f64) -> Row {
-    let (normal, shape) = local_shape(offsets);
+/// The criteria of one point from its neighbours (`offsets` relative to it, input `indices`)
+/// and the decompositions of their two covariances.
+/// `around` is scratch space.
+fn criteria(
+    offsets: &[DVec3],
+    indices: &[u32],
+    [covariance, weighted]: [&Eigen3; 2],
+    reach: f64,
+    around: &mut Vec<(f64, f64, u32)>,
+) -> Row {
+    let normal = covariance.vectors[2];
+    let shape = shape_criterion(weighted);
     let a = any_orthogonal(normal);
     let b = normal.cross(a);
     // (angle, projected distance, index) of every neighbour that is not on top of the point.
-    let mut around: Vec<(f64, f64, u32)> = offsets
-        .iter()
-        .zip(indices)
-        .filter_map(|(&r, &j)| {
-            let projected = r - r.dot(normal) * normal;
-            let length = projected.length();
-            (length >= COINCIDENT * spacing).then(|| (projected.dot(b).atan2(projected.dot(a)), length, j))
-        })
-        .collect();
+    around.clear();
+    around.extend(offsets.iter().zip(indices).filter_map(|(&r, &j)| {
+        let projected = r - r.dot(normal) * normal;
+        let length = projected.length();
+        (length > 0.0 && length >= COINCIDENT * reach)
+            .then(|| (projected.dot(b).atan2(projected.dot(a)), length, j))
+    }));
     if around.len() < 3 {
         // All neighbours on top of the point: nothing to say about a boundary.
         return Row { normal, shape, ..Row::default() };
@@ -161,22 +172,35 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
         )));
     }
     let tree = KdTree::new(points)?;
-    let spacing = crate::kdtree::tree_spacing(&tree);
-    let rows = compute_in_order(tree.original(), 1, 64, Row::default(), |first, out| {
+    // First the neighbours and covariances of a block of points, then all their
+    // decompositions four at a time, then the angles; the spacing comes from the same search.
+    let rows = compute_in_order(tree.original(), 1, 64, (0.0, Row::default()), |first, out| {
         let mut best = vec![(0.0f64, 0u32); k];
-        let mut offsets = vec![DVec3::ZERO; k];
-        let mut indices = vec![0u32; k];
-        for (p, row) in (first..).zip(out.iter_mut()) {
+        let mut offsets = Vec::with_capacity(k * out.len());
+        let mut indices = Vec::with_capacity(k * out.len());
+        let mut matrices = Vec::with_capacity(2 * out.len());
+        let mut weights = Vec::with_capacity(k);
+        let mut around = Vec::with_capacity(k);
+        for (p, (nearest, _)) in (first..).zip(out.iter_mut()) {
             let centre = tree.points()[p];
             tree.nearest(centre, Some(p), &mut best);
-            for ((&(_, j), offset), index) in best.iter().zip(&mut offsets).zip(&mut indices) {
-                // Offsets relative to the point keep full precision far from the origin.
-                *offset = points[j as usize] - centre;
-                *index = j;
-            }
-            *row = criteria(&offsets, &indices, spacing);
+            *nearest = best[0].0.sqrt();
+            // Offsets relative to the point keep full precision far from the origin.
+            offsets.extend(best.iter().map(|&(_, j)| points[j as usize] - centre));
+            indices.extend(best.iter().map(|&(_, j)| j));
+            matrices.extend(covariances(&offsets[offsets.len() - k..], &mut weights));
+        }
+        let eigen = eigh3_batch(&matrices);
+        for (b, (_, row)) in out.iter_mut().enumerate() {
+            let range = b * k..(b + 1) * k;
+            let reach = offsets[range.end - 1].length(); // the farthest neighbour
+            let decomposed = [&eigen[2 * b], &eigen[2 * b + 1]];
+            *row = criteria(&offsets[range.clone()], &indices[range], decomposed, reach, &mut around);
         }
     });
+    // Summed in tree order, as `spacing` does, for the same value to the last bit.
+    let spacing = tree.original().iter().map(|&i| rows[i as usize].0).sum::<f64>() / points.len() as f64;
+    let rows: Vec<Row> = rows.into_iter().map(|(_, row)| row).collect();
     Ok(BoundaryCriteria {
         angle: rows.iter().map(|r| r.angle).collect(),
         half_disc: rows.iter().map(|r| r.half_disc).collect(),

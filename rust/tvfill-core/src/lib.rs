@@ -14,6 +14,7 @@ pub mod boundary;
 pub mod eigen;
 pub mod error;
 pub mod kdtree;
+mod kernel;
 mod lanes;
 pub mod parallel;
 pub mod sym3;

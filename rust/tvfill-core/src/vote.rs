@@ -20,11 +20,14 @@
 //! Votes reach `3σ` (weight `e⁻⁹ ≈ 1.2e−4` there). A voter at the receiver's own position
 //! casts nothing: the direction `r` is undefined.
 
+use std::cell::RefCell;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::eigen::{eigh3, Eigen3};
+use crate::eigen::{eigh3, eigh3_batch, Eigen3};
 use crate::kdtree::{check_points, compute_in_order, spatial_order, to_input_order, tree_spacing, KdTree};
+use crate::kernel::{Parts, VoterLanes};
 use crate::sym3::Sym3;
 use crate::{Error, Result};
 
@@ -132,11 +135,9 @@ pub fn tokens_from_rows(rows: &[f64]) -> Result<Vec<Token>> {
     if let Some(row) = rows.par_chunks_exact(9).position_first(|m| !m.iter().all(|v| v.is_finite())) {
         return Err(Error::invalid(format!("tensors contain NaN or infinite values (first at row {row})")));
     }
-    Ok(rows
-        .par_chunks_exact(9)
-        .with_min_len(1024)
-        .map(|m| Token::from_tensor(&Sym3::from_rows(m.try_into().expect("chunks of 9"))))
-        .collect())
+    let tensors: Vec<Sym3> =
+        rows.par_chunks_exact(9).map(|m| Sym3::from_rows(m.try_into().expect("chunks of 9"))).collect();
+    Ok(eigh3_batch(&tensors).iter().map(Token::from_eigen).collect())
 }
 
 /// Settings of the voting passes.
@@ -144,6 +145,8 @@ pub fn tokens_from_rows(rows: &[f64]) -> Result<Vec<Token>> {
 pub struct VoteParams {
     /// Scale `σ` in model units; `None`: [`DEFAULT_SIGMA_PER_SPACING`] times the spacing.
     pub sigma: Option<f64>,
+    /// Also compute [`TensorField::stick_field`].
+    pub stick_field: bool,
 }
 
 /// The voted tensor of every point, decomposed, in input order.
@@ -151,6 +154,12 @@ pub struct VoteParams {
 pub struct TensorField {
     pub tensors: Vec<Sym3>,
     pub eigen: Vec<Eigen3>,
+    /// When asked for ([`VoteParams::stick_field`]) and the points were unoriented: the votes
+    /// every point receives when every point votes as a unit stick along its first-pass normal.
+    /// Its `λ2/λ1` is about 0 on faces and `tan²(φ/2)` on an edge of angle `φ`, free of the
+    /// plate parts that the refined tokens keep (feature detection reads it). With normals
+    /// given, the tokens are unit sticks already and this is `None`: the tensors are it.
+    pub stick_field: Option<Vec<Sym3>>,
     /// The scale used.
     pub sigma: f64,
     /// The cloud's spacing `d`.
@@ -192,52 +201,72 @@ fn check_workload(voters: &KdTree, receivers: &[DVec3], radius: f64) -> Result<(
 /// Receivers handled together share one neighbour search.
 const RECEIVER_BLOCK: usize = 16;
 
-/// Adds to `sums[i]` the votes that the tree's points with `tokens` (in tree order) cast at
-/// `receivers[i]`, within `REACH · σ`.
+/// The votes that the tree's points with `tokens` (in tree order) cast at each of the
+/// `receivers` within `REACH · σ`, given to `emit(i, votes, unit_stick_votes)`; the second is
+/// zero unless `unit_sticks` (see [`VoterLanes::vote`]).
 ///
 /// The receivers are near each other (one leaf, or a run of queries along a space-filling
 /// curve), so one search around their bounding sphere finds every voter any of them needs;
 /// each receiver then filters that list by its own distance. The list is in increasing tree
-/// position, as a search from each receiver would visit it, so the sums are the same.
-fn vote_block(tree: &KdTree, tokens: &[Token], sigma: f64, receivers: &[DVec3], sums: &mut [Sym3]) {
+/// position, so each sum is taken in an order that does not depend on the threads.
+fn vote_block(
+    tree: &KdTree,
+    tokens: &[Token],
+    parts: Parts,
+    unit_sticks: bool,
+    sigma: f64,
+    receivers: &[DVec3],
+    mut emit: impl FnMut(usize, Sym3, Sym3),
+) {
     let (lo, hi) =
         receivers.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
     let centre = 0.5 * (lo + hi);
     let radius = REACH * sigma;
-    let mut candidates: Vec<u32> = Vec::with_capacity(512);
-    tree.for_each_within(centre, radius + 0.5 * (hi - lo).length(), |j, _| candidates.push(j as u32));
-    let inv_sigma2 = 1.0 / (sigma * sigma);
-    let r2 = radius * radius;
-    let voters = tree.points();
-    for (&receiver, sum) in receivers.iter().zip(sums.iter_mut()) {
-        let mut acc = *sum; // a local accumulator can stay in registers
-        for &j in &candidates {
-            let v = receiver - voters[j as usize];
-            let l2 = v.length_squared();
-            if l2 <= r2 && l2 > 0.0 {
-                tokens[j as usize].cast(v, l2, inv_sigma2, &mut acc);
-            }
-        }
-        *sum = acc;
+    // Buffers kept per thread: allocating them per block was 9 % of a pass.
+    thread_local! {
+        static BUFFERS: RefCell<(Vec<u32>, VoterLanes)> = RefCell::default();
     }
+    BUFFERS.with_borrow_mut(|(candidates, voters)| {
+        candidates.clear();
+        tree.for_each_within(centre, radius + 0.5 * (hi - lo).length(), |j, _| candidates.push(j as u32));
+        voters.gather(tree.points(), tokens, candidates);
+        for (i, &receiver) in receivers.iter().enumerate() {
+            let (votes, units) = voters.vote(parts, unit_sticks, receiver, radius, sigma);
+            emit(i, votes, units);
+        }
+    });
 }
 
 /// Sparse votes among the tree's points: the tensor at each tree position.
 fn sparse_pass(tree: &KdTree, tokens: &[Token], sigma: f64) -> Vec<Sym3> {
+    let parts = Parts::of(tokens);
     let mut sums = vec![Sym3::ZERO; tree.len()];
-    tree.for_each_leaf(&mut sums, &|range, out| vote_block(tree, tokens, sigma, &tree.points()[range], out));
+    tree.for_each_leaf(&mut sums, &|range, out| {
+        vote_block(tree, tokens, parts, false, sigma, &tree.points()[range], |i, votes, _| out[i] = votes)
+    });
     sums
+}
+
+/// [`sparse_pass`], and the votes of the same voters cast as unit sticks along their normals.
+fn sparse_pass_with_unit_sticks(tree: &KdTree, tokens: &[Token], sigma: f64) -> (Vec<Sym3>, Vec<Sym3>) {
+    let parts = Parts::of(tokens);
+    let mut pairs = vec![[Sym3::ZERO; 2]; tree.len()];
+    tree.for_each_leaf(&mut pairs, &|range, out| {
+        vote_block(tree, tokens, parts, true, sigma, &tree.points()[range], |i, votes, units| {
+            out[i] = [votes, units]
+        })
+    });
+    pairs.into_par_iter().with_min_len(1024).map(|[votes, units]| (votes, units)).unzip()
 }
 
 /// Pass-2 token of a pass-1 tensor: its stick and plate parts normalised by `λ1`, so that
 /// every token has strength at most 1; the ball part carries no orientation and is dropped.
-fn refined_token(tensor: &Sym3) -> Token {
-    let eigen = eigh3(tensor);
+fn refined_token(eigen: &Eigen3) -> Token {
     let l1 = eigen.values[0];
     if l1 <= 0.0 || l1.is_nan() {
         return Token::default();
     }
-    let token = Token::from_eigen(&eigen);
+    let token = Token::from_eigen(eigen);
     Token { stick: token.stick / l1, plate: token.plate / l1, ball: 0.0, ..token }
 }
 
@@ -275,24 +304,35 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
     check_sigma(sigma)?;
     check_workload(&tree, tree.points(), REACH * sigma)?;
 
-    let tensors_by_position = match normals {
+    let (by_position, sticks_by_position) = match normals {
         Some(normals) => {
             let tokens: Vec<Token> =
                 tree.original().iter().map(|&i| Token::stick(normals[i as usize].normalize(), 1.0)).collect();
-            sparse_pass(&tree, &tokens, sigma)
+            (sparse_pass(&tree, &tokens, sigma), None)
         }
         None => {
             let balls = vec![Token::ball(1.0); tree.len()];
             let first = sparse_pass(&tree, &balls, sigma);
-            let tokens: Vec<Token> = first.par_iter().with_min_len(256).map(refined_token).collect();
+            // Decomposed in chunks, so that no full-size list of decompositions is ever held.
+            let tokens: Vec<Token> = first
+                .par_chunks(1024)
+                .flat_map_iter(|chunk| eigh3_batch(chunk).into_iter().map(|eigen| refined_token(&eigen)))
+                .collect();
             drop(first);
-            sparse_pass(&tree, &tokens, sigma)
+            if params.stick_field {
+                // One pass for both: the unit sticks share each pair's decay and transported normal.
+                let (votes, sticks) = sparse_pass_with_unit_sticks(&tree, &tokens, sigma);
+                (votes, Some(sticks))
+            } else {
+                (sparse_pass(&tree, &tokens, sigma), None)
+            }
         }
     };
-    let tensors = to_input_order(tree.original(), 1, &tensors_by_position);
-    drop(tensors_by_position);
-    let eigen = tensors.par_iter().with_min_len(1024).map(eigh3).collect();
-    Ok(TensorField { tensors, eigen, sigma, spacing })
+    let tensors = to_input_order(tree.original(), 1, &by_position);
+    drop(by_position);
+    let stick_field = sticks_by_position.map(|sticks| to_input_order(tree.original(), 1, &sticks));
+    let eigen = eigh3_batch(&tensors);
+    Ok(TensorField { tensors, eigen, stick_field, sigma, spacing })
 }
 
 /// Dense voting: the tensor that `voters` (with their `tokens`) cast at each query location.
@@ -314,10 +354,11 @@ pub fn vote_at(voters: &[DVec3], tokens: &[Token], queries: &[DVec3], sigma: f64
     let tree = KdTree::new(voters)?;
     check_workload(&tree, queries, REACH * sigma)?;
     let tokens_by_position: Vec<Token> = tree.original().iter().map(|&i| tokens[i as usize]).collect();
+    let parts = Parts::of(tokens);
     let order = spatial_order(queries);
     Ok(compute_in_order(&order, 1, RECEIVER_BLOCK, Sym3::ZERO, |first, out| {
         let receivers: Vec<DVec3> =
             order[first..first + out.len()].iter().map(|&i| queries[i as usize]).collect();
-        vote_block(&tree, &tokens_by_position, sigma, &receivers, out);
+        vote_block(&tree, &tokens_by_position, parts, false, sigma, &receivers, |i, votes, _| out[i] = votes);
     }))
 }

@@ -4,7 +4,7 @@ mod common;
 
 use common::Rng;
 use glam::DVec3;
-use tvfill_core::{tensor_field, vote_at, with_threads, Sym3, Token, VoteParams};
+use tvfill_core::{eigh3, tensor_field, vote_at, with_threads, Sym3, Token, VoteParams};
 
 const SIGMA: f64 = 1.3;
 
@@ -160,22 +160,99 @@ fn field_is_the_same_on_one_and_two_threads_and_under_permutation() {
     }
 }
 
+/// Largest entry difference relative to the largest entry of `expected`.
+fn relative_diff(actual: &[Sym3], expected: &[Sym3]) -> f64 {
+    assert_eq!(actual.len(), expected.len());
+    let scale = expected.iter().flat_map(|t| t.to_rows()).fold(0.0f64, |m, v| m.max(v.abs()));
+    actual.iter().zip(expected).map(|(a, b)| max_diff(a, b)).fold(0.0, f64::max) / scale
+}
+
+/// The votes at each query by the reference formula, one voter at a time.
+fn reference_votes(voters: &[DVec3], tokens: &[Token], queries: &[DVec3], sigma: f64) -> Vec<Sym3> {
+    let reach2 = (3.0 * sigma) * (3.0 * sigma);
+    queries
+        .iter()
+        .map(|&q| {
+            let mut sum = Sym3::ZERO;
+            for (&p, token) in voters.iter().zip(tokens) {
+                let v = q - p;
+                let l2 = v.length_squared();
+                if l2 > 0.0 && l2 <= reach2 {
+                    token.cast(v, l2, 1.0 / (sigma * sigma), &mut sum);
+                }
+            }
+            sum
+        })
+        .collect()
+}
+
+#[test]
+fn lane_kernel_equals_the_reference_formula() {
+    // Tokens with every part, and each part alone (the kernel specialises on the parts present).
+    let mut rng = Rng::new(31);
+    let voters: Vec<DVec3> = (0..300).map(|_| rng.point() * 5.0).collect();
+    let queries: Vec<DVec3> =
+        (0..200).map(|_| rng.point() * 5.0).chain(voters[..20].iter().copied()).collect();
+    let mixed: Vec<Token> = voters
+        .iter()
+        .map(|_| Token {
+            normal: rng.unit(),
+            stick: rng.uniform(),
+            tangent: rng.unit(),
+            plate: rng.uniform(),
+            ball: rng.uniform(),
+        })
+        .collect();
+    let only = |part: usize| -> Vec<Token> {
+        mixed
+            .iter()
+            .map(|t| match part {
+                0 => Token { plate: 0.0, ball: 0.0, ..*t },
+                1 => Token { stick: 0.0, ball: 0.0, ..*t },
+                _ => Token { stick: 0.0, plate: 0.0, ..*t },
+            })
+            .collect()
+    };
+    for tokens in [mixed.clone(), only(0), only(1), only(2)] {
+        let lanes = vote_at(&voters, &tokens, &queries, 1.7).unwrap();
+        let reference = reference_votes(&voters, &tokens, &queries, 1.7);
+        assert!(relative_diff(&lanes, &reference) < 1e-13, "{}", relative_diff(&lanes, &reference));
+    }
+}
+
 #[test]
 fn oriented_pass_equals_dense_votes_of_unit_sticks() {
     let mut rng = Rng::new(32);
     let points = noisy_plane(&mut rng, 30);
     let normals: Vec<DVec3> = points.iter().map(|_| (DVec3::Z + 0.05 * rng.point()).normalize()).collect();
-    let field = tensor_field(&points, Some(&normals), VoteParams { sigma: Some(2.0) }).unwrap();
-    // The field normalises the given normals; so do the tokens here, for bit-equal sums.
+    let field =
+        tensor_field(&points, Some(&normals), VoteParams { sigma: Some(2.0), ..Default::default() }).unwrap();
     let tokens: Vec<Token> = normals.iter().map(|&n| Token::stick(n.normalize(), 1.0)).collect();
     let dense = vote_at(&points, &tokens, &points, 2.0).unwrap();
-    assert_eq!(field.tensors, dense);
+    // The same votes, summed in lanes grouped differently: equal up to rounding.
+    assert!(relative_diff(&field.tensors, &dense) < 1e-13);
+    assert!(field.stick_field.is_none());
+}
+
+#[test]
+fn stick_field_is_the_unit_stick_vote_along_first_pass_normals() {
+    let mut rng = Rng::new(34);
+    let points = noisy_plane(&mut rng, 30);
+    let params = VoteParams { sigma: Some(2.0), stick_field: true };
+    let field = tensor_field(&points, None, params).unwrap();
+    let first = vote_at(&points, &vec![Token::ball(1.0); points.len()], &points, 2.0).unwrap();
+    let sticks: Vec<Token> = first.iter().map(|t| Token::stick(eigh3(t).vectors[0], 1.0)).collect();
+    let expected = vote_at(&points, &sticks, &points, 2.0).unwrap();
+    assert!(relative_diff(field.stick_field.as_ref().unwrap(), &expected) < 1e-12);
+    // Asking for it leaves the field itself unchanged.
+    let plain = tensor_field(&points, None, VoteParams { sigma: Some(2.0), ..Default::default() }).unwrap();
+    assert_eq!(plain.tensors, field.tensors);
 }
 
 #[test]
 fn bad_input_is_an_error_not_a_panic() {
     let points = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::ONE];
-    let sigma = |s: f64| VoteParams { sigma: Some(s) };
+    let sigma = |s: f64| VoteParams { sigma: Some(s), ..Default::default() };
     assert!(tensor_field(&points[..1], None, VoteParams::default()).is_err());
     assert!(tensor_field(&points, None, sigma(0.0)).is_err());
     assert!(tensor_field(&points, None, sigma(-1.0)).is_err());

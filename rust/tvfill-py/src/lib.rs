@@ -19,7 +19,7 @@ type Matrix<'py> = Bound<'py, PyArray2<f64>>;
 type Tensors<'py> = Bound<'py, PyArray3<f64>>;
 type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Matrix<'py>);
 type EigenArrays<'py> = (Matrix<'py>, Tensors<'py>);
-type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64);
+type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64, Option<Tensors<'py>>);
 
 /// Releases the GIL, runs `work` on `workers` threads and maps a core error to `ValueError`.
 fn run<T: Send>(
@@ -112,19 +112,22 @@ fn eigh3<'py>(
     Ok((matrix(py, n, 3, values)?, self::tensors(py, n, vectors)?))
 }
 
-/// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing)`.
+/// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing, stick_field)`,
+/// the last `None` unless asked for and the points are unoriented.
 #[pyfunction]
-#[pyo3(signature = (points, sigma=None, normals=None, workers=None))]
+#[pyo3(signature = (points, sigma=None, normals=None, workers=None, stick_field=false))]
 fn tensor_field<'py>(
     py: Python<'py>,
     points: PyReadonlyArray2<'py, f64>,
     sigma: Option<f64>,
     normals: Option<PyReadonlyArray2<'py, f64>>,
     workers: Option<usize>,
+    stick_field: bool,
 ) -> PyResult<FieldArrays<'py>> {
     let cloud = as_points(&points, "points")?;
     let normals = normals.as_ref().map(|n| as_points(n, "normals")).transpose()?;
-    let field = run(py, workers, || core::tensor_field(cloud, normals, core::VoteParams { sigma }))?;
+    let field =
+        run(py, workers, || core::tensor_field(cloud, normals, core::VoteParams { sigma, stick_field }))?;
     let n = field.eigen.len();
     let (mut values, mut vectors) = (vec![0.0; 3 * n], vec![0.0; 9 * n]);
     values.par_chunks_exact_mut(3).zip(vectors.par_chunks_exact_mut(9)).zip(field.eigen.par_iter()).for_each(
@@ -139,6 +142,7 @@ fn tensor_field<'py>(
         tensors(py, n, vectors)?,
         field.sigma,
         field.spacing,
+        field.stick_field.map(|sticks| expand(py, &sticks)).transpose()?,
     ))
 }
 

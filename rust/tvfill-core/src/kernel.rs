@@ -1,0 +1,268 @@
+//! The vote kernel: the votes of a list of voters at one receiver, four voters per SIMD step.
+//!
+//! The formulas are those of [`Token::cast`] (the reference, which the tests compare against),
+//! regrouped so that every vote is a sum of a few outer products:
+//!
+//! ```text
+//! vote = s·(m mᵀ) + a·I − a·(t tᵀ) + b·(p pᵀ) + e·(v pᵀ + p vᵀ) + f·(v vᵀ)
+//! ```
+//!
+//! with `m = R n` (stick), `p = P_t v` (plate) and the ball's `(I − ½ r rᵀ)` folded into the
+//! `I` and `v vᵀ` terms. Measured on a 1M-point plane (2 cores, SSE2 lanes): a stick-only pass
+//! 2.2 s with the scalar loop, see the README for the lanes. Lanes never interact and every
+//! receiver sums its voters in the same order, so results do not depend on the thread count.
+
+use glam::DVec3;
+use wide::f64x4;
+
+use crate::lanes::Lanes3;
+use crate::sym3::Sym3;
+use crate::vote::Token;
+
+/// The six upper-triangle entries of four symmetric tensors, one per lane.
+#[derive(Clone, Copy)]
+struct SymLanes([f64x4; 6]);
+
+impl SymLanes {
+    const ZERO: SymLanes = SymLanes([f64x4::ZERO; 6]);
+
+    /// `self += w · a aᵀ`.
+    #[inline(always)]
+    fn add_outer(&mut self, a: Lanes3, w: f64x4) {
+        let (x, y, z) = (a.x * w, a.y * w, a.z * w);
+        let s = &mut self.0;
+        s[0] += x * a.x;
+        s[1] += x * a.y;
+        s[2] += x * a.z;
+        s[3] += y * a.y;
+        s[4] += y * a.z;
+        s[5] += z * a.z;
+    }
+
+    /// `self += w · (a bᵀ + b aᵀ)`.
+    #[inline(always)]
+    fn add_sym_outer(&mut self, a: Lanes3, b: Lanes3, w: f64x4) {
+        let (x, y, z) = (a.x * w, a.y * w, a.z * w);
+        let (bx, by) = (b.x * w, b.y * w);
+        let s = &mut self.0;
+        s[0] += (x * b.x) * 2.0;
+        s[1] += x * b.y + bx * a.y;
+        s[2] += x * b.z + bx * a.z;
+        s[3] += (y * b.y) * 2.0;
+        s[4] += y * b.z + by * a.z;
+        s[5] += (z * b.z) * 2.0;
+    }
+
+    /// `self += w · I`.
+    #[inline(always)]
+    fn add_identity(&mut self, w: f64x4) {
+        self.0[0] += w;
+        self.0[3] += w;
+        self.0[5] += w;
+    }
+
+    /// The sum of the four lanes.
+    fn reduce(&self) -> Sym3 {
+        let [xx, xy, xz, yy, yz, zz] = self.0.map(|v| v.reduce_add());
+        Sym3 { xx, xy, xz, yy, yz, zz }
+    }
+}
+
+/// `exp(x)` for `x` in `[−REACH², 0]` (the decay at every reached voter): `exp(x/32)` by its
+/// Taylor series to degree 11 (truncation below 1e-15 there), then squared five times
+/// (relative error below 3e-14, the rounding of the squarings). Measured: the generic
+/// `f64x4::exp` took 29 % of a pass (not inlined, and general-range).
+#[inline(always)]
+fn exp_within_reach(x: f64x4) -> f64x4 {
+    let y = x * (1.0 / 32.0);
+    // Horner, written out so that the coefficients are constants: 1 + y (1 + y/2 (… (1 + y/11)))
+    let one = f64x4::ONE;
+    let e = one + y * (1.0 / 11.0);
+    let e = one + y * e * (1.0 / 10.0);
+    let e = one + y * e * (1.0 / 9.0);
+    let e = one + y * e * (1.0 / 8.0);
+    let e = one + y * e * (1.0 / 7.0);
+    let e = one + y * e * (1.0 / 6.0);
+    let e = one + y * e * (1.0 / 5.0);
+    let e = one + y * e * (1.0 / 4.0);
+    let e = one + y * e * (1.0 / 3.0);
+    let e = one + y * e * (1.0 / 2.0);
+    let e = one + y * e;
+    let e = e * e;
+    let e = e * e;
+    let e = e * e;
+    let e = e * e;
+    e * e
+}
+
+/// Which parts of the tokens are present, so that the kernel skips the others entirely.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Parts {
+    pub stick: bool,
+    pub plate: bool,
+    pub ball: bool,
+}
+
+impl Parts {
+    pub(crate) fn of(tokens: &[Token]) -> Parts {
+        Parts {
+            stick: tokens.iter().any(|t| t.stick != 0.0),
+            plate: tokens.iter().any(|t| t.plate != 0.0),
+            ball: tokens.iter().any(|t| t.ball != 0.0),
+        }
+    }
+}
+
+/// Four voters and their tokens, one per lane.
+#[derive(Clone, Copy)]
+struct VoterGroup {
+    position: Lanes3,
+    normal: Lanes3,
+    stick: f64x4,
+    tangent: Lanes3,
+    plate: f64x4,
+    ball: f64x4,
+}
+
+/// Voters in groups of four; the last group is padded with voters at infinity, which are out
+/// of reach of every receiver.
+#[derive(Default)]
+pub(crate) struct VoterLanes {
+    groups: Vec<VoterGroup>,
+}
+
+impl VoterLanes {
+    /// Replaces the contents by the voters `which` (indices into `points` and `tokens`).
+    pub(crate) fn gather(&mut self, points: &[DVec3], tokens: &[Token], which: &[u32]) {
+        let none = Token::default();
+        let lanes3 = |v: [DVec3; 4]| Lanes3 {
+            x: f64x4::new(v.map(|v| v.x)),
+            y: f64x4::new(v.map(|v| v.y)),
+            z: f64x4::new(v.map(|v| v.z)),
+        };
+        self.groups.clear();
+        self.groups.extend(which.chunks(4).map(|chunk| {
+            let four: [(DVec3, &Token); 4] = std::array::from_fn(|lane| {
+                chunk
+                    .get(lane)
+                    .map_or((DVec3::INFINITY, &none), |&j| (points[j as usize], &tokens[j as usize]))
+            });
+            VoterGroup {
+                position: lanes3(four.map(|(p, _)| p)),
+                normal: lanes3(four.map(|(_, t)| t.normal)),
+                stick: f64x4::new(four.map(|(_, t)| t.stick)),
+                tangent: lanes3(four.map(|(_, t)| t.tangent)),
+                plate: f64x4::new(four.map(|(_, t)| t.plate)),
+                ball: f64x4::new(four.map(|(_, t)| t.ball)),
+            }
+        }));
+    }
+
+    /// The votes every voter within `radius` (and not at the receiver) casts at `receiver`;
+    /// with `unit_sticks`, also the votes the voters would cast there as unit sticks along
+    /// their normals (else zero): the orientation-only field that feature detection reads.
+    pub(crate) fn vote(
+        &self,
+        parts: Parts,
+        unit_sticks: bool,
+        receiver: DVec3,
+        radius: f64,
+        sigma: f64,
+    ) -> (Sym3, Sym3) {
+        let (r2, inv_sigma2) = (radius * radius, 1.0 / (sigma * sigma));
+        macro_rules! dispatch {
+            ($($s:literal $p:literal $b:literal),*) => {
+                match (parts.stick, parts.plate, parts.ball, unit_sticks) {
+                    $(
+                        ($s, $p, $b, false) => self.votes::<$s, $p, $b, false>(receiver, r2, inv_sigma2),
+                        ($s, $p, $b, true) => self.votes::<$s, $p, $b, true>(receiver, r2, inv_sigma2),
+                    )*
+                }
+            };
+        }
+        dispatch!(
+            false false false, false false true, false true false, false true true,
+            true false false, true false true, true true false, true true true
+        )
+    }
+
+    /// The votes at `receiver`, and the unit-stick votes when `UNITS`.
+    #[inline(always)]
+    fn votes<const STICK: bool, const PLATE: bool, const BALL: bool, const UNITS: bool>(
+        &self,
+        receiver: DVec3,
+        r2: f64,
+        inv_sigma2: f64,
+    ) -> (Sym3, Sym3) {
+        let q = Lanes3::splat(receiver);
+        let (r2, neg_inv_sigma2) = (f64x4::splat(r2), f64x4::splat(-inv_sigma2));
+        let (one, zero) = (f64x4::ONE, f64x4::ZERO);
+        let mut acc = SymLanes::ZERO;
+        let mut units = SymLanes::ZERO;
+        for group in &self.groups {
+            let v = q.sub(group.position);
+            let l2 = v.dot(v);
+            let reached = l2.simd_le(r2) & l2.simd_gt(zero);
+            if !reached.any() {
+                continue;
+            }
+            // Out-of-reach lanes get v = 0, l² = 1 and weight 0, so every term is a finite 0.
+            let v = Lanes3::splat(DVec3::ZERO).replace_where(reached, v);
+            let l2 = reached.select(l2, one);
+            let inv_l2 = one / l2;
+            let c = reached.select(exp_within_reach(l2 * neg_inv_sigma2), zero);
+            if STICK || UNITS {
+                let n = group.normal;
+                let nv = n.dot(v);
+                let across = c * (one - nv * nv * inv_l2); // c (1 − (n·r)²)
+                let m = n.add_scaled(v, -(nv + nv) * inv_l2); // R n
+                if STICK {
+                    acc.add_outer(m, across * group.stick);
+                }
+                if UNITS {
+                    units.add_outer(m, across);
+                }
+            }
+            let mut identity = zero;
+            let mut along_v = zero;
+            if PLATE {
+                let t = group.tangent;
+                let tv = t.dot(v);
+                let pv = v.add_scaled(t, -tv); // l · p
+                let p2 = pv.dot(pv) * inv_l2; // ‖p‖²
+                let alpha = one - p2 * 0.75;
+                let w = c * group.plate;
+                let a = w * (one - p2 * 0.25);
+                identity += a;
+                acc.add_outer(t, -a);
+                acc.add_outer(pv, w * inv_l2 * -0.5);
+                acc.add_sym_outer(v, pv, w * alpha * inv_l2 * -2.0);
+                along_v += w * alpha * p2 * inv_l2 * 4.0;
+            }
+            if BALL {
+                let w = c * group.ball * 0.8;
+                identity += w;
+                along_v -= w * inv_l2 * 0.5;
+            }
+            if PLATE || BALL {
+                acc.add_identity(identity);
+                acc.add_outer(v, along_v);
+            }
+        }
+        (acc.reduce(), units.reduce())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_within_reach_is_exp_to_3e_14() {
+        let worst = (0..=90_000)
+            .map(|i| -9.0 * i as f64 / 90_000.0)
+            .map(|x| (exp_within_reach(f64x4::splat(x)).to_array()[0] / x.exp() - 1.0).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 3e-14, "{worst}"); // measured 2.5e-14
+    }
+}
