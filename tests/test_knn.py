@@ -112,3 +112,17 @@ def test_spacing_is_the_mean_nearest_neighbour_distance():
 def test_bad_input_raises_value_error(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 300), distance=st.floats(0.0, 3.0))
+def test_spaced_subset_is_greedy_thinning(seed, n, distance):
+    from tvfill_rs._geometry import spaced_subset
+
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0, 10, (n, 3))
+    points[rng.integers(n, size=n // 4)] = points[rng.integers(n, size=n // 4)]  # duplicates
+    kept: list[int] = []
+    for i, p in enumerate(points):
+        if all(np.sum((p - points[j]) ** 2) >= distance * distance for j in kept):
+            kept.append(i)
+    np.testing.assert_array_equal(spaced_subset(points, distance), kept)

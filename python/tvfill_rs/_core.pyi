@@ -12,6 +12,7 @@ def spacing(points: NDArray[np.float64], workers: int | None = None) -> float: .
 def eigh3(
     tensors: NDArray[np.float64], workers: int | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def spaced_subset(points: NDArray[np.float64], distance: float) -> NDArray[np.int64]: ...
 def tensor_field(
     points: NDArray[np.float64],
     sigma: float | None = None,

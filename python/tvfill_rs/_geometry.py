@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from itertools import product
-
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from . import _core
 
-_NEIGHBOUR_CELLS = list(product((-1, 0, 1), repeat=3))
+Array = NDArray[np.float64]
 
 
 def tangent_axes(normals: Array) -> tuple[Array, Array]:
@@ -29,14 +27,5 @@ def signed_like(vectors: Array, reference: Array) -> Array:
 
 def spaced_subset(points: Array, distance: float) -> NDArray[np.int64]:
     """Indices of the points kept by greedy thinning in the given order: a point is kept when
-    no kept point is nearer than `distance`. A hash grid of cell `distance` keeps it linear."""
-    cells: dict[tuple[int, int, int], list[int]] = {}
-    kept: list[int] = []
-    limit = distance * distance
-    for i, (x, y, z) in enumerate(map(tuple, np.floor(points / distance).astype(np.int64))):
-        near = (j for dx, dy, dz in _NEIGHBOUR_CELLS for j in cells.get((x + dx, y + dy, z + dz), ()))
-        if any(np.sum((points[i] - points[j]) ** 2) < limit for j in near):
-            continue
-        cells.setdefault((x, y, z), []).append(i)
-        kept.append(i)
-    return np.array(kept, dtype=np.int64)
+    no kept point is nearer than `distance` (a kd-tree in Rust)."""
+    return _core.spaced_subset(np.ascontiguousarray(points, dtype=np.float64), float(distance))

@@ -7,6 +7,7 @@ Graphs here are given as `(m, k)` neighbour-index arrays with a mask of the edge
 from __future__ import annotations
 
 import heapq
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,25 +54,28 @@ def farthest_path(points: NDArray[np.float64], neighbours: list[list[int]]) -> l
     Edge lengths are Euclidean. Ties go to the smaller node index, so the path is reproducible.
     """
 
-    def sweep(start: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-        distance = np.full(len(points), np.inf)
-        previous = np.full(len(points), -1, dtype=np.int64)
+    coordinates = points.tolist()  # plain floats: this loop runs once per edge
+
+    def sweep(start: int) -> tuple[list[float], list[int]]:
+        distance = [math.inf] * len(coordinates)
+        previous = [-1] * len(coordinates)
         distance[start] = 0.0
         queue = [(0.0, start)]
         while queue:
             d, node = heapq.heappop(queue)
             if d > distance[node]:
                 continue
+            here = coordinates[node]
             for other in neighbours[node]:
-                candidate = d + float(np.linalg.norm(points[other] - points[node]))
+                candidate = d + math.dist(coordinates[other], here)
                 if candidate < distance[other]:
                     distance[other] = candidate
                     previous[other] = node
                     heapq.heappush(queue, (candidate, other))
         return distance, previous
 
-    def far_end(distance: NDArray[np.float64]) -> int:
-        finite = np.where(np.isfinite(distance), distance, -1.0)
+    def far_end(distance: list[float]) -> int:
+        finite = np.array([x if math.isfinite(x) else -1.0 for x in distance])
         return int(np.argmax(finite))
 
     first = far_end(sweep(0)[0])
@@ -79,6 +83,6 @@ def farthest_path(points: NDArray[np.float64], neighbours: list[list[int]]) -> l
     node = far_end(distance)
     path = [node]
     while previous[node] >= 0:
-        node = int(previous[node])
+        node = previous[node]
         path.append(node)
     return path

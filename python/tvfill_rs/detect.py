@@ -239,14 +239,15 @@ def _chain(cloud: Array, members: Indices, link: float, min_size: int = 3) -> li
     """
     i, j = _near_pairs(cloud, members, link, k=8)
     labels = _graph.components(len(members), i, j)
+    neighbours: list[list[int]] = [[] for _ in members]
+    for a, b in zip(i.tolist(), j.tolist()):
+        neighbours[a].append(b)
+        neighbours[b].append(a)
     chains = []
     for group in _graph.groups(labels, min_size=min_size):
-        local = {int(g): n for n, g in enumerate(group)}
-        adjacency: list[list[int]] = [[] for _ in group]
-        for a, b in zip(i, j):
-            if int(a) in local and int(b) in local:
-                adjacency[local[int(a)]].append(local[int(b)])
-                adjacency[local[int(b)]].append(local[int(a)])
+        local = {g: n for n, g in enumerate(group.tolist())}
+        # Linked points share a component, so every neighbour of a member is in `local`.
+        adjacency = [[local[b] for b in neighbours[g]] for g in group.tolist()]
         positions = cloud[members[group]]
         path = np.array(_graph.farthest_path(positions, adjacency))
         chains.append(members[group[_along_path(positions, path)]])

@@ -364,7 +364,6 @@ pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> R
         )));
     }
     // One pass: each chunk is checked, then decomposed while it is in cache.
-    const CHUNK: usize = 256;
     let first_bad = tensors
         .par_chunks(9 * CHUNK)
         .zip(values.par_chunks_mut(3 * CHUNK))
@@ -376,13 +375,7 @@ pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> R
             }
             let sym: Vec<Sym3> =
                 rows.chunks_exact(9).map(|m| Sym3::from_rows(m.try_into().expect("chunks of 9"))).collect();
-            let (mut value, mut vector) = (value.chunks_exact_mut(3), vector.chunks_exact_mut(9));
-            in_fours(&sym, |four, used| {
-                for eigen in &four[..used] {
-                    value.next().expect("3 per tensor").copy_from_slice(&eigen.values);
-                    vector.next().expect("9 per tensor").copy_from_slice(&eigen.vectors_as_columns());
-                }
-            });
+            decompose_into(&sym, value, vector);
             None
         })
         .min();
@@ -392,6 +385,40 @@ pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> R
         }
         None => Ok(()),
     }
+}
+
+/// Tensors per parallel task of the batch entry points.
+const CHUNK: usize = 256;
+
+/// Writes the decompositions of `tensors` as rows of `values` (3 each) and `vectors` (9 each,
+/// column `i` belonging to eigenvalue `i`).
+fn decompose_into(tensors: &[Sym3], values: &mut [f64], vectors: &mut [f64]) {
+    let (mut value, mut vector) = (values.chunks_exact_mut(3), vectors.chunks_exact_mut(9));
+    in_fours(tensors, |four, used| {
+        for eigen in &four[..used] {
+            value.next().expect("3 per tensor").copy_from_slice(&eigen.values);
+            vector.next().expect("9 per tensor").copy_from_slice(&eigen.vectors_as_columns());
+        }
+    });
+}
+
+/// [`eigh3`] over many tensors, in parallel, written as in [`eigh3_rows`]: `(n, 3)` values and
+/// `(n, 3, 3)` vectors.
+pub fn eigh3_columns(tensors: &[Sym3], values: &mut [f64], vectors: &mut [f64]) -> Result<()> {
+    if values.len() != 3 * tensors.len() || vectors.len() != 9 * tensors.len() {
+        return Err(Error::invalid(format!(
+            "eigh3: {} eigenvalue and {} eigenvector slots do not fit {} tensors",
+            values.len(),
+            vectors.len(),
+            tensors.len()
+        )));
+    }
+    tensors
+        .par_chunks(CHUNK)
+        .zip(values.par_chunks_mut(3 * CHUNK))
+        .zip(vectors.par_chunks_mut(9 * CHUNK))
+        .for_each(|((chunk, value), vector)| decompose_into(chunk, value, vector));
+    Ok(())
 }
 
 /// [`eigh3`] over many tensors, in parallel, results in input order.

@@ -522,3 +522,31 @@ pub fn spacing(points: &[DVec3]) -> Result<f64> {
     }
     Ok(tree_spacing(&KdTree::new(points)?))
 }
+
+/// Greedy thinning in input order: the indices of the points kept when a point is kept unless
+/// a kept point lies nearer than `distance` (strictly). Sequential by nature; each kept point
+/// strikes out its neighbourhood once, so the cost is one radius search per kept point.
+pub fn spaced_subset(points: &[DVec3], distance: f64) -> Result<Vec<u32>> {
+    if !(distance.is_finite() && distance >= 0.0) {
+        return Err(Error::invalid(format!("distance must be a finite number >= 0, got {distance}")));
+    }
+    if points.is_empty() {
+        return Ok(Vec::new());
+    }
+    let tree = KdTree::new(points)?;
+    let limit = distance * distance;
+    let mut struck = vec![false; points.len()];
+    let mut kept = Vec::new();
+    for (i, &p) in points.iter().enumerate() {
+        if struck[i] {
+            continue;
+        }
+        kept.push(i as u32);
+        tree.for_each_within(p, distance, |position, d2| {
+            if d2 < limit {
+                struck[tree.original()[position] as usize] = true;
+            }
+        });
+    }
+    Ok(kept)
+}

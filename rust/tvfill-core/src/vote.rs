@@ -149,11 +149,11 @@ pub struct VoteParams {
     pub stick_field: bool,
 }
 
-/// The voted tensor of every point, decomposed, in input order.
+/// The voted tensor of every point, in input order (decompose with [`crate::eigh3_batch`] or
+/// [`crate::eigh3_columns`]).
 #[derive(Debug, Clone)]
 pub struct TensorField {
     pub tensors: Vec<Sym3>,
-    pub eigen: Vec<Eigen3>,
     /// When asked for ([`VoteParams::stick_field`]) and the points were unoriented: the votes
     /// every point receives when every point votes as a unit stick along its first-pass normal.
     /// Its `λ2/λ1` is about 0 on faces and `tan²(φ/2)` on an edge of angle `φ`, free of the
@@ -331,8 +331,7 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
     let tensors = to_input_order(tree.original(), 1, &by_position);
     drop(by_position);
     let stick_field = sticks_by_position.map(|sticks| to_input_order(tree.original(), 1, &sticks));
-    let eigen = eigh3_batch(&tensors);
-    Ok(TensorField { tensors, eigen, stick_field, sigma, spacing })
+    Ok(TensorField { tensors, stick_field, sigma, spacing })
 }
 
 /// Dense voting: the tensor that `voters` (with their `tokens`) cast at each query location.

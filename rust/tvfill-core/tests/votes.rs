@@ -151,7 +151,6 @@ fn field_is_the_same_on_one_and_two_threads_and_under_permutation() {
     let one = with_threads(Some(1), || tensor_field(&points, None, params)).unwrap().unwrap();
     let two = with_threads(Some(2), || tensor_field(&points, None, params)).unwrap().unwrap();
     assert_eq!(one.tensors, two.tensors);
-    assert_eq!(one.eigen, two.eigen);
     let permutation: Vec<usize> = (0..points.len()).map(|i| (i * 7919) % points.len()).collect();
     let permuted: Vec<DVec3> = permutation.iter().map(|&i| points[i]).collect();
     let field = tensor_field(&permuted, None, params).unwrap();

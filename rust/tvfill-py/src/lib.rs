@@ -97,6 +97,18 @@ fn spacing(py: Python<'_>, points: PyReadonlyArray2<'_, f64>, workers: Option<us
     run(py, workers, || core::spacing(cloud))
 }
 
+/// Greedy thinning in input order: `(m,)` int64 indices of the kept points.
+#[pyfunction]
+fn spaced_subset<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+    distance: f64,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let cloud = as_points(&points, "points")?;
+    let kept = run(py, Some(1), || core::spaced_subset(cloud, distance))?;
+    Ok(PyArray1::from_vec(py, kept.into_iter().map(i64::from).collect()))
+}
+
 /// Eigen-decomposition of `(n, 3, 3)` symmetric tensors: `(values (n, 3), vectors (n, 3, 3))`.
 #[pyfunction]
 #[pyo3(signature = (tensors, workers=None))]
@@ -128,14 +140,9 @@ fn tensor_field<'py>(
     let normals = normals.as_ref().map(|n| as_points(n, "normals")).transpose()?;
     let field =
         run(py, workers, || core::tensor_field(cloud, normals, core::VoteParams { sigma, stick_field }))?;
-    let n = field.eigen.len();
+    let n = field.tensors.len();
     let (mut values, mut vectors) = (vec![0.0; 3 * n], vec![0.0; 9 * n]);
-    values.par_chunks_exact_mut(3).zip(vectors.par_chunks_exact_mut(9)).zip(field.eigen.par_iter()).for_each(
-        |((value, vector), eigen)| {
-            value.copy_from_slice(&eigen.values);
-            vector.copy_from_slice(&eigen.vectors_as_columns());
-        },
-    );
+    run(py, workers, || core::eigh3_columns(&field.tensors, &mut values, &mut vectors))?;
     Ok((
         expand(py, &field.tensors)?,
         matrix(py, n, 3, values)?,
@@ -212,6 +219,7 @@ fn boundary_criteria<'py>(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(knn, m)?)?;
     m.add_function(wrap_pyfunction!(spacing, m)?)?;
+    m.add_function(wrap_pyfunction!(spaced_subset, m)?)?;
     m.add_function(wrap_pyfunction!(eigh3, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_field, m)?)?;
     m.add_function(wrap_pyfunction!(vote_at, m)?)?;
