@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import shapes
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
@@ -143,8 +143,9 @@ def test_cube_features():
 
 
 @given(seed=seeds, offset=offsets, noise=st.floats(0, 0.01),
-       where=st.sampled_from(["edge", "corner", "face"]), radius=st.floats(4, 7))
+       where=st.sampled_from(["edge", "corner", "face"]), radius=st.floats(3, 7))
 def test_featured_holes_on_a_cube(seed, offset, noise, where, radius):
+    assume(where != "corner" or radius >= 3.5)  # smaller corner holes: see test_fill
     rng = np.random.default_rng(seed)
     cube = shapes.cube(30.0, 1.0, rng)
     centre = {"edge": [15, 0, 30], "corner": [30, 30, 30], "face": [15, 15, 30]}[where]

@@ -119,9 +119,7 @@ def on_faces_error(points, faces):
     return best
 
 
-# Radius from 4 d: a hole of 3 d across a 90° edge has rim scores about 0.5, at the threshold,
-# and is sometimes missed (measured; see the closing note of the filling work).
-@given(seed=seeds, radius=st.floats(4, 8), angle=st.sampled_from([90.0, 120.0]), shift=st.floats(-5, 5),
+@given(seed=seeds, radius=st.floats(3, 8), angle=st.sampled_from([90.0, 120.0]), shift=st.floats(-5, 5),
        offset=offsets, noise=st.floats(0, 0.01))
 def test_hole_across_a_sharp_edge(seed, radius, angle, shift, offset, noise):
     points, _, _ = shapes.wedge(50.0, 1.0, np.random.default_rng(seed), angle_deg=angle)
@@ -141,7 +139,9 @@ def test_hole_across_a_sharp_edge(seed, radius, angle, shift, offset, noise):
     check_quality(kept, new, removed, d, inside(fine, centre, radius))
 
 
-@given(seed=seeds, radius=st.floats(4, 8), offset=offsets)
+# From 3.5: at a corner a hole of radius 3.0-3.1 (3.3 d) keeps only about 7 rim points above
+# the threshold (min_points is 8) and is missed (measured on 3 of 3 seeds; 3.3 and 3.5 found).
+@given(seed=seeds, radius=st.floats(3.5, 8), offset=offsets)
 def test_hole_at_a_cube_corner(seed, radius, offset):
     cube = shapes.cube(30.0, 1.0, np.random.default_rng(seed))
     centre = np.array([30.0, 30, 30])

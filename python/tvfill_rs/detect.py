@@ -15,7 +15,7 @@ Lengths are in model units; thresholds that are lengths are given in spacings ``
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field as dataclass_field
+from dataclasses import dataclass, field as dataclass_field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -36,6 +36,9 @@ DEFAULT_WEIGHTS = (0.4, 0.4, 0.2)
 EDGE_RATIO = float(np.tan(np.radians(20.0)) ** 2)
 #: Corner candidates: ``λ3/λ1`` at least this.
 CORNER_RATIO = 0.2
+#: How much lower the boundary threshold is beside sharp edges and corners (see
+#: ``_relieved_beside_features``).
+FEATURE_RELIEF = 0.1
 
 
 # --------------------------------------------------------------------------- boundary points
@@ -345,6 +348,7 @@ def detect_holes(
     field = _field(cloud, field, workers)
     boundary = detect_boundary(cloud, k=k, weights=weights, threshold=threshold, workers=workers)
     features = detect_features(cloud, field, workers=workers)
+    boundary = _relieved_beside_features(boundary, features, threshold)
     d = boundary.spacing
     members = np.flatnonzero(boundary.mask)
     i, j = _near_pairs(cloud, members, link * d)
@@ -380,6 +384,20 @@ def detect_holes(
                                features, d, sample))
     all_loops = [loop for loop, _ in loops]
     return Detection(holes, [loop for loop, _ in borders], boundary, features, field, all_loops)
+
+
+def _relieved_beside_features(boundary: Boundary, features: Features, threshold: float) -> Boundary:
+    """The boundary with the threshold lowered by FEATURE_RELIEF on the band of a sharp edge or
+    corner (the stick field's candidates, before thinning).
+
+    Beside an edge a rim point's neighbourhood folds over onto the other face, which covers part
+    of its empty sector in projection, so every criterion scores lower. Measured on a hole of
+    radius 3.3 d across a 90° edge: the four rim points next to the edge scored 0.45-0.49, the
+    loop broke at both crossings and the hole was lost; with the relief it closes.
+    """
+    band = (features.edge_ratio >= EDGE_RATIO) | (features.corner_ratio >= CORNER_RATIO)
+    relieved = boundary.mask | (band & (boundary.score >= threshold - FEATURE_RELIEF))
+    return replace(boundary, mask=relieved)
 
 
 @dataclass(frozen=True)
