@@ -8,8 +8,10 @@
 //! ```
 //!
 //! with `m = R n` (stick), `p = P_t v` (plate) and the ball's `(I − ½ r rᵀ)` folded into the
-//! `I` and `v vᵀ` terms. Measured on a 1M-point plane (2 cores, SSE2 lanes): a stick-only pass
-//! 2.2 s with the scalar loop, see the README for the lanes. Lanes never interact and every
+//! `I` and `v vᵀ` terms. Measured on a 251k-point plane, one thread, against the scalar loop
+//! over [`Token::cast`]: the whole field 2.24 s -> 1.99 s, a stick-only pass 0.96 s -> 0.82 s
+//! (SSE2 lanes, the baseline every x86-64 has; with AVX2 the field took 1.70 s, but a wheel
+//! built for it would not run everywhere). Lanes never interact and every
 //! receiver sums its voters in the same order, so results do not depend on the thread count.
 
 use glam::DVec3;
