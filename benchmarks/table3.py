@@ -90,13 +90,14 @@ def main() -> None:
     even = cut_holes(sample_evenly(vertices, faces, 20000, np.random.default_rng(0)))
     table("Fandisk sampled evenly (about 20k points)", even, vertices, faces)
     print("σ sweep on the vertex cloud (paper Fig. 16): max and mean error over the new points of the five holes")
-    print("| σ | σ/d | max | mean | max (d) |")
-    print("|---|---|---|---|---|")
+    print("| σ | σ/d | max | mean | max (d) | holes with new points |")
+    print("|---|---|---|---|---|---|")
     for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
         rows, _ = ours(points, vertices, faces, sigma=sigma)
-        worst = max(r[0] for r in rows.values())
-        mean = np.nanmean([r[1] for r in rows.values()])
-        print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} |")
+        filled = [r for r in rows.values() if r[2] > 0]  # a hole left unfilled has no error
+        worst = max(r[0] for r in filled)
+        mean = np.mean([r[1] for r in filled])
+        print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 |")
 
     print("\nTime on a 100k-point even sample of Fandisk with the five holes (best of 3):")
     dense = cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0)))

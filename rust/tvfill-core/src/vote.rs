@@ -222,7 +222,8 @@ fn vote_block(
         receivers.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
     let centre = 0.5 * (lo + hi);
     let radius = REACH * sigma;
-    // Buffers kept per thread: allocating them per block was 9 % of a pass.
+    // Buffers kept per thread: allocating them per block was 9 % of a pass. Nothing inside
+    // the borrow hands work to rayon, so a thread cannot re-enter it.
     thread_local! {
         static BUFFERS: RefCell<(Vec<u32>, VoterLanes)> = RefCell::default();
     }
