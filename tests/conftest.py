@@ -1,8 +1,7 @@
 """Shared hypothesis settings: examples are cheap clouds, so run a fair number, no deadline.
 
 Locally every run draws new examples (to find new failures); CI sets HYPOTHESIS_PROFILE=ci,
-which draws a fixed set, so that a rare failure already known (README, Limits) cannot make a
-submission pass or fail by chance.
+which draws a fixed set, so that a submission does not pass or fail by the luck of the draw.
 """
 
 import os

@@ -37,6 +37,9 @@ Indices = NDArray[np.int64]
 
 #: Imaginary points along the search direction (the paper's Eq. 13): offsets -3d .. 3d.
 SEARCH_OFFSETS = np.arange(-3, 4, dtype=np.float64)
+#: The quadric's curvature terms must explain this much more than a plane (the F statistic of
+#: the three extra terms; its 0.1 % critical value for 3 and 58 degrees of freedom is about 6).
+QUADRIC_F = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -280,13 +283,19 @@ def _edge_between(a: _FeatureEnd, b: _FeatureEnd, spacing: float) -> Array:
     """Points on the missing stretch of edge between two matched ends, `spacing` apart.
 
     A cubic (in chord length) fitted by least squares to the edge points leading to both ends
-    follows a curved edge; where both ends lie on one line (within 10° and 1 d), or with fewer
-    than 4 points on a side, the Hermite curve of the end tangents (a straight edge exactly). (The end tangents of a curved edge are 20° or more off; measured on the demo's
+    follows a curved edge; where both ends lie on one line (within 10° and 1 d) the chord
+    between them; with fewer than 4 points on a side, the Hermite curve of the end tangents. (The end tangents of a curved edge are 20° or more off; measured on the demo's
     cap-fillet edge the Hermite curve bulged 1 d off the edge.)"""
     offset = b.position - a.position
     lateral = np.linalg.norm(offset - (offset @ a.tangent) * a.tangent)
     straight = -a.tangent @ b.tangent >= np.cos(np.radians(10.0)) and lateral <= spacing
-    if straight or len(a.approach) < 4 or len(b.approach) < 4:
+    if straight:
+        # The chord: the ends lie on the faces' intersection, their tangents only to a degree
+        # or two under noise, and a Hermite curve through tangents 2° off bulges L·θ/4 (0.08 d
+        # across 16 d, measured with 0.01 d noise).
+        chord = offset / np.linalg.norm(offset)
+        return _hermite(a.position, chord, b.position, chord, spacing)  # equal unit tangents: a line
+    if len(a.approach) < 4 or len(b.approach) < 4:
         return _hermite(a.position, a.tangent, b.position, -b.tangent, spacing)
     path = np.vstack([a.approach[-8:], b.approach[-8:][::-1]])
     t = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
@@ -482,11 +491,15 @@ def _refine_curve(curve: FeatureCurve, faces: list, step: float) -> FeatureCurve
         return near
 
     def project(points: Array, sides: list[int]) -> Array:
+        # Planes where the curvature is not significant: under noise a quadric fitted at the
+        # rim bends across the hole (measured: a straight edge through a hole of 8 d with
+        # 0.01 d noise came out 0.107 d off with quadrics, 0.026 d with the choice; Fandisk
+        # hole III, noise-free, stays at 0.001 d, where planes alone gave 0.034 d).
         for _ in range(8):
             for side in sides:
                 _, seeds, normals, strength = faces[side]
                 direction = normals[knn(seeds, 1, points)[0][:, 0]]
-                points = _quadric_height(points, direction, seeds, strength, step)
+                points = _quadric_height(points, direction, seeds, strength, step, select=True)
         return points
 
     pieces = []
@@ -676,12 +689,18 @@ def _saliency_peak(
     return guess + peak[:, None] * search
 
 
-def _quadric_height(guess: Array, search: Array, voters: Array, strength: Array, d: float) -> Array:
+def _quadric_height(
+    guess: Array, search: Array, voters: Array, strength: Array, d: float, select: bool = False
+) -> Array:
     """Each guess moved along its search direction onto the quadric height field fitted, by
     weighted least squares, to its 64 nearest known points (weights: Gaussian of scale 3 d
     times the points' stick strength). Falls back to a plane where the quadric is ill posed.
     Measured on a hole of radius 19 d in a cylinder of radius 15 d: 32 points at scale 2 d
-    gave a max error of 0.60 d, 64 at 3 d 0.10 d."""
+    gave a max error of 0.60 d, 64 at 3 d 0.10 d.
+
+    With `select`, the plane is kept wherever the quadric's three curvature terms do not
+    explain significantly more (F > QUADRIC_F): fitted at a rim under noise, a quadric bends
+    across the hole that the plane does not (see `_refine_curve`)."""
     k = min(64, len(voters))
     neighbours, distances = knn(voters, k, guess)
     w = search
@@ -695,14 +714,23 @@ def _quadric_height(guess: Array, search: Array, voters: Array, strength: Array,
     basis = np.stack([ones, a, b, a * a, a * b, b * b], axis=2)  # (m, k, 6)
     normal_matrix = np.einsum("mki,mk,mkj->mij", basis, weight, basis)
     right = np.einsum("mki,mk,mk->mi", basis, weight, h)
-    height = np.zeros(len(guess))
+    quadric = np.zeros((len(guess), 6))
     conditioned = np.linalg.cond(normal_matrix) < 1e8
     if np.any(conditioned):
-        height[conditioned] = np.linalg.solve(normal_matrix[conditioned], right[conditioned][..., None])[:, 0, 0]
-    plane = ~conditioned
-    if np.any(plane):
-        m3 = normal_matrix[plane][:, :3, :3] + 1e-12 * np.eye(3)
-        height[plane] = np.linalg.solve(m3, right[plane][:, :3, None])[:, 0, 0]
+        quadric[conditioned] = np.linalg.solve(normal_matrix[conditioned], right[conditioned][..., None])[..., 0]
+    m3 = normal_matrix[:, :3, :3] + 1e-12 * np.eye(3)
+    planar = np.zeros((len(guess), 6))
+    planar[:, :3] = np.linalg.solve(m3, right[:, :3, None])[..., 0]
+    use_plane = ~conditioned
+    if select:
+        def residual(coefficients: Array) -> Array:
+            return np.einsum("mk,mk->m", weight, (h - np.einsum("mki,mi->mk", basis, coefficients)) ** 2)
+
+        plane_residual, quadric_residual = residual(planar), residual(quadric)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = ((plane_residual - quadric_residual) / 3) / (quadric_residual / max(k - 6, 1))
+        use_plane |= ~(f > QUADRIC_F)  # nan (both exact) keeps the plane
+    height = np.where(use_plane, planar[:, 0], quadric[:, 0])
     return guess + (height * d)[:, None] * search
 
 
