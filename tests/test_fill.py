@@ -8,6 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
+from tvfill_rs._geometry import tangent_axes
+from tvfill_rs.fill import _quadric_height
 
 seeds = st.integers(0, 2**32 - 2)
 offsets = st.floats(-1e6, 1e6)
@@ -221,3 +223,32 @@ def test_same_result_on_one_and_two_threads():
 def test_bad_input(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def numpy_quadric_height(guess, search, voters, strength, d):
+    """The weighted quadric fit of `fill._quadric_height`, written in numpy (the reference)."""
+    neighbours, distances = tv.knn(voters, min(64, len(voters)), guess)
+    u, v = tangent_axes(search)
+    offsets = voters[neighbours] - guess[:, None, :]
+    a, b, h = (np.einsum("mkj,mj->mk", offsets, axis) / d for axis in (u, v, search))
+    weight = np.exp(-((distances / (3 * d)) ** 2)) * strength[neighbours]
+    basis = np.stack([np.ones_like(a), a, b, a * a, a * b, b * b], axis=2)
+    matrix = np.einsum("mki,mk,mkj->mij", basis, weight, basis)
+    right = np.einsum("mki,mk,mk->mi", basis, weight, h)
+    height = np.linalg.solve(matrix, right[..., None])[:, 0, 0]
+    return guess + (height * d)[:, None] * search
+
+
+@given(seed=seeds, curvature=st.floats(-0.05, 0.05), noise=st.floats(0, 0.01), offset=offsets)
+def test_quadric_fit_in_rust_equals_numpy(seed, curvature, noise, offset):
+    rng = np.random.default_rng(seed)
+    uv = rng.uniform(-8, 8, (300, 2))
+    surface = np.column_stack([uv, curvature * (uv[:, 0] ** 2 - 0.5 * uv[:, 0] * uv[:, 1]) + rng.normal(0, noise, 300)])
+    rotation, translation = motion(seed, offset)
+    voters = surface @ rotation.T + translation
+    guess = voters[:40] + rotation[:, 2] * rng.uniform(-1, 1, (40, 1))
+    search = np.tile(rotation[:, 2], (40, 1))
+    strength = rng.uniform(0.2, 1.0, 300)
+    ours = _quadric_height(guess, search, voters, strength, 1.0)
+    np.testing.assert_allclose(ours - guess, numpy_quadric_height(guess, search, voters, strength, 1.0) - guess,
+                               atol=1e-9)

@@ -13,6 +13,15 @@ def eigh3(
     tensors: NDArray[np.float64], workers: int | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 def spaced_subset(points: NDArray[np.float64], distance: float) -> NDArray[np.int64]: ...
+def quadric_heights(
+    voters: NDArray[np.float64],
+    strength: NDArray[np.float64],
+    guesses: NDArray[np.float64],
+    directions: NDArray[np.float64],
+    scale: float,
+    select: float | None = None,
+    workers: int | None = None,
+) -> NDArray[np.float64]: ...
 def tensor_field(
     points: NDArray[np.float64],
     sigma: float | None = None,

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _validate
+from . import _core, _validate
 from .core import eigh3, knn
 from ._geometry import signed_like, spaced_subset, tangent_axes
 from .detect import Detection, Hole, _Frame, _inside, detect_holes
@@ -690,48 +690,26 @@ def _saliency_peak(
 
 
 def _quadric_height(
-    guess: Array, search: Array, voters: Array, strength: Array, d: float, select: bool = False
+    guess: Array, search: Array, voters: Array, strength: Array, d: float, select: bool = False,
+    workers: int | None = None,
 ) -> Array:
     """Each guess moved along its search direction onto the quadric height field fitted, by
     weighted least squares, to its 64 nearest known points (weights: Gaussian of scale 3 d
-    times the points' stick strength). Falls back to a plane where the quadric is ill posed.
-    Measured on a hole of radius 19 d in a cylinder of radius 15 d: 32 points at scale 2 d
-    gave a max error of 0.60 d, 64 at 3 d 0.10 d.
+    times the points' stick strength), in Rust (``tvfill_core::surface``). Falls back to a
+    plane where the quadric is ill posed. Measured on a hole of radius 19 d in a cylinder of
+    radius 15 d: 32 points at scale 2 d gave a max error of 0.60 d, 64 at 3 d 0.10 d.
 
     With `select`, the plane is kept wherever the quadric's three curvature terms do not
     explain significantly more (F > QUADRIC_F): fitted at a rim under noise, a quadric bends
     across the hole that the plane does not (see `_refine_curve`)."""
-    k = min(64, len(voters))
-    neighbours, distances = knn(voters, k, guess)
-    w = search
-    u, v = tangent_axes(w)
-    offsets = voters[neighbours] - guess[:, None, :]
-    a = np.einsum("mkj,mj->mk", offsets, u) / d
-    b = np.einsum("mkj,mj->mk", offsets, v) / d
-    h = np.einsum("mkj,mj->mk", offsets, w) / d
-    weight = np.exp(-((distances / (3 * d)) ** 2)) * strength[neighbours]
-    ones = np.ones_like(a)
-    basis = np.stack([ones, a, b, a * a, a * b, b * b], axis=2)  # (m, k, 6)
-    normal_matrix = np.einsum("mki,mk,mkj->mij", basis, weight, basis)
-    right = np.einsum("mki,mk,mk->mi", basis, weight, h)
-    quadric = np.zeros((len(guess), 6))
-    conditioned = np.linalg.cond(normal_matrix) < 1e8
-    if np.any(conditioned):
-        quadric[conditioned] = np.linalg.solve(normal_matrix[conditioned], right[conditioned][..., None])[..., 0]
-    m3 = normal_matrix[:, :3, :3] + 1e-12 * np.eye(3)
-    planar = np.zeros((len(guess), 6))
-    planar[:, :3] = np.linalg.solve(m3, right[:, :3, None])[..., 0]
-    use_plane = ~conditioned
-    if select:
-        def residual(coefficients: Array) -> Array:
-            return np.einsum("mk,mk->m", weight, (h - np.einsum("mki,mi->mk", basis, coefficients)) ** 2)
-
-        plane_residual, quadric_residual = residual(planar), residual(quadric)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            f = ((plane_residual - quadric_residual) / 3) / (quadric_residual / max(k - 6, 1))
-        use_plane |= ~(f > QUADRIC_F)  # nan (both exact) keeps the plane
-    height = np.where(use_plane, planar[:, 0], quadric[:, 0])
-    return guess + (height * d)[:, None] * search
+    if len(guess) == 0:
+        return guess
+    heights = _core.quadric_heights(
+        np.ascontiguousarray(voters), np.ascontiguousarray(strength, dtype=np.float64),
+        np.ascontiguousarray(guess), np.ascontiguousarray(search), float(d),
+        QUADRIC_F if select else None, _validate.workers(workers),
+    )
+    return guess + heights[:, None] * search
 
 
 def _voted_normals(

@@ -2,6 +2,7 @@
 //!
 //! * [`kdtree`]: a kd-tree for k-nearest and fixed-radius neighbour queries ([`knn`], [`spacing`]).
 //! * [`boundary`]: the per-point hole-boundary criteria ([`boundary_criteria`]).
+//! * [`surface`]: heights of fitted quadric surfaces at new points ([`quadric_heights`]).
 //! * [`sym3`]: symmetric 3x3 tensors; [`eigen`]: their eigen-decomposition ([`eigh3`]).
 //! * [`vote`]: the closed-form stick, plate and ball votes, sparse voting among the points
 //!   ([`tensor_field`]) and dense voting at receiver-only locations ([`vote_at`]).
@@ -17,6 +18,7 @@ pub mod kdtree;
 mod kernel;
 mod lanes;
 pub mod parallel;
+pub mod surface;
 pub mod sym3;
 pub mod vote;
 
@@ -25,6 +27,7 @@ pub use eigen::{eigh3, eigh3_batch, eigh3_columns, eigh3_lanes, eigh3_rows, Eige
 pub use error::Error;
 pub use kdtree::{knn, spaced_subset, spacing, KdTree};
 pub use parallel::with_threads;
+pub use surface::quadric_heights;
 pub use sym3::Sym3;
 pub use vote::{tensor_field, vote_at, TensorField, Token, VoteParams};
 

@@ -8,7 +8,8 @@
 use glam::DVec3;
 use numpy::ndarray::{Array2, Array3};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -107,6 +108,31 @@ fn spaced_subset<'py>(
     let cloud = as_points(&points, "points")?;
     let kept = run(py, Some(1), || core::spaced_subset(cloud, distance))?;
     Ok(PyArray1::from_vec(py, kept.into_iter().map(i64::from).collect()))
+}
+
+/// Heights along `directions` of the quadric fits at `guesses` (see `tvfill_core::surface`).
+#[pyfunction]
+#[pyo3(signature = (voters, strength, guesses, directions, scale, select=None, workers=None))]
+#[allow(clippy::too_many_arguments)]
+fn quadric_heights<'py>(
+    py: Python<'py>,
+    voters: PyReadonlyArray2<'py, f64>,
+    strength: PyReadonlyArray1<'py, f64>,
+    guesses: PyReadonlyArray2<'py, f64>,
+    directions: PyReadonlyArray2<'py, f64>,
+    scale: f64,
+    select: Option<f64>,
+    workers: Option<usize>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (voters, guesses, directions) = (
+        as_points(&voters, "voters")?,
+        as_points(&guesses, "guesses")?,
+        as_points(&directions, "directions")?,
+    );
+    let strength = strength.as_slice().map_err(|_| not_contiguous("strength"))?;
+    let heights =
+        run(py, workers, || core::quadric_heights(voters, strength, guesses, directions, scale, select))?;
+    Ok(PyArray1::from_vec(py, heights))
 }
 
 /// Eigen-decomposition of `(n, 3, 3)` symmetric tensors: `(values (n, 3), vectors (n, 3, 3))`.
@@ -220,6 +246,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(knn, m)?)?;
     m.add_function(wrap_pyfunction!(spacing, m)?)?;
     m.add_function(wrap_pyfunction!(spaced_subset, m)?)?;
+    m.add_function(wrap_pyfunction!(quadric_heights, m)?)?;
     m.add_function(wrap_pyfunction!(eigh3, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_field, m)?)?;
     m.add_function(wrap_pyfunction!(vote_at, m)?)?;

@@ -1,0 +1,204 @@
+//! Where a new point meets the surface: the height, along a search direction, of the quadric
+//! height field fitted by weighted least squares to the known points near it (the per-point
+//! work of filling; the Python layer chooses the guesses and directions).
+//!
+//! For each guess `g` with unit direction `w` and in-plane axes `u, v`: its `k` nearest
+//! voters give coordinates `(a, b, h)` of `x − g` in units of the scale `s`, weights
+//! `exp(−(‖x − g‖ / 3s)²)` times the voter's strength, and the fit
+//! `h ≈ c0 + c1 a + c2 b + c3 a² + c4 ab + c5 b²`; the height is `c0 · s`. The fit is invariant
+//! to the choice of `u, v` in the plane. Ill-posed normal equations (condition number ≥ 1e8)
+//! fall back to the plane `c0 + c1 a + c2 b`; with a selection threshold, the plane is also kept
+//! wherever the three curvature terms do not explain significantly more (F statistic below it).
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::eigen::any_orthogonal;
+use crate::kdtree::{check_points, KdTree};
+use crate::{Error, Result};
+
+/// Neighbours of each fit.
+pub const QUADRIC_NEIGHBOURS: usize = 64;
+/// Normal equations at least this ill-conditioned fall back to the plane.
+const MAX_CONDITION: f64 = 1e8;
+
+/// The height (model units, along each direction) of the fitted surface at each guess.
+pub fn quadric_heights(
+    voters: &[DVec3],
+    strength: &[f64],
+    guesses: &[DVec3],
+    directions: &[DVec3],
+    scale: f64,
+    select: Option<f64>,
+) -> Result<Vec<f64>> {
+    check_points(voters, "voters")?;
+    check_points(guesses, "guesses")?;
+    check_points(directions, "directions")?;
+    if voters.is_empty() {
+        return Err(Error::invalid("voters is empty"));
+    }
+    if strength.len() != voters.len() || directions.len() != guesses.len() {
+        return Err(Error::invalid(format!(
+            "{} voters with {} strengths, {} guesses with {} directions: the counts must match",
+            voters.len(),
+            strength.len(),
+            guesses.len(),
+            directions.len()
+        )));
+    }
+    if !strength.iter().all(|s| s.is_finite()) {
+        return Err(Error::invalid("strength contains NaN or infinite values"));
+    }
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(Error::invalid(format!("scale must be a positive finite number, got {scale}")));
+    }
+    let tree = KdTree::new(voters)?;
+    let k = QUADRIC_NEIGHBOURS.min(voters.len());
+    Ok(guesses
+        .par_iter()
+        .zip(directions)
+        .with_min_len(64)
+        .map_init(
+            || vec![(0.0f64, 0u32); k],
+            |best, (&guess, &direction)| {
+                tree.nearest(guess, None, best);
+                height(voters, strength, best, guess, direction.normalize(), scale, select)
+            },
+        )
+        .collect())
+}
+
+/// One fit (see the module docs); `best` holds the (squared distance, index) of the neighbours.
+fn height(
+    voters: &[DVec3],
+    strength: &[f64],
+    best: &[(f64, u32)],
+    guess: DVec3,
+    w: DVec3,
+    scale: f64,
+    select: Option<f64>,
+) -> f64 {
+    let u = any_orthogonal(w);
+    let v = w.cross(u);
+    let mut normal = [[0.0f64; 6]; 6];
+    let mut right = [0.0f64; 6];
+    let mut samples = Vec::with_capacity(best.len());
+    for &(d2, j) in best {
+        let o = (voters[j as usize] - guess) / scale;
+        let (a, b, h) = (o.dot(u), o.dot(v), o.dot(w));
+        let weight = (-d2 / (9.0 * scale * scale)).exp() * strength[j as usize];
+        let basis = [1.0, a, b, a * a, a * b, b * b];
+        for r in 0..6 {
+            right[r] += weight * basis[r] * h;
+            for c in r..6 {
+                normal[r][c] += weight * basis[r] * basis[c];
+            }
+        }
+        samples.push((basis, h, weight));
+    }
+    for r in 0..6 {
+        for c in 0..r {
+            normal[r][c] = normal[c][r];
+        }
+    }
+    let mut plane3 = [[0.0; 3]; 3];
+    for r in 0..3 {
+        for c in 0..3 {
+            plane3[r][c] = normal[r][c] + if r == c { 1e-12 } else { 0.0 };
+        }
+    }
+    let plane = solve::<3>(plane3, [right[0], right[1], right[2]]).map(|p| [p[0], p[1], p[2], 0.0, 0.0, 0.0]);
+    let quadric = if condition(normal) < MAX_CONDITION { solve::<6>(normal, right) } else { None };
+    let chosen = match (quadric, plane, select) {
+        (Some(q), Some(p), Some(threshold)) => {
+            let residual = |c: &[f64; 6]| -> f64 {
+                samples
+                    .iter()
+                    .map(|(basis, h, weight)| {
+                        let fit: f64 = basis.iter().zip(c).map(|(x, y)| x * y).sum();
+                        weight * (h - fit) * (h - fit)
+                    })
+                    .sum()
+            };
+            let (rp, rq) = (residual(&p), residual(&q));
+            let f = ((rp - rq) / 3.0) / (rq / (best.len().saturating_sub(6).max(1)) as f64);
+            if f > threshold {
+                Some(q) // NaN (both exact) keeps the plane
+            } else {
+                Some(p)
+            }
+        }
+        (Some(q), _, None) => Some(q),
+        (_, p, _) => p,
+    };
+    chosen.map_or(0.0, |c| c[0] * scale)
+}
+
+/// The 2-norm condition number of a symmetric positive semi-definite matrix: the ratio of its
+/// extreme eigenvalues (cyclic Jacobi); infinite when singular.
+fn condition(mut a: [[f64; 6]; 6]) -> f64 {
+    for _ in 0..30 {
+        let off: f64 = (0..6)
+            .flat_map(|r| (0..6).filter(move |&c| c != r).map(move |c| (r, c)))
+            .map(|(r, c)| a[r][c] * a[r][c])
+            .sum();
+        let diagonal: f64 = (0..6).map(|r| a[r][r] * a[r][r]).sum();
+        if off <= 1e-30 * diagonal {
+            break;
+        }
+        for p in 0..6 {
+            for q in p + 1..6 {
+                if a[p][q] == 0.0 {
+                    continue;
+                }
+                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for r in 0..6 {
+                    let (x, y) = (a[r][p], a[r][q]);
+                    a[r][p] = c * x - s * y;
+                    a[r][q] = s * x + c * y;
+                }
+                for r in 0..6 {
+                    let (x, y) = (a[p][r], a[q][r]);
+                    a[p][r] = c * x - s * y;
+                    a[q][r] = s * x + c * y;
+                }
+            }
+        }
+    }
+    let values: Vec<f64> = (0..6).map(|r| a[r][r].abs()).collect();
+    let (lo, hi) = values.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    if lo > 0.0 {
+        hi / lo
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// `A x = b` by Gaussian elimination with partial pivoting; `None` when singular.
+fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[pivot][col] == 0.0 || !a[pivot][col].is_finite() {
+            return None;
+        }
+        a.swap(col, pivot);
+        b.swap(col, pivot);
+        for row in col + 1..N {
+            let factor = a[row][col] / a[col][col];
+            for c in col..N {
+                a[row][c] -= factor * a[col][c];
+            }
+            b[row] -= factor * b[col];
+        }
+    }
+    let mut x = [0.0; N];
+    for row in (0..N).rev() {
+        let tail: f64 = (row + 1..N).map(|c| a[row][c] * x[c]).sum();
+        x[row] = (b[row] - tail) / a[row][row];
+    }
+    Some(x)
+}
