@@ -589,7 +589,7 @@ def _advance(
             points = _saliency_peak(guess, search, known.voters, known.normals, known.strength, sigma,
                                     spacing, workers)
         else:
-            points = _quadric_height(guess, search, known.voters, known.strength, spacing)
+            points = _quadric_height(guess, search, known.voters, known.strength, spacing, workers=workers)
         fresh = region.holds(points, side, spacing) & (knn(known.everything, 1, points)[1][:, 0] >= 0.75 * spacing)
         points, search = points[fresh], search[fresh]
         kept = spaced_subset(points, 0.75 * spacing)
