@@ -450,7 +450,7 @@ def fill_hole(
     faces = faces_of(sides)
     if curve is not None:
         # Refine the edges on the faces as split by the first guess, then split again.
-        curve = _refine_curve(curve, faces, step)
+        curve = _refine_curve(curve, faces, step, workers)
         curve_points = curve.new_points[knn(cloud, 1, curve.new_points)[1][:, 0] >= 0.7 * step]
         faces = faces_of(_sides(frame, curve, cloud[around])[0])
 
@@ -477,7 +477,7 @@ def fill_hole(
     return points, normals, confidence, on_feature
 
 
-def _refine_curve(curve: FeatureCurve, faces: list, step: float) -> FeatureCurve:
+def _refine_curve(curve: FeatureCurve, faces: list, step: float, workers: int | None = None) -> FeatureCurve:
     """Rebuilt edge points moved onto the edge: projected in turn onto the surfaces (quadric
     fits) of the faces that meet there, which converges to where the faces intersect. The
     Hermite curve between the ends only follows the edge as well as the end tangents allow;
@@ -499,7 +499,7 @@ def _refine_curve(curve: FeatureCurve, faces: list, step: float) -> FeatureCurve
             for side in sides:
                 _, seeds, normals, strength = faces[side]
                 direction = normals[knn(seeds, 1, points)[0][:, 0]]
-                points = _quadric_height(points, direction, seeds, strength, step, select=True)
+                points = _quadric_height(points, direction, seeds, strength, step, select=True, workers=workers)
         return points
 
     pieces = []
