@@ -123,19 +123,25 @@ def angle_deg(a: Array, b: Array) -> Array:
 
 
 def cube(size: float, h: float, rng: np.random.Generator) -> Array:
-    """The surface of the cube [0, size]^3: lattice points of spacing h on its six faces.
+    """The surface of the cube [0, size]^3 (see :func:`box`)."""
+    return box((size, size, size), h, rng)
+
+
+def box(sizes: tuple[float, float, float], h: float, rng: np.random.Generator) -> Array:
+    """The surface of the box [0, sizes[0]] x [0, sizes[1]] x [0, sizes[2]]: lattice points of
+    spacing about h on its six faces.
 
     Each point is jittered by up to 0.1 h along the faces it lies on, so edge and corner points
     stay exactly on their edges and corners.
     """
-    n = int(round(size / h))
-    i = np.arange(n + 1)
-    lattice = np.stack(np.meshgrid(i, i, i, indexing="ij"), axis=-1).reshape(-1, 3)
-    on_surface = np.any((lattice == 0) | (lattice == n), axis=1)
+    counts = [int(round(s / h)) for s in sizes]
+    axes = [np.arange(n + 1) for n in counts]
+    lattice = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    on_surface = np.any((lattice == 0) | (lattice == counts), axis=1)
     lattice = lattice[on_surface]
-    free = (lattice != 0) & (lattice != n)
+    free = (lattice != 0) & (lattice != counts)
     jitter = rng.uniform(-0.1, 0.1, lattice.shape) * free
-    return (lattice + jitter) * (size / n)
+    return (lattice + jitter) * (np.asarray(sizes) / counts)
 
 
 def capped_cylinder(radius: float, length: float, h: float, rng: np.random.Generator) -> Array:

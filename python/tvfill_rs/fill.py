@@ -3,11 +3,12 @@
 For every hole:
 
 1. **Feature curves** (featured holes): the sharp edges that run into the hole are matched in
-   pairs by their end tangents (or, three of them, meet at a recovered corner), and the
+   pairs by their end tangents (or meet at one or two recovered corners), and the
    missing part of each is rebuilt as a cubic Hermite curve between the ends, sampled at the
    spacing ``d`` (:func:`reconstruct_features`).
-2. **Sub-holes**: the rebuilt curves split the hole, in its plane, into one region per face;
-   each region is filled from the points of its own face only, so faces are never blended
+2. **Sub-holes**: the rebuilt curves cut the hole's rim into stretches, one or more per face;
+   with the edges between them they outline one region per face, drawn in that face's own
+   plane; each region is filled from the points of its own face only, so faces are never blended
    across an edge.
 3. **Plane-guided filling** (:func:`fill_hole`): a square lattice of spacing ``d`` covers the
    region. Its points are placed ring by ring from the rim inwards: each is first put on the
@@ -19,6 +20,7 @@ For every hole:
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from dataclasses import dataclass
 from typing import Any
@@ -26,9 +28,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core, _validate
-from .core import eigh3, knn
+from . import _core, _graph, _validate
 from ._geometry import signed_like, spaced_subset, tangent_axes
+from .core import eigh3, knn
 from .detect import Detection, Hole, _Frame, _inside, detect_holes
 from .voting import TensorField, vote, vote_at
 
@@ -139,38 +141,38 @@ def _show_progress(done: int, total: int, kind: str, added: int) -> None:
 class FeatureCurve:
     """The sharp edges rebuilt inside a hole: new points, and the polylines that split it."""
 
-    pieces: list[Array]  #: new points of each rebuilt edge
-    heads: list[Array]  #: the existing edge leading into each piece
-    tails: list[Array]  #: what follows each piece: the existing edge beyond it, or the corner
-    corner: Array | None  #: (3,) the recovered corner, if the edges meet at one
+    pieces: list[Array]  #: new points of each rebuilt edge, from its head towards its tail
+    heads: list[Array]  #: the existing edge leading into each piece (empty where it leaves a corner)
+    tails: list[Array]  #: the existing edge beyond each piece (empty where it ends at a corner)
+    corners: list[Array] = dataclasses.field(default_factory=list)  #: the recovered corners, each (3,)
+    #: the corner (index into `corners`) at each piece's head and tail, None where there is none
+    joints: list[tuple[int | None, int | None]] = dataclasses.field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not self.joints:
+            object.__setattr__(self, "joints", [(None, None)] * len(self.pieces))
+
+    def _ends(self, piece: int) -> tuple[Array, Array]:
+        head, tail = self.joints[piece]
+        return (self.heads[piece] if head is None else self.corners[head][None],
+                self.tails[piece] if tail is None else self.corners[tail][None])
 
     @property
     def polylines(self) -> list[Array]:
-        """Each edge's polyline through the hole, its existing parts included."""
-        return [np.vstack([h, p, t]) for h, p, t in zip(self.heads, self.pieces, self.tails)]
+        """Each edge's polyline through the hole, its existing parts and corners included."""
+        return [np.vstack([self._ends(i)[0], p, self._ends(i)[1]]) for i, p in enumerate(self.pieces)]
 
-    def with_pieces(self, pieces: list[Array], corner: Array | None) -> FeatureCurve:
-        tails = self.tails if corner is None else [corner[None] for _ in pieces]
-        return FeatureCurve(pieces, self.heads, tails, corner)
+    def legs(self, corner: int) -> list[int]:
+        """The pieces that leave corner `corner`."""
+        return [i for i, joint in enumerate(self.joints) if corner in joint]
 
-    def reordered(self, order: Any) -> FeatureCurve:
-        pick = [int(i) for i in order]
-        return FeatureCurve([self.pieces[i] for i in pick], [self.heads[i] for i in pick],
-                            [self.tails[i] for i in pick], self.corner)
+    def moved(self, pieces: list[Array], corners: list[Array]) -> FeatureCurve:
+        return FeatureCurve(pieces, self.heads, self.tails, corners, self.joints)
 
     @property
     def new_points(self) -> Array:
-        """(m, 3) every new point on the edges, and the corner."""
-        corner = [] if self.corner is None else [self.corner[None]]
-        return np.vstack(self.pieces + corner)
-
-    def bounding(self, side: int) -> Array:
-        """The new points on the edges that bound face `side` (see :func:`_sides`): at a corner
-        the two legs either side of the sector and the corner; otherwise every edge."""
-        if self.corner is None:
-            return self.new_points
-        legs = [self.pieces[(side - 1) % len(self.pieces)], self.pieces[side % len(self.pieces)]]
-        return np.vstack([*legs, self.corner[None]])
+        """(m, 3) every new point on the edges, and the corners."""
+        return np.vstack(self.pieces + [c[None] for c in self.corners])
 
 
 @dataclass(frozen=True)
@@ -320,11 +322,12 @@ def _hermite(a: Array, ta: Array, b: Array, tb: Array, spacing: float) -> Array:
 
 
 def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> FeatureCurve | None:
-    """Rebuild the sharp edges (and corner) missing inside a featured hole (SPEC §6).
+    """Rebuild the sharp edges (and corners) missing inside a featured hole (SPEC §6).
 
     Ends are paired when each one's tangent points at the other within 30° and the lateral
     offsets are small (tangent projection); three or more unpaired ends whose tangent lines
-    nearly meet recover a corner (least-squares meeting point), joined to each end.
+    nearly meet recover a corner (least-squares meeting point), joined to each end; four whose
+    lines meet in two pairs recover two corners, joined to their ends and to each other.
     """
     if len(hole.feature_ends) < 2:
         return None
@@ -362,34 +365,72 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
         pieces.append(np.vstack([a.position, middle, b.position]))
         heads.append(a.approach[:-1])
         tails.append(b.approach[::-1][1:])
-    corner = None
     rest = [ends[i] for i in range(len(ends)) if i not in matched]
-    if len(rest) >= 3:
-        corner = _corner(rest, hole, d)
-        if corner is not None:
-            if pieces:  # a corner together with a paired edge: not handled, fill as one face
-                return None
-            for e in rest:
-                leg = _hermite(e.position, e.tangent, corner, e.tangent, d)
-                pieces.append(np.vstack([e.position, leg]))
-                heads.append(e.approach[:-1])
-                tails.append(corner[None])
+    corners, groups = _corners(rest, hole, d) if len(rest) >= 3 else ([], [])
+    if corners and pieces:  # corners together with a paired edge: not handled, fill as one face
+        return None
+    joints: list[tuple[int | None, int | None]] = [(None, None)] * len(pieces)
+    for number, (corner, group) in enumerate(zip(corners, groups)):
+        for e in group:
+            leg = _hermite(e.position, e.tangent, corner, e.tangent, d)
+            pieces.append(np.vstack([e.position, leg]))
+            heads.append(e.approach[:-1])
+            tails.append(np.empty((0, 3)))
+            joints.append((None, number))
+    if len(corners) == 2:  # the edge between them
+        start, stop = corners
+        chord = (stop - start) / np.linalg.norm(stop - start)
+        pieces.append(_hermite(start, chord, stop, chord, d))
+        heads.append(np.empty((0, 3)))
+        tails.append(np.empty((0, 3)))
+        joints.append((0, 1))
     if not pieces:
         return None
-    return FeatureCurve(pieces, heads, tails, corner)
+    return FeatureCurve(pieces, heads, tails, corners, joints)
+
+
+def _corners(ends: list[_FeatureEnd], hole: Hole, d: float) -> tuple[list[Array], list[list[_FeatureEnd]]]:
+    """Corners where the unpaired ends meet, and the ends that meet at each: all at one corner,
+    or (four ends) two at each of two corners joined by an edge. Fandisk's hole V holds two
+    corners 0.31 apart (6.7 d in the 20k sample) and four edges leave it; as one corner its
+    tangent lines miss each other by 3.4 d, as two pairs by 0.09 d."""
+    corner = _corner(ends, hole, d)
+    if corner is not None:
+        return [corner], [ends]
+    if len(ends) != 4:
+        return [], []
+    best: tuple[float, list[Array], list[list[_FeatureEnd]]] | None = None
+    for partner in (1, 2, 3):
+        first = [ends[0], ends[partner]]
+        second = [e for i, e in enumerate(ends) if i not in (0, partner)]
+        one, other = _corner(first, hole, d), _corner(second, hole, d)
+        if one is None or other is None or np.linalg.norm(one - other) < 2 * d:
+            continue
+        pair = [one, other]
+        miss = max(_miss(c, e) for c, group in zip(pair, (first, second)) for e in group)
+        if best is None or miss < best[0]:
+            best = (miss, pair, [first, second])
+    return ([], []) if best is None else (best[1], best[2])
+
+
+def _miss(point: Array, end: _FeatureEnd) -> float:
+    """How far `point` lies from the tangent line of `end`."""
+    return _off_line(point, (end.position, end.tangent))
 
 
 def _corner(ends: list[_FeatureEnd], hole: Hole, d: float) -> Array | None:
-    """The point nearest all the ends' tangent lines, if they nearly meet inside the hole."""
+    """The point nearest all the ends' tangent lines, if they nearly meet inside the hole,
+    ahead of every end."""
     system, right = np.zeros((3, 3)), np.zeros(3)
     for e in ends:
         across = np.eye(3) - np.outer(e.tangent, e.tangent)
         system += across
         right += across @ e.position
-    corner = np.linalg.solve(system, right)
+    if np.linalg.cond(system) > 100.0:  # nearly parallel lines (two lines 11° apart): no corner
+        return None
+    corner = np.asarray(np.linalg.solve(system, right), dtype=np.float64)
     for e in ends:
-        offset = corner - e.position
-        if np.linalg.norm(offset - (offset @ e.tangent) * e.tangent) > max(2 * d, 0.2 * hole.radius):
+        if _miss(corner, e) > max(2 * d, 0.2 * hole.radius) or (corner - e.position) @ e.tangent < -d:
             return None
     if np.linalg.norm(corner - hole.centroid) > 1.5 * hole.radius:
         return None
@@ -424,35 +465,34 @@ def fill_hole(
     around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= 3 * sigma]
     strength = _surface_share(field.eigenvalues[around])
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
-    if curve is not None and curve.corner is not None:
-        curve = curve.reordered(np.argsort(_leg_angles(frame, curve)))
-    region = _Region(frame, frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands],
-                     hole.centroid, hole.radius, curve)
     step = _sample_spacing(cloud[nearby], cloud[around], d)
-
-    if curve is None:
-        sides, side_count, curve_points = np.zeros(len(around), dtype=np.int64), 1, np.empty((0, 3))
-    else:
-        sides, side_count = _sides(frame, curve, cloud[around])
-        curve_points = np.empty((0, 3))  # set once the curve is refined below
     is_feature = detection.features.mask[around]
     on_rim = np.isin(around, rims)
 
-    def faces_of(sides: Indices) -> list[tuple[NDArray[np.bool_], Array, Array, Array]]:
+    def faces_of(sides: Indices, count: int) -> list[tuple[NDArray[np.bool_], Array, Array, Array]]:
         """Each face's points (mask into `around`, positions, oriented normals, strengths)."""
         faces = []
-        for side in range(side_count):
+        for side in range(count):
             own = (sides == side) & ~is_feature
             faces.append((own, cloud[around[own]], signed_like(field.normals[around[own]], hole.normal),
                           strength[own]))
         return faces
 
-    faces = faces_of(sides)
-    if curve is not None:
-        # Refine the edges on the faces as split by the first guess, then split again.
-        curve = _refine_curve(curve, faces, step, workers)
+    sub_holes = None if curve is None else _SubHoles.of(cloud, hole, curve)
+    curve_points = np.empty((0, 3))
+    if curve is None or sub_holes is None:  # no edges rebuilt, or none that cut the rim consistently
+        curve = sub_holes = None
+        faces = faces_of(np.zeros(len(around), dtype=np.int64), 1)
+    else:
+        sides = sub_holes.labels(cloud, around)
+        clean = ~is_feature
+        sides[clean] = _by_face(cloud, field.normals, around[clean], sides[clean], on_rim[clean], d)
+        faces = faces_of(sides, sub_holes.count)
+        curve = _refine_curve(curve, sub_holes, faces, step, workers)
         curve_points = curve.new_points[knn(cloud, 1, curve.new_points)[1][:, 0] >= 0.7 * step]
-        faces = faces_of(_sides(frame, curve, cloud[around])[0])
+        sub_holes = sub_holes.drawn(cloud, curve, [normals for _, _, normals, _ in faces])
+    region = _Region(frame, frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands],
+                     hole.centroid, hole.radius, sub_holes)
 
     results = []
     for side, (own, seeds, seed_normals, seed_strength) in enumerate(faces):
@@ -460,8 +500,8 @@ def fill_hole(
             continue
         front = cloud[around[own & on_rim]]
         front_normals = signed_like(field.normals[around[own & on_rim]], hole.normal)
-        if curve is not None:
-            edge = curve.bounding(side)
+        if sub_holes is not None:
+            edge = sub_holes.bounding(side)
             edge_normals = seed_normals[knn(seeds, 1, edge)[0][:, 0]]  # the face's normal beside it
             seeds, seed_normals = np.vstack([seeds, edge]), np.vstack([seed_normals, edge_normals])
             seed_strength = np.concatenate([seed_strength, np.ones(len(edge))])
@@ -477,18 +517,16 @@ def fill_hole(
     return points, normals, confidence, on_feature
 
 
-def _refine_curve(curve: FeatureCurve, faces: list, step: float, workers: int | None = None) -> FeatureCurve:
+def _refine_curve(curve: FeatureCurve, sub_holes: _SubHoles, faces: list, step: float,
+                  workers: int | None = None) -> FeatureCurve:
     """Rebuilt edge points moved onto the edge: projected in turn onto the surfaces (quadric
-    fits) of the faces that meet there, which converges to where the faces intersect. The
+    fits) of the two faces either side, which converges to where the faces intersect. The
     Hermite curve between the ends only follows the edge as well as the end tangents allow;
     measured on the demo's curved edge (a cap meeting a fillet of radius 10 d) its points
-    sat up to 0.6 d off before this step."""
-    def faces_near(points: Array) -> list[int]:
-        near = []
-        for side, (_, seeds, _, _) in enumerate(faces):
-            if len(seeds) >= 6 and knn(seeds, 1, points)[1][:, 0].min() <= 3 * step:
-                near.append(side)
-        return near
+    sat up to 0.6 d off before this step. Corners go first, onto their three faces, and the
+    edges leaving them follow them before they are projected."""
+    def usable(sides: list[int]) -> list[int]:
+        return [side for side in sides if len(faces[side][1]) >= 6]
 
     def project(points: Array, sides: list[int]) -> Array:
         # Planes where the curvature is not significant: under noise a quadric fitted at the
@@ -502,16 +540,35 @@ def _refine_curve(curve: FeatureCurve, faces: list, step: float, workers: int | 
                 points = _quadric_height(points, direction, seeds, strength, step, select=True, workers=workers)
         return points
 
+    corners = []
+    for number, corner in enumerate(curve.corners):
+        sides = usable(sub_holes.meeting(number))
+        corners.append(project(corner[None], sides)[0] if len(sides) >= 3 else corner)
+    moved = curve.moved(_following(curve, corners), corners)
     pieces = []
-    for piece in curve.pieces:
-        sides = faces_near(piece)
-        pieces.append(project(piece, sides) if len(sides) == 2 else piece)
-    corner = curve.corner
-    if corner is not None:
-        sides = faces_near(corner[None])
-        if len(sides) >= 3:
-            corner = project(corner[None], sides)[0]
-    return curve.with_pieces(pieces, corner)
+    for i, piece in enumerate(moved.pieces):
+        sides = usable(sub_holes.beside(i))
+        pieces.append(project(piece, sides) if len(sides) == 2 and len(piece) else piece)
+    return moved.moved(pieces, corners)
+
+
+def _following(curve: FeatureCurve, corners: list[Array]) -> list[Array]:
+    """The pieces moved with their corners: each point by the moves of the corners at its
+    piece's ends, weighted by where it lies along the piece."""
+    pieces = []
+    for piece, (head, tail) in zip(curve.pieces, curve.joints):
+        if len(piece) == 0:
+            pieces.append(piece)
+            continue
+        start = curve.corners[head] if head is not None else piece[0]
+        stop = curve.corners[tail] if tail is not None else piece[-1]
+        path = np.vstack([start, piece, stop])
+        along = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+        share = (along / (along[-1] or 1.0))[1:-1, None]
+        shift_start = corners[head] - start if head is not None else np.zeros(3)
+        shift_stop = corners[tail] - stop if tail is not None else np.zeros(3)
+        pieces.append(piece + (1 - share) * shift_start + share * shift_stop)
+    return pieces
 
 
 @dataclass(frozen=True)
@@ -524,16 +581,17 @@ class _Region:
     islands: list[Array]
     centroid: Array
     radius: float
-    curve: FeatureCurve | None
+    sub_holes: _SubHoles | None
 
     def holds(self, points: Array, side: int, step: float) -> NDArray[np.bool_]:
         flat = self.frame.project(points)
-        inside = _inside(self.outline, flat)
+        if self.sub_holes is None:
+            inside = _inside(self.outline, flat)
+        else:
+            inside = self.sub_holes.holds(points, side)
         for island in self.islands:
             inside &= ~_inside(island, flat)
         inside &= np.linalg.norm(points - self.centroid, axis=1) <= self.radius + step
-        if self.curve is not None:
-            inside &= _sides(self.frame, self.curve, points)[0] == side
         return inside
 
 
@@ -621,42 +679,217 @@ def _stick_tokens(normals: Array, strength: Array) -> Array:
     return normals[:, :, None] * normals[:, None, :] * strength[:, None, None]
 
 
-def _sides(frame: _Frame, curve: FeatureCurve, points: Array) -> tuple[Indices, int]:
-    """Which face each point belongs to: the region of the hole's plane, cut by the rebuilt
-    edges, that holds its projection (SPEC §7). Returns labels and their count."""
-    flat = frame.project(points)
-    if curve.corner is not None:
-        # Sectors around the corner, between the directions of the edges leaving it.
-        # Legs are ordered by angle (reconstruct_features sorts them), so sector m lies
-        # between legs m - 1 and m.
-        centre = frame.project(curve.corner[None])[0]
-        bounds = np.array(_leg_angles(frame, curve))
-        angles = np.arctan2(flat[:, 1] - centre[1], flat[:, 0] - centre[0])
-        labels = np.searchsorted(bounds, angles) % len(bounds)
-        return labels.astype(np.int64), len(bounds)
-    labels = np.zeros(len(points), dtype=np.int64)
-    for bit, line in enumerate(curve.polylines):
-        path = frame.project(line)
-        nearest = knn(_lifted(path), 1, _lifted(flat))[0][:, 0]
-        segment_start = np.clip(nearest, 0, len(path) - 2)
-        tangent = path[segment_start + 1] - path[segment_start]
-        offset = flat - path[nearest]
-        cross = tangent[:, 0] * offset[:, 1] - tangent[:, 1] * offset[:, 0]
-        labels |= (cross > 0).astype(np.int64) << bit
-    return labels, 2 ** len(curve.polylines)
+#: A step along a rebuilt edge: the piece, and whether it is walked from its tail to its head.
+_Step = tuple[int, bool]
 
 
-def _leg_angles(frame: _Frame, curve: FeatureCurve) -> list[float]:
-    """Angle, in the hole's plane about the corner, of each leg's far end."""
-    assert curve.corner is not None
-    centre = frame.project(curve.corner[None])[0]
-    far = [frame.project(line[:1])[0] - centre for line in curve.polylines]
-    return [float(np.arctan2(v[1], v[0])) for v in far]
+@dataclass(frozen=True)
+class _Face:
+    """One sub-hole of a featured hole: the stretches of rim that belong to one face and the
+    rebuilt edges that close them into an outline (SPEC §7)."""
+
+    arcs: list[Indices]  #: positions in the rim loop of each stretch, in order
+    paths: list[list[_Step]]  #: after each stretch, the edges walked to the next one
+    frame: _Frame | None = None  #: the face's own plane, once its points are known
+    outline: Array | None = None  #: (m, 2) the closed outline in that plane
+
+    @property
+    def pieces(self) -> set[int]:
+        return {piece for path in self.paths for piece, _ in path}
 
 
-def _lifted(flat: Array) -> Array:
-    """(m, 2) plane coordinates as (m, 3) points with z = 0, for the 3-D neighbour search."""
-    return np.column_stack([flat, np.zeros(len(flat))])
+@dataclass(frozen=True)
+class _SubHoles:
+    """How the rebuilt edges cut a featured hole into sub-holes, one per face, each drawn in
+    its face's own plane (local projection).
+
+    Where the edges leave the hole they cut its rim into stretches; walking the rim and, at
+    each exit, along the edges to the next stretch of the same face traces every face's
+    outline. Nothing is projected onto the hole's plane: faces steep to it (a hole across a
+    thin plate's edge, or across two corners as Fandisk's hole V) fold over each other there.
+    """
+
+    curve: FeatureCurve
+    loop: Indices  #: the hole's rim, ordered (cloud indices)
+    faces: list[_Face]
+    rim_faces: Indices  #: the face of each rim point
+
+    @classmethod
+    def of(cls, cloud: Array, hole: Hole, curve: FeatureCurve) -> _SubHoles | None:
+        """The sub-holes, or None where the edges do not leave the rim in a consistent way."""
+        loop = hole.boundary
+        exits = [(i, end) for i, joint in enumerate(curve.joints) for end in (0, 1) if joint[end] is None]
+        at = [int(np.argmin(np.linalg.norm(cloud[loop] - curve.pieces[i][0 if end == 0 else -1], axis=1)))
+              for i, end in exits]
+        if len(exits) < 2 or len(set(at)) < len(at):
+            return None
+        order = np.argsort(at)
+        exits, at = [exits[i] for i in order], [at[i] for i in order]
+        graph = _EdgeGraph(curve)
+        component = [graph.component(("exit", *e)) for e in exits]
+        count = len(exits)
+        face_of_arc = np.full(count, -1)
+        faces: list[_Face] = []
+        for first in range(count):
+            if face_of_arc[first] >= 0:
+                continue
+            arcs, paths, m = [], [], first
+            for _ in range(count):
+                face_of_arc[m] = len(faces)
+                t = (m + 1) % count
+                arcs.append(_cyclic_range(at[m], at[t], len(loop)))
+                # Along the edges from exit t to the exit of the same edges met first going
+                # back along the rim: the next stretch of this face starts there.
+                back = next((j % count for j in range(t - 1, t - count, -1) if component[j % count] == component[t]),
+                            None)
+                if back is None:
+                    return None
+                paths.append(graph.path(("exit", *exits[t]), ("exit", *exits[back])))
+                m = back
+                if m == first or face_of_arc[m] >= 0:
+                    break
+            if m != first:
+                return None
+            faces.append(_Face(arcs, paths))
+        rim_faces = np.empty(len(loop), dtype=np.int64)
+        for face_number, face in enumerate(faces):
+            for arc in face.arcs:
+                rim_faces[arc] = face_number
+        return cls(curve, loop, faces, rim_faces)
+
+    @property
+    def count(self) -> int:
+        return len(self.faces)
+
+    def labels(self, cloud: Array, members: Indices) -> Indices:
+        """The face of each point near the hole: that of its nearest rim point."""
+        return self.rim_faces[knn(cloud[self.loop], 1, cloud[members])[0][:, 0]]
+
+    def drawn(self, cloud: Array, curve: FeatureCurve, normals: list[Array]) -> _SubHoles:
+        """With `curve` (refined) and each face's outline drawn in the plane of its normals."""
+        faces = []
+        for face, face_normals in zip(self.faces, normals):
+            parts = []
+            for arc, path in zip(face.arcs, face.paths):
+                parts.append(cloud[self.loop[arc]])
+                parts.extend(_walked(curve, path))
+            outline = np.vstack(parts)
+            normal = face_normals.sum(axis=0) if len(face_normals) else np.zeros(3)
+            if np.linalg.norm(normal) == 0:  # no points of its own: the outline's plane
+                normal = np.linalg.eigh(np.cov((outline - outline.mean(axis=0)).T))[1][:, 0]
+            normal = normal / np.linalg.norm(normal)
+            frame = _Frame(outline.mean(axis=0), normal, *tangent_axes(normal))
+            faces.append(_Face(face.arcs, face.paths, frame, frame.project(outline)))
+        return _SubHoles(curve, self.loop, faces, self.rim_faces)
+
+    def holds(self, points: Array, side: int) -> NDArray[np.bool_]:
+        """Which points lie inside face `side`'s outline, in its plane."""
+        face = self.faces[side]
+        assert face.frame is not None and face.outline is not None, "outlines are drawn first"
+        return _inside(face.outline, face.frame.project(points))
+
+    def beside(self, piece: int) -> list[int]:
+        """The faces either side of a piece."""
+        return [number for number, face in enumerate(self.faces) if piece in face.pieces]
+
+    def meeting(self, corner: int) -> list[int]:
+        """The faces that meet at a corner."""
+        legs = set(self.curve.legs(corner))
+        return [number for number, face in enumerate(self.faces) if len(face.pieces & legs) >= 2]
+
+    def bounding(self, side: int) -> Array:
+        """The new points on the edges (and corners) that bound face `side`."""
+        return np.vstack(_walked(self.curve, [step for path in self.faces[side].paths for step in path])
+                         or [np.empty((0, 3))])
+
+
+def _cyclic_range(start: int, stop: int, length: int) -> Indices:
+    """Positions start, start + 1, ..., stop of a closed loop of `length`."""
+    return np.arange(start, stop + (length if stop < start else 0) + 1) % length
+
+
+class _EdgeGraph:
+    """The rebuilt edges as a graph: nodes are the exits and corners, each piece an edge."""
+
+    def __init__(self, curve: FeatureCurve) -> None:
+        self.curve = curve
+        self.links: dict[tuple, list[tuple[tuple, _Step]]] = {}
+        for i in range(len(curve.pieces)):
+            head, tail = self.node(i, 0), self.node(i, 1)
+            self.links.setdefault(head, []).append((tail, (i, False)))
+            self.links.setdefault(tail, []).append((head, (i, True)))
+
+    def node(self, piece: int, end: int) -> tuple:
+        corner = self.curve.joints[piece][end]
+        return ("exit", piece, end) if corner is None else ("corner", corner)
+
+    def _reach(self, start: tuple) -> dict[tuple, tuple[tuple, _Step] | None]:
+        came: dict[tuple, tuple[tuple, _Step] | None] = {start: None}
+        queue = [start]
+        for node in queue:
+            for other, step in self.links.get(node, []):
+                if other not in came:
+                    came[other] = (node, step)
+                    queue.append(other)
+        return came
+
+    def component(self, node: tuple) -> frozenset:
+        return frozenset(self._reach(node))
+
+    def path(self, start: tuple, stop: tuple) -> list[_Step]:
+        came = self._reach(start)
+        steps = []
+        while stop != start:
+            previous = came[stop]
+            assert previous is not None
+            stop, step = previous
+            steps.append(step)
+        return steps[::-1]
+
+
+def _walked(curve: FeatureCurve, path: list[_Step]) -> list[Array]:
+    """The points along a walk over the rebuilt edges: each piece in the walked direction,
+    the corners between them."""
+    parts = []
+    for number, (piece, backwards) in enumerate(path):
+        points = curve.pieces[piece][::-1] if backwards else curve.pieces[piece]
+        parts.append(points)
+        arrive = curve.joints[piece][0 if backwards else 1]
+        if arrive is not None and number + 1 < len(path):
+            parts.append(curve.corners[arrive][None])
+    return parts
+
+
+def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on_rim: NDArray[np.bool_],
+             d: float) -> Indices:
+    """`labels` made one per face: each set of points linked by neighbours within 2 d whose
+    normals agree within 20° (one face: a sharp edge between them breaks the links) takes the
+    label most of its rim points have (most of its points, if it has none on the rim), where
+    at least 60 % of them have it.
+
+    A point's first label is that of its nearest rim point, which away from the rim, beside
+    an edge, often lies on the next face: at a cube corner cut to 3.5 d, 43 of the 90 points
+    of one face took the other two faces' labels. (Labels drawn in the hole's plane, as first
+    built, were worse where faces steep to it fold over each other: on Fandisk's hole V, 20k
+    points, 21 of the 49 points given to the narrow face between its two corners belonged to
+    the next face, and that face's fitted surface pulled the rebuilt edge 5 d off.)"""
+    if len(members) < 2:
+        return labels
+    k = min(12, len(members) - 1)
+    neighbours, distances = knn(cloud[members], k)
+    sources = np.repeat(np.arange(len(members)), k)
+    targets = neighbours.ravel()
+    agree = np.abs(np.sum(normals[members][sources] * normals[members][targets], axis=1))
+    linked = (distances.ravel() <= 2 * d) & (agree >= np.cos(np.radians(20.0)))
+    component = _graph.components(len(members), sources[linked], targets[linked])
+    relabelled = labels.copy()
+    for group in np.unique(component):
+        mine = component == group
+        voters = mine & on_rim if np.any(mine & on_rim) else mine
+        votes = np.bincount(labels[voters])
+        if votes.max() >= 0.6 * np.count_nonzero(voters):
+            relabelled[mine] = np.argmax(votes)
+    return relabelled
 
 
 def _sample_spacing(nearby: Array, around: Array, d: float) -> float:
