@@ -358,7 +358,7 @@ def detect_holes(
 
     holes_loops, border_loops = [], []
     for loop, closed in loops:
-        frame = _Frame.fit(cloud, boundary.normals, loop)
+        frame = _Frame.fit(cloud, boundary.normals, loop, closed)
         if closed and _empty_inside(cloud, boundary.gap_directions, loop, frame, d):
             holes_loops.append((loop, frame))
         else:
@@ -410,10 +410,21 @@ class _Frame:
     v: Array
 
     @staticmethod
-    def fit(cloud: Array, normals: Array, members: Indices) -> _Frame:
+    def fit(cloud: Array, normals: Array, members: Indices, closed: bool = False) -> _Frame:
         points = cloud[members]
         origin = points.mean(axis=0)
         centred = points - origin
+        if closed and len(points) >= 3:
+            # A closed loop's plane: the one in which it encloses the most area (the direction
+            # of its vector area). A hole bitten out of a thin plate's edge runs along both
+            # sides of the plate: the mean of the normals (both sides alike, unsigned) put its
+            # plane parallel to the sides, where the two stretches fold onto each other, and
+            # the hole went unseen; its vector area looks at the bite from outside the edge.
+            area = 0.5 * np.cross(centred, np.roll(centred, -1, axis=0)).sum(axis=0)
+            perimeter = np.linalg.norm(np.roll(centred, -1, axis=0) - centred, axis=1).sum()
+            if np.linalg.norm(area) >= 0.1 * perimeter**2 / (4 * np.pi):  # a circle's ratio is 1
+                normal = area / np.linalg.norm(area)
+                return _Frame(origin, normal, *tangent_axes(normal))
         _, vectors = np.linalg.eigh(centred.T @ centred)
         # The plane's normal: the mean of the points' normals, signed to agree with the least
         # principal direction of the points (that direction alone is ill defined for a
@@ -626,17 +637,35 @@ def _hole(
 
 
 def _feature_ends(cloud: Array, loop: Indices, centroid: Array, features: Features, d: float) -> Indices:
-    """For every feature set that reaches the hole's boundary, its point nearest the hole's
-    centroid. "Reaches": within 3.5 d; edge points right at a rim are often lost to the
-    thinning, and on Fandisk's holes IV and V the nearest set points sit 2.2 d and 3.2 d away."""
-    ends = []
+    """Where the feature sets reach the hole's boundary: for every stretch of a set that comes
+    within 3.5 d of it, the stretch's point nearest the hole's centroid. Edge points right at
+    a rim are often lost to the thinning (on Fandisk's holes IV and V the nearest set points
+    sit 2.2 d and 3.2 d away), and where an edge meets a rim its points look like a corner's
+    and are cut off from the set (on a box slab, a set stopped 5 d short of the rim behind
+    such a "corner"): a set reaches the rim also where it comes within 4 d of a corner within
+    3.5 d of the rim (sets are cut 2.5 d from corners). One set can reach a hole twice (an
+    edge that leaves it and comes back round a thin part): each stretch is an end."""
     rim = cloud[loop]
+    corners = np.flatnonzero(features.corner)
+    at_rim = corners[knn(rim, 1, cloud[corners])[1][:, 0] <= 3.5 * d] if len(corners) else corners
+    ends = []
     for members in features.sets:
         near = knn(rim, 1, cloud[members])[1][:, 0] <= 3.5 * d
-        if np.any(near):
-            touching = members[near]
+        if len(at_rim):
+            near |= knn(cloud[at_rim], 1, cloud[members])[1][:, 0] <= 4 * d
+        for stretch in _stretches(near, gap=4):
+            touching = members[stretch]
             ends.append(int(touching[np.argmin(np.linalg.norm(cloud[touching] - centroid, axis=1))]))
     return np.array(sorted(ends), dtype=np.int64)
+
+
+def _stretches(mask: NDArray[np.bool_], gap: int) -> list[Indices]:
+    """Positions of the runs of True in `mask`, runs less than `gap` apart joined."""
+    positions = np.flatnonzero(mask)
+    if len(positions) == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(positions) > gap) + 1
+    return np.split(positions, breaks)
 
 
 def _oriented(sample: Array, normal: Array, centroid: Array, radius: float) -> Array:

@@ -865,7 +865,10 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     """`labels` made one per face: each set of points linked by neighbours within 2 d whose
     normals agree within 20° (one face: a sharp edge between them breaks the links) takes the
     label most of its rim points have (most of its points, if it has none on the rim), where
-    at least 60 % of them have it.
+    at least 60 % of them have it. A point whose normal agrees with none of its neighbours'
+    (beside an edge, its normal a blend of both faces') belongs to no face (label -1): on a
+    box slab one such point, 1 d off its face and labelled with the next one, moved that
+    face's fit at a corner 5 d.
 
     A point's first label is that of its nearest rim point, which away from the rim, beside
     an edge, often lies on the next face: at a cube corner cut to 3.5 d, 43 of the 90 points
@@ -883,7 +886,9 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     linked = (distances.ravel() <= 2 * d) & (agree >= np.cos(np.radians(20.0)))
     component = _graph.components(len(members), sources[linked], targets[linked])
     relabelled = labels.copy()
-    for group in np.unique(component):
+    groups, sizes = np.unique(component, return_counts=True)
+    relabelled[np.isin(component, groups[sizes == 1])] = -1
+    for group in groups[sizes > 1]:
         mine = component == group
         voters = mine & on_rim if np.any(mine & on_rim) else mine
         votes = np.bincount(labels[voters])
