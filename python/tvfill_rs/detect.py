@@ -358,9 +358,10 @@ def detect_holes(
 
     holes_loops, border_loops = [], []
     for loop, closed in loops:
-        frame = _Frame.fit(cloud, boundary.normals, loop, closed)
-        if closed and _empty_inside(cloud, boundary.gap_directions, loop, frame, d):
-            holes_loops.append((loop, frame))
+        frame = _Frame.fit(cloud, boundary.normals, loop)
+        seen = _hole_frame(cloud, boundary.gap_directions, loop, frame, d) if closed else None
+        if seen is not None:
+            holes_loops.append((loop, seen))
         else:
             border_loops.append((loop, closed, frame))
 
@@ -410,21 +411,10 @@ class _Frame:
     v: Array
 
     @staticmethod
-    def fit(cloud: Array, normals: Array, members: Indices, closed: bool = False) -> _Frame:
+    def fit(cloud: Array, normals: Array, members: Indices) -> _Frame:
         points = cloud[members]
         origin = points.mean(axis=0)
         centred = points - origin
-        if closed and len(points) >= 3:
-            # A closed loop's plane: the one in which it encloses the most area (the direction
-            # of its vector area). A hole bitten out of a thin plate's edge runs along both
-            # sides of the plate: the mean of the normals (both sides alike, unsigned) put its
-            # plane parallel to the sides, where the two stretches fold onto each other, and
-            # the hole went unseen; its vector area looks at the bite from outside the edge.
-            area = 0.5 * np.cross(centred, np.roll(centred, -1, axis=0)).sum(axis=0)
-            perimeter = np.linalg.norm(np.roll(centred, -1, axis=0) - centred, axis=1).sum()
-            if np.linalg.norm(area) >= 0.1 * perimeter**2 / (4 * np.pi):  # a circle's ratio is 1
-                normal = area / np.linalg.norm(area)
-                return _Frame(origin, normal, *tangent_axes(normal))
         _, vectors = np.linalg.eigh(centred.T @ centred)
         # The plane's normal: the mean of the points' normals, signed to agree with the least
         # principal direction of the points (that direction alone is ill defined for a
@@ -434,6 +424,18 @@ class _Frame:
         normal = aligned.sum(axis=0)
         normal = normal / np.linalg.norm(normal) if np.linalg.norm(normal) > 0 else least
         return _Frame(origin, normal, *tangent_axes(normal))
+
+    @staticmethod
+    def enclosing(cloud: Array, loop: Indices) -> _Frame | None:
+        """The plane in which a closed loop encloses the most area (the direction of its
+        vector area), or None where the loop encloses little in any plane."""
+        centred = cloud[loop] - cloud[loop].mean(axis=0)
+        area = 0.5 * np.cross(centred, np.roll(centred, -1, axis=0)).sum(axis=0)
+        perimeter = np.linalg.norm(np.roll(centred, -1, axis=0) - centred, axis=1).sum()
+        if np.linalg.norm(area) < 0.1 * perimeter**2 / (4 * np.pi):  # a circle's ratio is 1
+            return None
+        normal = area / np.linalg.norm(area)
+        return _Frame(cloud[loop].mean(axis=0), normal, *tangent_axes(normal))
 
     def project(self, points: Array) -> Array:
         """(m, 2) in-plane coordinates."""
@@ -521,6 +523,27 @@ def _inside(polygon: Array, queries: Array) -> NDArray[np.bool_]:
             b[None, :, 1] - a[None, :, 1]
         )
     return np.count_nonzero(crosses & (qx < x_at), axis=1) % 2 == 1
+
+
+def _hole_frame(cloud: Array, gap_directions: Array, loop: Indices, frame: _Frame, d: float) -> _Frame | None:
+    """The plane in which a closed loop is seen to be a hole (its empty side inside it), or
+    None for a border (its empty side outside).
+
+    Seen in the plane where the loop encloses the most area (its vector area), else in the
+    plane of its normals: a hole bitten out of a thin plate's edge folds onto itself in the
+    second (parallel to the plate's sides) and a hole across two corners of a slab, its rim
+    mostly on one side, in the first. And in 3-D: the empty sides must face the loop's
+    centre on average, so that a projection that folds a border cannot make it a hole.
+    """
+    gaps = gap_directions[loop]
+    towards = cloud[loop].mean(axis=0) - cloud[loop]
+    towards /= np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-300)
+    if np.mean(np.sum(gaps * towards, axis=1)) <= 0:
+        return None
+    for seen in (_Frame.enclosing(cloud, loop), frame):
+        if seen is not None and _empty_inside(cloud, gap_directions, loop, seen, d):
+            return seen
+    return None
 
 
 def _empty_inside(cloud: Array, gap_directions: Array, loop: Indices, frame: _Frame, d: float) -> bool:
