@@ -676,14 +676,19 @@ def _feature_ends(cloud: Array, loop: Indices, centroid: Array, features: Featur
         near = knn(rim, 1, cloud[members])[1][:, 0] <= 3.5 * d
         if len(at_rim):
             near |= knn(cloud[at_rim], 1, cloud[members])[1][:, 0] <= 4 * d
+        mine: list[int] = []
         for stretch in _stretches(near, gap=4):
             touching = members[stretch]
-            ends.append(int(touching[np.argmin(np.linalg.norm(cloud[touching] - centroid, axis=1))]))
+            end = int(touching[np.argmin(np.linalg.norm(cloud[touching] - centroid, axis=1))])
+            # Stretches broken by a point or two of jitter reach the rim at one place: one end.
+            if all(np.linalg.norm(cloud[end] - cloud[other]) > 3 * d for other in mine):
+                mine.append(end)
+        ends.extend(mine)
     return np.array(sorted(ends), dtype=np.int64)
 
 
 def _stretches(mask: NDArray[np.bool_], gap: int) -> list[Indices]:
-    """Positions of the runs of True in `mask`, runs less than `gap` apart joined."""
+    """Positions of the runs of True in `mask`; runs at most `gap` positions apart are one."""
     positions = np.flatnonzero(mask)
     if len(positions) == 0:
         return []
