@@ -36,14 +36,16 @@ def cut_holes(points):
 
 
 def ours(points, vertices, faces, sigma=None):
+    start = time.perf_counter()
     result = tv.fill_holes(points, sigma=sigma)
+    elapsed = time.perf_counter() - start
     rows = {}
     for name, (centre, _) in FANDISK_HOLES.items():
         hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre))
         new = result.points[hole.new_points]
         error = distance_to_mesh(new, vertices, faces) if len(new) else np.array([np.nan])
         rows[name] = (error.max(), error.mean(), len(new))
-    return rows, result
+    return rows, result, elapsed
 
 
 def poisson(points, vertices, faces, depth=9):
@@ -67,10 +69,11 @@ def poisson(points, vertices, faces, depth=9):
 
 
 def table(label, points, vertices, faces):
+    """Prints ours beside Poisson on the five holes; returns d and our and Poisson's times."""
     d = tv.spacing(points)
     print(f"{label}: {len(points)} points after cutting holes I-V (radius {RADIUS}); spacing d = {d:.4f}\n")
-    mine, result = ours(points, vertices, faces)
-    theirs, _ = poisson(points, vertices, faces)
+    mine, result, mine_time = ours(points, vertices, faces)
+    theirs, their_time = poisson(points, vertices, faces)
     print("| hole | found | ours max | ours mean | ours max (d) | Poisson max | Poisson mean | Poisson max (d) | max ratio |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name, (centre, _) in FANDISK_HOLES.items():
@@ -80,29 +83,31 @@ def table(label, points, vertices, faces):
         ratio = f"{m2 / m1:.1f}x" if m1 > 1e-3 * m2 else "> 1000x"
         print(f"| {name} | {kind} | {m1:.4f} | {a1:.4f} | {m1 / d:.3f} | {m2:.4f} | {a2:.4f} | {m2 / d:.3f} | {ratio} |")
     print()
-    return d
+    return d, mine_time, their_time
 
 
 def main() -> None:
     vertices, faces = read_mesh(FANDISK)
     points = cut_holes(vertices)
-    d = table("Fandisk vertex cloud (6475 mesh vertices, uneven)", points, vertices, faces)
+    d = table("Fandisk vertex cloud (6475 mesh vertices, uneven)", points, vertices, faces)[0]
     even = cut_holes(sample_evenly(vertices, faces, 20000, np.random.default_rng(0)))
     table("Fandisk sampled evenly (about 20k points)", even, vertices, faces)
+    # The same holes are 2.2x larger in units of d here (18 d in radius).
+    dense = cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0)))
+    _, first_ours, first_poisson = table("Fandisk sampled evenly (about 100k points)", dense, vertices, faces)
     print("σ sweep on the vertex cloud (paper Fig. 16): max and mean error over the new points of the five holes")
     print("| σ | σ/d | max | mean | max (d) | holes with new points |")
     print("|---|---|---|---|---|---|")
     for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
-        rows, _ = ours(points, vertices, faces, sigma=sigma)
+        rows, _, _ = ours(points, vertices, faces, sigma=sigma)
         filled = [r for r in rows.values() if r[2] > 0]  # a hole left unfilled has no error
         worst = max(r[0] for r in filled)
         mean = np.mean([r[1] for r in filled])
         print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 |")
 
-    print("\nTime on a 100k-point even sample of Fandisk with the five holes (best of 3):")
-    dense = cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0)))
-    ours_time = min(_timed(lambda: tv.fill_holes(dense)) for _ in range(3))
-    total, alone = (min(t) for t in zip(*(poisson(dense, vertices, faces)[1] for _ in range(3))))
+    print("\nTime on the 100k-point sample (best of 3, the run above included):")
+    ours_time = min([first_ours] + [_timed(lambda: tv.fill_holes(dense)) for _ in range(2)])
+    total, alone = (min(t) for t in zip(first_poisson, *(poisson(dense, vertices, faces)[1] for _ in range(2))))
     print(f"  {len(dense)} points: ours {ours_time:.2f} s (everything from raw points); Open3D Poisson "
           f"depth 9: {alone:.2f} s for the reconstruction alone (ratio {alone / ours_time:.1f}x), "
           f"{total:.2f} s with the normal estimation and orientation it needs (ratio {total / ours_time:.1f}x)")

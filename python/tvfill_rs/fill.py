@@ -507,7 +507,10 @@ def fill_hole(
             edge_normals = seed_normals[knn(seeds, 1, edge)[0][:, 0]]  # the face's normal beside it
             seeds, seed_normals = np.vstack([seeds, edge]), np.vstack([seed_normals, edge_normals])
             seed_strength = np.concatenate([seed_strength, np.ones(len(edge))])
-            front, front_normals = np.vstack([front, edge]), np.vstack([front_normals, edge_normals])
+            # The edge votes but does not grow the face: fitted from beside a line of points,
+            # a guess's surface may tilt about that line (measured on a 100k Fandisk, hole III:
+            # a plane face filled up to 1.9 d off, 5 d from its edge; grown from its rim only,
+            # 0.06 d).
         known = _KnownSurface(np.vstack([cloud[around], curve_points]), seeds, seed_normals, seed_strength)
         results.append(_advance(front, front_normals, known, region, side, step, sigma, surface, workers))
     if curve is not None:
