@@ -190,9 +190,9 @@ def test_hole_across_two_corners(seed, width, shift, extra, offset):
 def test_hole_bitten_out_of_a_plate_edge(seed, width, shift, extra, offset):
     """A hole across the rim of a thin plate, onto both its sides: found (its rim folds onto
     itself in the plane of its normals), both edges rebuilt on their lines, no rounding."""
-    sizes = (40.0, width, 40.0)
+    sizes = (40.0, width, 60.0)  # long enough that the hole's edges meet no corner of the plate
     plate = shapes.box(sizes, 1.0, np.random.default_rng(seed))
-    centre = np.array([40.0, shift * width, 20])
+    centre = np.array([40.0, shift * width, 30])
     radius = max(shift, 1 - shift) * width + extra  # across both edges of the rim
     kept, removed = shapes.cut(plate, centre, radius), plate[np.linalg.norm(plate - centre, axis=1) <= radius]
     result, new, d = filled(kept, removed, seed, offset)

@@ -466,6 +466,10 @@ def fill_hole(
     strength = _surface_share(field.eigenvalues[around])
     step = _sample_spacing(cloud[nearby], cloud[around], d)
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
+    # Where the edges leave the rim: from the whole pieces, before their stretches outside
+    # the hole are dropped (at a cube corner cut to 3.5 d a leg kept two points, the nearest
+    # rim point to the first was on the next face, and a face lost three quarters of its points).
+    sub_holes = None if curve is None else _SubHoles.of(cloud, hole, curve)
     if curve is not None:
         curve = _in_hole(curve, cloud[nearby], step)
     is_feature = detection.features.mask[around]
@@ -480,7 +484,6 @@ def fill_hole(
                           strength[own]))
         return faces
 
-    sub_holes = None if curve is None else _SubHoles.of(cloud, hole, curve)
     curve_points = np.empty((0, 3))
     if curve is None or sub_holes is None:  # no edges rebuilt, or none that cut the rim consistently
         curve = sub_holes = None
@@ -790,7 +793,8 @@ class _SubHoles:
         return self.rim_faces[knn(cloud[self.loop], 1, cloud[members])[0][:, 0]]
 
     def drawn(self, cloud: Array, curve: FeatureCurve, normals: list[Array]) -> _SubHoles:
-        """With `curve` (refined) and each face's outline drawn in the plane of its normals."""
+        """With `curve` (refined) and each face's outline drawn in the plane of its points'
+        normals."""
         faces = []
         for face, face_normals in zip(self.faces, normals):
             parts = []
@@ -798,10 +802,12 @@ class _SubHoles:
                 parts.append(cloud[self.loop[arc]])
                 parts.extend(_walked(curve, path))
             outline = np.vstack(parts)
-            normal = face_normals.sum(axis=0) if len(face_normals) else np.zeros(3)
-            if np.linalg.norm(normal) == 0:  # no points of its own: the outline's plane
+            # The normals' principal direction (their signs, set against the hole's normal,
+            # are arbitrary on a face perpendicular to it); with no points, the outline's.
+            if len(face_normals) >= 3:
+                normal = np.linalg.eigh(face_normals.T @ face_normals)[1][:, 2]
+            else:
                 normal = np.linalg.eigh(np.cov((outline - outline.mean(axis=0)).T))[1][:, 0]
-            normal = normal / np.linalg.norm(normal)
             frame = _Frame(outline.mean(axis=0), normal, *tangent_axes(normal))
             faces.append(_Face(face.arcs, face.paths, frame, frame.project(outline)))
         return _SubHoles(curve, self.loop, faces, self.rim_faces)
