@@ -164,8 +164,8 @@ def box_face_error(points, sizes):
     return np.min(np.minimum(np.abs(points), np.abs(points - np.asarray(sizes))), axis=1)
 
 
-# Slabs from 8 d: on thinner ones the two edges of the narrow face, under 3σ apart, blur into
-# one set and the hole is filled as one face (measured: at 5-7 d, 7 of 20 random cases).
+# Slabs from 8 d (measured: 30 of 30 random cases at 8-10 d pass; at 5-8 d one of 20 failed,
+# at 5.2 d, where the two edges of the narrow face, under 2σ apart, blur into one set).
 @given(seed=seeds, width=st.floats(8, 10), shift=st.floats(0, 0.5), extra=st.floats(1.5, 4), offset=offsets)
 def test_hole_across_two_corners(seed, width, shift, extra, offset):
     """A hole around the short edge of a slab: both its corners and all four edges leaving
@@ -184,8 +184,8 @@ def test_hole_across_two_corners(seed, width, shift, extra, offset):
     check_quality(kept, new, removed, d, inside(fine, centre, radius))
 
 
-# Plates from 6 d thick: at 4-5.5 d (under 2σ) the two edges blur into one set, and the hole is
-# filled as one face (measured: 4 of 30 random cases at 4-10 d failed, all under 5.5 d).
+# Plates from 6 d thick (measured: 30 of 30 random cases at 6-10 d pass; at 4-6 d, about 2σ,
+# 7 of 20 failed: the two edges blur into one set and the hole is filled as one face).
 @given(seed=seeds, width=st.floats(6, 10), shift=st.floats(0, 1), extra=st.floats(1.5, 4), offset=offsets)
 def test_hole_bitten_out_of_a_plate_edge(seed, width, shift, extra, offset):
     """A hole across the rim of a thin plate, onto both its sides: found (its rim folds onto
