@@ -469,7 +469,7 @@ def fill_hole(
     # Where the edges leave the rim: from the whole pieces, before their stretches outside
     # the hole are dropped (at a cube corner cut to 3.5 d a leg kept two points, the nearest
     # rim point to the first was on the next face, and a face lost three quarters of its points).
-    sub_holes = None if curve is None else _SubHoles.of(cloud, hole, curve)
+    sub_holes = None if curve is None else _SubHoles.of(cloud, hole, curve, d)
     if curve is not None:
         curve = _in_hole(curve, cloud[nearby], step)
     is_feature = detection.features.mask[around]
@@ -742,12 +742,11 @@ class _SubHoles:
     rim_faces: Indices  #: the face of each rim point
 
     @classmethod
-    def of(cls, cloud: Array, hole: Hole, curve: FeatureCurve) -> _SubHoles | None:
+    def of(cls, cloud: Array, hole: Hole, curve: FeatureCurve, d: float) -> _SubHoles | None:
         """The sub-holes, or None where the edges do not leave the rim in a consistent way."""
         loop = hole.boundary
         exits = [(i, end) for i, joint in enumerate(curve.joints) for end in (0, 1) if joint[end] is None]
-        at = [int(np.argmin(np.linalg.norm(cloud[loop] - curve.pieces[i][0 if end == 0 else -1], axis=1)))
-              for i, end in exits]
+        at = [_crossing(cloud[loop], curve.pieces[i] if end == 0 else curve.pieces[i][::-1], d) for i, end in exits]
         if len(exits) < 2 or len(set(at)) < len(at):
             return None
         order = np.argsort(at)
@@ -831,6 +830,24 @@ class _SubHoles:
         """The new points on the edges (and corners) that bound face `side`."""
         return np.vstack(_walked(self.curve, [step for path in self.faces[side].paths for step in path])
                          or [np.empty((0, 3))])
+
+
+def _crossing(rim: Array, piece: Array, d: float) -> int:
+    """The rim point where an edge leaves the hole: of the rim points up to 4 d ahead of (and
+    1 d behind) the piece's first point, the one nearest the line of its first step. The end
+    lies up to 3.5 d before the rim, and on a small hole its nearest rim point can be the next
+    face's (a cube corner cut to 3.5 d, 11 rim points: a face was given a third of another's)."""
+    start = piece[0]
+    offsets = rim - start
+    if len(piece) < 2 or np.linalg.norm(piece[1] - start) == 0:
+        return int(np.argmin(np.linalg.norm(offsets, axis=1)))
+    tangent = (piece[1] - start) / np.linalg.norm(piece[1] - start)
+    along = offsets @ tangent
+    across = np.linalg.norm(offsets - along[:, None] * tangent, axis=1)
+    ahead = (along >= -d) & (along <= 4 * d)
+    if not np.any(ahead):
+        return int(np.argmin(np.linalg.norm(offsets, axis=1)))
+    return int(np.flatnonzero(ahead)[np.argmin(across[ahead])])
 
 
 def _cyclic_range(start: int, stop: int, length: int) -> Indices:
