@@ -649,7 +649,10 @@ def _advance(
     curved surfaces fill as well as flat ones.
     """
     # Measured: proposals one `step` apart, thinned at 0.75 of it, give 0.8-0.9 of the density
-    # around the hole and leave gaps at rims; 0.92 of it gives about the same density.
+    # around the hole and leave gaps at rims; 0.92 of it gives about the same density. Kept
+    # 0.8 spacings from every known point (0.75 among themselves): on 40 holes of radius 3-4 d
+    # in spheres, new/removed points 1.19 on average and up to 1.51-1.57 (hypothesis) at 0.75,
+    # 1.14 on average at 0.8.
     spacing = 0.92 * step
     placed, placed_normals, placed_confidence = [], [], []
     for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
@@ -659,7 +662,7 @@ def _advance(
         offsets = np.cos(_STEPS)[None, :, None] * a[:, None, :] + np.sin(_STEPS)[None, :, None] * b[:, None, :]
         guess = (front[:, None, :] + spacing * offsets).reshape(-1, 3)
         search = np.repeat(front_normals, len(_STEPS), axis=0)
-        keep = region.holds(guess, side, spacing) & (knn(known.everything, 1, guess)[1][:, 0] >= 0.75 * spacing)
+        keep = region.holds(guess, side, spacing) & (knn(known.everything, 1, guess)[1][:, 0] >= 0.8 * spacing)
         guess, search = guess[keep], search[keep]
         if len(guess) == 0:
             break
@@ -675,7 +678,7 @@ def _advance(
         # near, were moved 31 d off (holes III-V: 7-17 d max error; now 0.9-1.9 d).
         moved = np.linalg.norm(points - guess, axis=1) <= 0.5 * spacing
         fresh = moved & region.holds(points, side, spacing)
-        fresh &= knn(known.everything, 1, points)[1][:, 0] >= 0.75 * spacing
+        fresh &= knn(known.everything, 1, points)[1][:, 0] >= 0.8 * spacing
         points, search = points[fresh], search[fresh]
         kept = spaced_subset(points, 0.75 * spacing)
         points, search = points[kept], search[kept]
