@@ -429,13 +429,14 @@ class _Frame:
     def enclosing(cloud: Array, loop: Indices) -> _Frame | None:
         """The plane in which a closed loop encloses the most area (the direction of its
         vector area), or None where the loop encloses little in any plane."""
-        centred = cloud[loop] - cloud[loop].mean(axis=0)
+        origin = cloud[loop].mean(axis=0)
+        centred = cloud[loop] - origin
         area = 0.5 * np.cross(centred, np.roll(centred, -1, axis=0)).sum(axis=0)
         perimeter = np.linalg.norm(np.roll(centred, -1, axis=0) - centred, axis=1).sum()
         if np.linalg.norm(area) < 0.1 * perimeter**2 / (4 * np.pi):  # a circle's ratio is 1
             return None
         normal = area / np.linalg.norm(area)
-        return _Frame(cloud[loop].mean(axis=0), normal, *tangent_axes(normal))
+        return _Frame(origin, normal, *tangent_axes(normal))
 
     def project(self, points: Array) -> Array:
         """(m, 2) in-plane coordinates."""
@@ -642,11 +643,10 @@ def _hole(
     rim = cloud[loop]
     centroid = rim.mean(axis=0)
     radius = float(np.max(np.linalg.norm(frame.project(rim) - frame.project(centroid[None])[0], axis=1)))
-    ends = _feature_ends(cloud, loop, centroid, features, d)
     corners = np.flatnonzero(features.corner)
-    near_corner = len(corners) > 0 and bool(
-        np.any(knn(rim, 1, cloud[corners])[1][:, 0] <= 2 * d)
-    )
+    corner_to_rim = knn(rim, 1, cloud[corners])[1][:, 0] if len(corners) else np.empty(0)
+    ends = _feature_ends(cloud, loop, centroid, features, d, corners[corner_to_rim <= 3.5 * d])
+    near_corner = bool(np.any(corner_to_rim <= 2 * d))
     return Hole(
         boundary=loop,
         kind=kind,
@@ -659,18 +659,18 @@ def _hole(
     )
 
 
-def _feature_ends(cloud: Array, loop: Indices, centroid: Array, features: Features, d: float) -> Indices:
+def _feature_ends(
+    cloud: Array, loop: Indices, centroid: Array, features: Features, d: float, at_rim: Indices
+) -> Indices:
     """Where the feature sets reach the hole's boundary: for every stretch of a set that comes
     within 3.5 d of it, the stretch's point nearest the hole's centroid. Edge points right at
     a rim are often lost to the thinning (on Fandisk's holes IV and V the nearest set points
     sit 2.2 d and 3.2 d away), and where an edge meets a rim its points look like a corner's
     and are cut off from the set (on a box slab, a set stopped 5 d short of the rim behind
     such a "corner"): a set reaches the rim also where it comes within 4 d of a corner within
-    3.5 d of the rim (sets are cut 2.5 d from corners). One set can reach a hole twice (an
-    edge that leaves it and comes back round a thin part): each stretch is an end."""
+    3.5 d of the rim (`at_rim`; sets are cut 2.5 d from corners). One set can reach a hole twice
+    (an edge that leaves it and comes back round a thin part): each stretch is an end."""
     rim = cloud[loop]
-    corners = np.flatnonzero(features.corner)
-    at_rim = corners[knn(rim, 1, cloud[corners])[1][:, 0] <= 3.5 * d] if len(corners) else corners
     ends = []
     for members in features.sets:
         near = knn(rim, 1, cloud[members])[1][:, 0] <= 3.5 * d

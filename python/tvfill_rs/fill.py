@@ -20,7 +20,6 @@ For every hole:
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from dataclasses import dataclass
 from typing import Any
@@ -31,7 +30,7 @@ from numpy.typing import NDArray
 from . import _core, _graph, _validate
 from ._geometry import signed_like, spaced_subset, tangent_axes
 from .core import eigh3, knn
-from .detect import Detection, Hole, _Frame, _inside, detect_holes
+from .detect import Detection, Hole, _Frame, _inside, _near_pairs, detect_holes
 from .voting import TensorField, vote, vote_at
 
 Array = NDArray[np.float64]
@@ -144,23 +143,16 @@ class FeatureCurve:
     pieces: list[Array]  #: new points of each rebuilt edge, from its head towards its tail
     heads: list[Array]  #: the existing edge leading into each piece (empty where it leaves a corner)
     tails: list[Array]  #: the existing edge beyond each piece (empty where it ends at a corner)
-    corners: list[Array] = dataclasses.field(default_factory=list)  #: the recovered corners, each (3,)
+    corners: list[Array]  #: the recovered corners, each (3,)
     #: the corner (index into `corners`) at each piece's head and tail, None where there is none
-    joints: list[tuple[int | None, int | None]] = dataclasses.field(default_factory=list)
-
-    def __post_init__(self) -> None:
-        if not self.joints:
-            object.__setattr__(self, "joints", [(None, None)] * len(self.pieces))
-
-    def _ends(self, piece: int) -> tuple[Array, Array]:
-        head, tail = self.joints[piece]
-        return (self.heads[piece] if head is None else self.corners[head][None],
-                self.tails[piece] if tail is None else self.corners[tail][None])
+    joints: list[tuple[int | None, int | None]]
 
     @property
     def polylines(self) -> list[Array]:
         """Each edge's polyline through the hole, its existing parts and corners included."""
-        return [np.vstack([self._ends(i)[0], p, self._ends(i)[1]]) for i, p in enumerate(self.pieces)]
+        return [np.vstack([head if start is None else self.corners[start][None], piece,
+                           tail if stop is None else self.corners[stop][None]])
+                for piece, head, tail, (start, stop) in zip(self.pieces, self.heads, self.tails, self.joints)]
 
     def legs(self, corner: int) -> list[int]:
         """The pieces that leave corner `corner`."""
@@ -842,15 +834,15 @@ def _crossing(rim: Array, piece: Array, d: float) -> int:
     face's (a cube corner cut to 3.5 d, 11 rim points: a face was given a third of another's)."""
     start = piece[0]
     offsets = rim - start
-    if len(piece) < 2 or np.linalg.norm(piece[1] - start) == 0:
-        return int(np.argmin(np.linalg.norm(offsets, axis=1)))
-    tangent = (piece[1] - start) / np.linalg.norm(piece[1] - start)
-    along = offsets @ tangent
-    across = np.linalg.norm(offsets - along[:, None] * tangent, axis=1)
-    ahead = (along >= -d) & (along <= 4 * d)
-    if not np.any(ahead):
-        return int(np.argmin(np.linalg.norm(offsets, axis=1)))
-    return int(np.flatnonzero(ahead)[np.argmin(across[ahead])])
+    step = np.linalg.norm(piece[1] - start) if len(piece) >= 2 else 0.0
+    if step > 0:
+        tangent = (piece[1] - start) / step
+        along = offsets @ tangent
+        ahead = np.flatnonzero((along >= -d) & (along <= 4 * d))
+        if len(ahead):
+            across = np.linalg.norm(offsets[ahead] - along[ahead, None] * tangent, axis=1)
+            return int(ahead[np.argmin(across)])
+    return int(np.argmin(np.linalg.norm(offsets, axis=1)))
 
 
 def _cyclic_range(start: int, stop: int, length: int) -> Indices:
@@ -928,12 +920,9 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     the next face, and that face's fitted surface pulled the rebuilt edge 5 d off.)"""
     if len(members) < 2:
         return labels
-    k = min(12, len(members) - 1)
-    neighbours, distances = knn(cloud[members], k)
-    sources = np.repeat(np.arange(len(members)), k)
-    targets = neighbours.ravel()
+    sources, targets = _near_pairs(cloud, members, 2 * d, k=12)
     agree = np.abs(np.sum(normals[members][sources] * normals[members][targets], axis=1))
-    linked = (distances.ravel() <= 2 * d) & (agree >= np.cos(np.radians(20.0)))
+    linked = agree >= np.cos(np.radians(20.0))
     component = _graph.components(len(members), sources[linked], targets[linked])
     relabelled = labels.copy()
     groups, sizes = np.unique(component, return_counts=True)
