@@ -931,7 +931,7 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
         mine = component == group
         voters = mine & on_rim if np.any(mine & on_rim) else mine
         votes = np.bincount(labels[voters])
-        if votes.max() >= 0.6 * np.count_nonzero(voters):
+        if votes.max() >= 0.5 * np.count_nonzero(voters) and np.count_nonzero(votes == votes.max()) == 1:
             relabelled[mine] = np.argmax(votes)
     return relabelled
 
