@@ -907,10 +907,11 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     """`labels` made one per face: each set of points linked by neighbours within 2 d whose
     normals agree within 20° (one face: a sharp edge between them breaks the links) takes the
     label most of its rim points have (most of its points, if it has none on the rim), where
-    at least 60 % of them have it. A point whose normal agrees with none of its neighbours'
-    (beside an edge, its normal a blend of both faces') belongs to no face (label -1): on a
-    box slab one such point, 1 d off its face and labelled with the next one, moved that
-    face's fit at a corner 5 d.
+    at least half of them, and more than any other label, have it (with 60 %, at a cube corner
+    cut to 3.5 d, a face whose 4 rim points had labels 2:1:1 kept three labels). A point whose
+    normal agrees with none of its neighbours' (beside an edge, its normal a blend of both
+    faces') belongs to no face (label -1): on a box slab one such point, 1 d off its face and
+    labelled with the next one, moved that face's fit at a corner 5 d.
 
     A point's first label is that of its nearest rim point, which away from the rim, beside
     an edge, often lies on the next face: at a cube corner cut to 3.5 d, 43 of the 90 points
