@@ -53,7 +53,7 @@ def row(label: str, ours: float, baseline: float, name: str) -> None:
     print(f"  {label:<34} ours {ours:8.3f} s   {name} {baseline:8.3f} s   ratio {baseline / ours:6.2f}x")
 
 
-# --- plain vectorised numpy implementation of the same votes (SPEC §1.3, reach 3 sigma) -------
+# --- plain vectorised numpy implementation of the same votes (SPEC §1.3, reach VOTE_REACH sigma) -------
 
 
 def numpy_votes(points, tokens, sigma, chunk=4_000_000):
@@ -62,7 +62,7 @@ def numpy_votes(points, tokens, sigma, chunk=4_000_000):
     tokens: dict with per-point arrays normal (n,3), stick (n,), tangent (n,3), plate (n,), ball (n,)
     """
     n = len(points)
-    pairs = cKDTree(points).sparse_distance_matrix(cKDTree(points), 3 * sigma, output_type="coo_matrix")
+    pairs = cKDTree(points).sparse_distance_matrix(cKDTree(points), tv.VOTE_REACH * sigma, output_type="coo_matrix")
     apart = pairs.data > 0  # a voter at the receiver (itself) casts nothing
     receivers, voters = pairs.row[apart], pairs.col[apart]
     out = np.zeros((n, 3, 3))

@@ -11,7 +11,7 @@ from .core import eigh3, knn, spacing
 from .detect import Boundary, Detection, Features, Hole, detect_boundary, detect_features, detect_holes, find_holes
 from .fill import FilledHole, FillResult, fill_hole, fill_holes, reconstruct_features
 from .io import PointCloud, from_open3d, from_trimesh, read, to_open3d, to_trimesh, write
-from .voting import DEFAULT_SIGMA_PER_SPACING, TensorField, vote, vote_at
+from .voting import DEFAULT_SIGMA_PER_SPACING, VOTE_REACH, TensorField, vote, vote_at
 
 try:
     __version__ = version("tvfill-rs")
@@ -20,6 +20,7 @@ except PackageNotFoundError:  # running from a source tree without installing
 
 __all__ = [
     "DEFAULT_SIGMA_PER_SPACING",
+    "VOTE_REACH",
     "Boundary",
     "Detection",
     "Features",

@@ -4,6 +4,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 DEFAULT_SIGMA_PER_SPACING: float
+VOTE_REACH: float
 
 def knn(
     points: NDArray[np.float64], k: int, queries: NDArray[np.float64] | None = None, workers: int | None = None

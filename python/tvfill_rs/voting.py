@@ -1,7 +1,7 @@
 """Tensor voting: the field of a cloud (sparse votes) and votes at chosen locations (dense votes).
 
 The votes are the closed-form stick, plate and ball votes of SPEC §1.3 with decay
-``exp(-l²/σ²)``, reaching ``3σ``. See ``rust/tvfill-core/src/vote.rs`` for the formulas.
+``exp(-l²/σ²)``, reaching ``VOTE_REACH · σ`` (2.5σ). See ``rust/tvfill-core/src/vote.rs`` for the formulas.
 """
 
 from __future__ import annotations
@@ -16,6 +16,9 @@ from . import _core, _validate
 
 #: Default scale: ``sigma = DEFAULT_SIGMA_PER_SPACING * spacing`` (chosen by measurement, see README).
 DEFAULT_SIGMA_PER_SPACING: float = _core.DEFAULT_SIGMA_PER_SPACING
+#: Votes reach ``VOTE_REACH * sigma`` (2.5; the paper's 3 costs 44 % more votes for 0.2 % of
+#: the weight: see ``REACH`` in ``rust/tvfill-core/src/vote.rs``).
+VOTE_REACH: float = _core.VOTE_REACH
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,7 +90,7 @@ def vote(
     ----------
     points : (n, 3) array-like of float, model units, ``n >= 2``
     sigma : float, optional
-        Voting scale in model units; votes decay as ``exp(-l²/σ²)`` and reach ``3σ``.
+        Voting scale in model units; votes decay as ``exp(-l²/σ²)`` and reach ``2.5σ``.
         Default: ``DEFAULT_SIGMA_PER_SPACING`` times the spacing.
     normals : (n, 3) array-like of float, optional
         Known normals (any length, any sign). Without them every point starts as a ball

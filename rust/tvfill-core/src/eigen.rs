@@ -370,8 +370,11 @@ pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> R
         .zip(vectors.par_chunks_mut(9 * CHUNK))
         .enumerate()
         .filter_map(|(c, ((rows, value), vector))| {
-            if let Some(row) = rows.chunks_exact(9).position(|m| !m.iter().all(|v| v.is_finite())) {
-                return Some(c * CHUNK + row);
+            // Checked without a branch per value (measured: a tenth of the time with one), then
+            // searched only when something is wrong.
+            if !rows.iter().fold(true, |finite, v| finite & v.is_finite()) {
+                let row = rows.chunks_exact(9).position(|m| !m.iter().all(|v| v.is_finite()));
+                return Some(c * CHUNK + row.expect("a non-finite value"));
             }
             let sym: Vec<Sym3> =
                 rows.chunks_exact(9).map(|m| Sym3::from_rows(m.try_into().expect("chunks of 9"))).collect();

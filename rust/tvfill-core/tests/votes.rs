@@ -4,6 +4,7 @@ mod common;
 
 use common::Rng;
 use glam::DVec3;
+use tvfill_core::vote::REACH;
 use tvfill_core::{eigh3, tensor_field, vote_at, with_threads, Sym3, Token, VoteParams};
 
 const SIGMA: f64 = 1.3;
@@ -168,7 +169,7 @@ fn relative_diff(actual: &[Sym3], expected: &[Sym3]) -> f64 {
 
 /// The votes at each query by the reference formula, one voter at a time.
 fn reference_votes(voters: &[DVec3], tokens: &[Token], queries: &[DVec3], sigma: f64) -> Vec<Sym3> {
-    let reach2 = (3.0 * sigma) * (3.0 * sigma);
+    let reach2 = (REACH * sigma) * (REACH * sigma);
     queries
         .iter()
         .map(|&q| {

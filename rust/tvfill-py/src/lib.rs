@@ -6,10 +6,10 @@
 //! points, ...) are checked by the core, which reports problems as errors, never panics.
 
 use glam::DVec3;
-use numpy::ndarray::{Array2, Array3};
+use numpy::ndarray::{Dimension, IntoDimension};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
-    PyUntypedArrayMethods,
+    IntoPyArray, PyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -52,23 +52,49 @@ fn as_tensor_rows<'a>(array: &'a PyReadonlyArray3<'_, f64>, name: &str) -> PyRes
     array.as_slice().map_err(|_| not_contiguous(name))
 }
 
-fn shape_error(e: numpy::ndarray::ShapeError) -> PyErr {
-    PyValueError::new_err(format!("internal shape error: {e}"))
-}
-
-fn matrix<'py>(py: Python<'py>, rows: usize, cols: usize, values: Vec<f64>) -> PyResult<Matrix<'py>> {
-    Ok(Array2::from_shape_vec((rows, cols), values).map_err(shape_error)?.into_pyarray(py))
-}
-
-fn tensors<'py>(py: Python<'py>, rows: usize, values: Vec<f64>) -> PyResult<Tensors<'py>> {
-    Ok(Array3::from_shape_vec((rows, 3, 3), values).map_err(shape_error)?.into_pyarray(py))
+/// A zeroed array of `dims` that the core writes into (`fill` gets its values, flat, and runs
+/// with the GIL released). Numpy allocates it and asks the kernel for huge pages, which a Rust
+/// `Vec` does not get: measured here, writing a fresh (1M, 9) float64 array took 14.6 ms that
+/// way and 29 ms without huge pages, a third of `eigh3`'s time on 1M tensors.
+fn filled<'py, T, D, R>(
+    py: Python<'py>,
+    dims: impl IntoDimension<Dim = D>,
+    workers: Option<usize>,
+    fill: impl FnOnce(&mut [T]) -> core::Result<R> + Send,
+) -> PyResult<(Bound<'py, PyArray<T, D>>, R)>
+where
+    T: numpy::Element + Send,
+    D: Dimension,
+    R: Send,
+{
+    let array = PyArray::<T, D>::zeros(py, dims, false);
+    let result = {
+        let mut writable = array.readwrite();
+        let values = writable.as_slice_mut().map_err(|_| not_contiguous("output"))?;
+        run(py, workers, || fill(values))?
+    };
+    Ok((array, result))
 }
 
 /// Symmetric tensors as row-major `(n, 3, 3)` values.
-fn expand<'py>(py: Python<'py>, sym: &[core::Sym3]) -> PyResult<Tensors<'py>> {
-    let mut values = vec![0.0; 9 * sym.len()];
-    values.par_chunks_exact_mut(9).zip(sym.par_iter()).for_each(|(out, t)| out.copy_from_slice(&t.to_rows()));
-    tensors(py, sym.len(), values)
+fn expand<'py>(py: Python<'py>, sym: &[core::Sym3], workers: Option<usize>) -> PyResult<Tensors<'py>> {
+    let (array, ()) = filled(py, [sym.len(), 3, 3], workers, |values: &mut [f64]| {
+        values
+            .par_chunks_exact_mut(9)
+            .zip(sym.par_iter())
+            .for_each(|(out, t)| out.copy_from_slice(&t.to_rows()));
+        Ok(())
+    })?;
+    Ok(array)
+}
+
+/// 3-vectors as an `(n, 3)` array.
+fn vectors<'py>(py: Python<'py>, values: &[DVec3], workers: Option<usize>) -> PyResult<Matrix<'py>> {
+    let (array, ()) = filled(py, [values.len(), 3], workers, |out: &mut [f64]| {
+        out.copy_from_slice(bytemuck::cast_slice(values));
+        Ok(())
+    })?;
+    Ok(array)
 }
 
 /// k nearest neighbours: `(indices (m, k) int64, distances (m, k) float64)`.
@@ -85,9 +111,13 @@ fn knn<'py>(
     let targets = queries.as_ref().map(|q| as_points(q, "queries")).transpose()?;
     let found = run(py, workers, || core::knn(cloud, k, targets))?;
     let rows = found.distances.len() / k.max(1);
-    let indices: Vec<i64> = found.indices.par_iter().map(|&i| i64::from(i)).collect();
-    let indices = Array2::from_shape_vec((rows, k), indices).map_err(shape_error)?.into_pyarray(py);
-    Ok((indices, matrix(py, rows, k, found.distances)?))
+    let (indices, ()) = filled(py, [rows, k], workers, |out: &mut [i64]| {
+        out.par_iter_mut().zip(found.indices.par_iter()).for_each(|(o, &i)| *o = i64::from(i));
+        Ok(())
+    })?;
+    let distances = numpy::ndarray::Array2::from_shape_vec((rows, k), found.distances)
+        .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
+    Ok((indices, distances.into_pyarray(py)))
 }
 
 /// Mean nearest-neighbour distance.
@@ -135,6 +165,22 @@ fn quadric_heights<'py>(
     Ok(PyArray1::from_vec(py, heights))
 }
 
+/// `(n, 3)` eigenvalues and `(n, 3, 3)` eigenvectors written by `decompose(values, vectors)`.
+fn decomposed<'py>(
+    py: Python<'py>,
+    n: usize,
+    workers: Option<usize>,
+    decompose: impl FnOnce(&mut [f64], &mut [f64]) -> core::Result<()> + Send,
+) -> PyResult<EigenArrays<'py>> {
+    let vectors = PyArray3::<f64>::zeros(py, [n, 3, 3], false);
+    let (values, ()) = {
+        let mut writable = vectors.readwrite();
+        let vector_values = writable.as_slice_mut().map_err(|_| not_contiguous("output"))?;
+        filled(py, [n, 3], workers, |values: &mut [f64]| decompose(values, vector_values))?
+    };
+    Ok((values, vectors))
+}
+
 /// Eigen-decomposition of `(n, 3, 3)` symmetric tensors: `(values (n, 3), vectors (n, 3, 3))`.
 #[pyfunction]
 #[pyo3(signature = (tensors, workers=None))]
@@ -144,10 +190,7 @@ fn eigh3<'py>(
     workers: Option<usize>,
 ) -> PyResult<EigenArrays<'py>> {
     let rows = as_tensor_rows(&tensors, "tensors")?;
-    let n = rows.len() / 9;
-    let (mut values, mut vectors) = (vec![0.0; 3 * n], vec![0.0; 9 * n]);
-    run(py, workers, || core::eigh3_rows(rows, &mut values, &mut vectors))?;
-    Ok((matrix(py, n, 3, values)?, self::tensors(py, n, vectors)?))
+    decomposed(py, rows.len() / 9, workers, |values, vectors| core::eigh3_rows(rows, values, vectors))
 }
 
 /// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing, stick_field)`,
@@ -166,16 +209,16 @@ fn tensor_field<'py>(
     let normals = normals.as_ref().map(|n| as_points(n, "normals")).transpose()?;
     let field =
         run(py, workers, || core::tensor_field(cloud, normals, core::VoteParams { sigma, stick_field }))?;
-    let n = field.tensors.len();
-    let (mut values, mut vectors) = (vec![0.0; 3 * n], vec![0.0; 9 * n]);
-    run(py, workers, || core::eigh3_columns(&field.tensors, &mut values, &mut vectors))?;
+    let (values, vectors) = decomposed(py, field.tensors.len(), workers, |values, vectors| {
+        core::eigh3_columns(&field.tensors, values, vectors)
+    })?;
     Ok((
-        expand(py, &field.tensors)?,
-        matrix(py, n, 3, values)?,
-        tensors(py, n, vectors)?,
+        expand(py, &field.tensors, workers)?,
+        values,
+        vectors,
         field.sigma,
         field.spacing,
-        field.stick_field.map(|sticks| expand(py, &sticks)).transpose()?,
+        field.stick_field.map(|sticks| expand(py, &sticks, workers)).transpose()?,
     ))
 }
 
@@ -197,7 +240,7 @@ fn vote_at<'py>(
         let tokens = core::vote::tokens_from_rows(rows)?;
         core::vote_at(sources, &tokens, targets, sigma)
     })?;
-    expand(py, &votes)
+    expand(py, &votes, workers)
 }
 
 type BoundaryArrays<'py> = (
@@ -211,10 +254,6 @@ type BoundaryArrays<'py> = (
     f64,
 );
 
-fn vectors<'py>(py: Python<'py>, values: &[DVec3]) -> PyResult<Matrix<'py>> {
-    matrix(py, values.len(), 3, bytemuck::cast_slice(values).to_vec())
-}
-
 /// Hole-boundary criteria over the `k` nearest neighbours: `(angle, half_disc, shape,
 /// mean_radius, gap_direction, normal, gap_neighbours, spacing)`.
 #[pyfunction]
@@ -227,16 +266,18 @@ fn boundary_criteria<'py>(
 ) -> PyResult<BoundaryArrays<'py>> {
     let cloud = as_points(&points, "points")?;
     let found = run(py, workers, || core::boundary_criteria(cloud, k))?;
-    let gaps: Vec<i64> = found.gap_neighbours.iter().flatten().map(|&i| i64::from(i)).collect();
-    let gaps = Array2::from_shape_vec((found.gap_neighbours.len(), 2), gaps).map_err(shape_error)?;
+    let (gaps, ()) = filled(py, [found.gap_neighbours.len(), 2], workers, |out: &mut [i64]| {
+        out.iter_mut().zip(found.gap_neighbours.iter().flatten()).for_each(|(o, &i)| *o = i64::from(i));
+        Ok(())
+    })?;
     Ok((
         found.angle.into_pyarray(py),
         found.half_disc.into_pyarray(py),
         found.shape.into_pyarray(py),
         found.mean_radius.into_pyarray(py),
-        vectors(py, &found.gap_direction)?,
-        vectors(py, &found.normal)?,
-        gaps.into_pyarray(py),
+        vectors(py, &found.gap_direction, workers)?,
+        vectors(py, &found.normal, workers)?,
+        gaps,
         found.spacing,
     ))
 }
@@ -252,5 +293,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vote_at, m)?)?;
     m.add_function(wrap_pyfunction!(boundary_criteria, m)?)?;
     m.add("DEFAULT_SIGMA_PER_SPACING", core::vote::DEFAULT_SIGMA_PER_SPACING)?;
+    m.add("VOTE_REACH", core::vote::REACH)?;
     Ok(())
 }
