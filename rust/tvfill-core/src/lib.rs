@@ -26,7 +26,7 @@ pub use boundary::{boundary_criteria, BoundaryCriteria};
 pub use eigen::{eigh3, eigh3_batch, eigh3_columns, eigh3_lanes, eigh3_rows, Eigen3};
 pub use error::Error;
 pub use kdtree::{knn, spaced_subset, spacing, KdTree};
-pub use parallel::with_threads;
+pub use parallel::{with_threads, with_threads_for};
 pub use surface::quadric_heights;
 pub use sym3::Sym3;
 pub use vote::{tensor_field, vote_at, TensorField, Token, VoteParams};

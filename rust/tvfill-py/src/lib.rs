@@ -22,13 +22,16 @@ type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Matrix<'py>);
 type EigenArrays<'py> = (Matrix<'py>, Tensors<'py>);
 type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64, Option<Tensors<'py>>);
 
-/// Releases the GIL, runs `work` on `workers` threads and maps a core error to `ValueError`.
+/// Releases the GIL, runs `work` (about `cost` neighbour visits) on `workers` threads, or on
+/// this thread when it is small (`core::with_threads_for`), and maps a core error to
+/// `ValueError`.
 fn run<T: Send>(
     py: Python<'_>,
     workers: Option<usize>,
+    cost: usize,
     work: impl FnOnce() -> core::Result<T> + Send,
 ) -> PyResult<T> {
-    py.detach(|| core::with_threads(workers, work).and_then(|result| result))
+    py.detach(|| core::with_threads_for(workers, cost, work).and_then(|result| result))
         .map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
@@ -53,13 +56,14 @@ fn as_tensor_rows<'a>(array: &'a PyReadonlyArray3<'_, f64>, name: &str) -> PyRes
 }
 
 /// A zeroed array of `dims` that the core writes into (`fill` gets its values, flat, and runs
-/// with the GIL released). Numpy allocates it and asks the kernel for huge pages, which a Rust
+/// with the GIL released; `cost` as in [`run`]). Numpy allocates it and asks the kernel for huge pages, which a Rust
 /// `Vec` does not get: measured here, writing a fresh (1M, 9) float64 array took 14.6 ms that
 /// way and 29 ms without huge pages, a third of `eigh3`'s time on 1M tensors.
 fn filled<'py, T, D, R>(
     py: Python<'py>,
     dims: impl IntoDimension<Dim = D>,
     workers: Option<usize>,
+    cost: usize,
     fill: impl FnOnce(&mut [T]) -> core::Result<R> + Send,
 ) -> PyResult<(Bound<'py, PyArray<T, D>>, R)>
 where
@@ -71,14 +75,14 @@ where
     let result = {
         let mut writable = array.readwrite();
         let values = writable.as_slice_mut().map_err(|_| not_contiguous("output"))?;
-        run(py, workers, || fill(values))?
+        run(py, workers, cost, || fill(values))?
     };
     Ok((array, result))
 }
 
 /// Symmetric tensors as row-major `(n, 3, 3)` values.
 fn expand<'py>(py: Python<'py>, sym: &[core::Sym3], workers: Option<usize>) -> PyResult<Tensors<'py>> {
-    let (array, ()) = filled(py, [sym.len(), 3, 3], workers, |values: &mut [f64]| {
+    let (array, ()) = filled(py, [sym.len(), 3, 3], workers, sym.len(), |values: &mut [f64]| {
         values
             .par_chunks_exact_mut(9)
             .zip(sym.par_iter())
@@ -90,7 +94,7 @@ fn expand<'py>(py: Python<'py>, sym: &[core::Sym3], workers: Option<usize>) -> P
 
 /// 3-vectors as an `(n, 3)` array.
 fn vectors<'py>(py: Python<'py>, values: &[DVec3], workers: Option<usize>) -> PyResult<Matrix<'py>> {
-    let (array, ()) = filled(py, [values.len(), 3], workers, |out: &mut [f64]| {
+    let (array, ()) = filled(py, [values.len(), 3], workers, values.len() / 2, |out: &mut [f64]| {
         out.copy_from_slice(bytemuck::cast_slice(values));
         Ok(())
     })?;
@@ -109,9 +113,11 @@ fn knn<'py>(
 ) -> PyResult<Neighbours<'py>> {
     let cloud = as_points(&points, "points")?;
     let targets = queries.as_ref().map(|q| as_points(q, "queries")).transpose()?;
-    let found = run(py, workers, || core::knn(cloud, k, targets))?;
+    let found = run(py, workers, cloud.len() + targets.map_or(cloud.len(), |q| q.len()) * k, || {
+        core::knn(cloud, k, targets)
+    })?;
     let rows = found.distances.len() / k.max(1);
-    let (indices, ()) = filled(py, [rows, k], workers, |out: &mut [i64]| {
+    let (indices, ()) = filled(py, [rows, k], workers, rows * k / 8, |out: &mut [i64]| {
         out.par_iter_mut().zip(found.indices.par_iter()).for_each(|(o, &i)| *o = i64::from(i));
         Ok(())
     })?;
@@ -125,7 +131,7 @@ fn knn<'py>(
 #[pyo3(signature = (points, workers=None))]
 fn spacing(py: Python<'_>, points: PyReadonlyArray2<'_, f64>, workers: Option<usize>) -> PyResult<f64> {
     let cloud = as_points(&points, "points")?;
-    run(py, workers, || core::spacing(cloud))
+    run(py, workers, cloud.len(), || core::spacing(cloud))
 }
 
 /// Greedy thinning in input order: `(m,)` int64 indices of the kept points.
@@ -136,7 +142,7 @@ fn spaced_subset<'py>(
     distance: f64,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let cloud = as_points(&points, "points")?;
-    let kept = run(py, Some(1), || core::spaced_subset(cloud, distance))?;
+    let kept = run(py, Some(1), cloud.len(), || core::spaced_subset(cloud, distance))?;
     Ok(PyArray1::from_vec(py, kept.into_iter().map(i64::from).collect()))
 }
 
@@ -160,8 +166,9 @@ fn quadric_heights<'py>(
         as_points(&directions, "directions")?,
     );
     let strength = strength.as_slice().map_err(|_| not_contiguous("strength"))?;
-    let heights =
-        run(py, workers, || core::quadric_heights(voters, strength, guesses, directions, scale, select))?;
+    let heights = run(py, workers, voters.len() + 30 * guesses.len(), || {
+        core::quadric_heights(voters, strength, guesses, directions, scale, select)
+    })?;
     Ok(PyArray1::from_vec(py, heights))
 }
 
@@ -176,7 +183,7 @@ fn decomposed<'py>(
     let (values, ()) = {
         let mut writable = vectors.readwrite();
         let vector_values = writable.as_slice_mut().map_err(|_| not_contiguous("output"))?;
-        filled(py, [n, 3], workers, |values: &mut [f64]| decompose(values, vector_values))?
+        filled(py, [n, 3], workers, 5 * n, |values: &mut [f64]| decompose(values, vector_values))?
     };
     Ok((values, vectors))
 }
@@ -207,8 +214,9 @@ fn tensor_field<'py>(
 ) -> PyResult<FieldArrays<'py>> {
     let cloud = as_points(&points, "points")?;
     let normals = normals.as_ref().map(|n| as_points(n, "normals")).transpose()?;
-    let field =
-        run(py, workers, || core::tensor_field(cloud, normals, core::VoteParams { sigma, stick_field }))?;
+    let field = run(py, workers, 300 * cloud.len(), || {
+        core::tensor_field(cloud, normals, core::VoteParams { sigma, stick_field })
+    })?;
     let (values, vectors) = decomposed(py, field.tensors.len(), workers, |values, vectors| {
         core::eigh3_columns(&field.tensors, values, vectors)
     })?;
@@ -236,7 +244,7 @@ fn vote_at<'py>(
     let targets = as_points(&queries, "queries")?;
     let sources = as_points(&voters, "voters")?;
     let rows = as_tensor_rows(&tensors, "tensors")?;
-    let votes = run(py, workers, || {
+    let votes = run(py, workers, sources.len() + 150 * targets.len(), || {
         let tokens = core::vote::tokens_from_rows(rows)?;
         core::vote_at(sources, &tokens, targets, sigma)
     })?;
@@ -265,11 +273,17 @@ fn boundary_criteria<'py>(
     workers: Option<usize>,
 ) -> PyResult<BoundaryArrays<'py>> {
     let cloud = as_points(&points, "points")?;
-    let found = run(py, workers, || core::boundary_criteria(cloud, k))?;
-    let (gaps, ()) = filled(py, [found.gap_neighbours.len(), 2], workers, |out: &mut [i64]| {
-        out.iter_mut().zip(found.gap_neighbours.iter().flatten()).for_each(|(o, &i)| *o = i64::from(i));
-        Ok(())
-    })?;
+    let found = run(py, workers, cloud.len() * k, || core::boundary_criteria(cloud, k))?;
+    let (gaps, ()) = filled(
+        py,
+        [found.gap_neighbours.len(), 2],
+        workers,
+        found.gap_neighbours.len() / 4,
+        |out: &mut [i64]| {
+            out.iter_mut().zip(found.gap_neighbours.iter().flatten()).for_each(|(o, &i)| *o = i64::from(i));
+            Ok(())
+        },
+    )?;
     Ok((
         found.angle.into_pyarray(py),
         found.half_disc.into_pyarray(py),
