@@ -185,6 +185,8 @@ def detect_features(
         clear = knn(cloud[corner], 1, cloud[edge_points])[1][:, 0] > 2.5 * d
         edge_points = edge_points[clear]
     sets = _chain(cloud, edge_points, link=2 * d)
+    if corner.any():
+        sets += _short_edges(cloud, np.setdiff1d(np.flatnonzero(edge), edge_points), sets, corner, tangents, d)
     # Edge points that belong to no set (isolated) are noise, not edges.
     kept = np.zeros(len(cloud), dtype=bool)
     for s in sets:
@@ -192,6 +194,50 @@ def detect_features(
     near_corner = np.zeros(len(cloud), dtype=bool)
     near_corner[np.setdiff1d(np.flatnonzero(edge), edge_points)] = True
     return Features(edge & (kept | near_corner), corner, tangents, sets, rho2, rho3)
+
+
+def _short_edges(
+    cloud: Array, cut: Indices, sets: list[Indices], corner: NDArray[np.bool_], tangents: Array, d: float
+) -> list[Indices]:
+    """Edges that lie entirely within the 2.5 d cleared around corners (`cut`: the edge points
+    cleared), as sets of two or more points.
+
+    An edge between two corners, or between a corner and a hole, can be that short: on
+    Fandisk's vertex cloud an edge from a corner inside hole V to one beside it kept two
+    points, 1.6 and 2.5 d from the corner, and the hole lost one of its four edges. Cleared
+    points that continue a set (within 2 d of it) or crowd a corner (within 1.5 d) are not
+    such an edge; the rest are linked within 2 d where both tangents and the step between them
+    agree within 20° (one straight run), and each run of two or more is a set, in order, unless
+    it lies on the line of a set beside it (within 1.5 d of the run's line, 8 d of the run): a
+    set cut short by a "corner" where it meets a hole's rim (on a slab's edge, two points left
+    4 d beyond the set's end gave the hole a fifth end)."""
+    if len(cut) < 2:
+        return []
+    keep = knn(cloud[corner], 1, cloud[cut])[1][:, 0] > 1.5 * d
+    if sets:
+        keep &= knn(cloud[np.concatenate(sets)], 1, cloud[cut])[1][:, 0] > 2 * d
+    cut = cut[keep]
+    if len(cut) < 2:
+        return []
+    i, j = _near_pairs(cloud, cut, 2 * d, k=8)
+    step = cloud[cut[j]] - cloud[cut[i]]
+    step /= np.linalg.norm(step, axis=1, keepdims=True)
+    t_i, t_j = tangents[cut[i]], tangents[cut[j]]
+    along = np.cos(np.radians(20.0))
+    straight = (np.abs(np.sum(t_i * t_j, axis=1)) >= along) & (np.abs(np.sum(step * t_i, axis=1)) >= along)
+    others = cloud[np.concatenate(sets)] if sets else np.empty((0, 3))
+    runs = []
+    for group in _graph.groups(_graph.components(len(cut), i[straight], j[straight]), min_size=2):
+        members = cut[group]
+        members = members[np.argsort((cloud[members] - cloud[members[0]]) @ tangents[members[0]], kind="stable")]
+        direction = cloud[members[-1]] - cloud[members[0]]
+        direction /= np.linalg.norm(direction)
+        offsets = others - cloud[members].mean(axis=0)
+        off_line = np.linalg.norm(offsets - np.outer(offsets @ direction, direction), axis=1)
+        if np.any((off_line <= 1.5 * d) & (np.linalg.norm(offsets, axis=1) <= 8 * d)):
+            continue
+        runs.append(members)
+    return runs
 
 
 def _field(cloud: Array, field: TensorField | None, workers: int | None) -> TensorField:

@@ -385,12 +385,12 @@ def _corners(ends: list[_FeatureEnd], hole: Hole, d: float) -> tuple[list[Array]
     """Corners where the unpaired ends meet, and the ends that meet at each: all at one corner,
     or (four ends) two at each of two corners joined by an edge. Fandisk's hole V holds two
     corners 0.31 apart (6.7 d in the 20k sample) and four edges leave it; as one corner its
-    tangent lines miss each other by 3.4 d, as two pairs by 0.09 d."""
+    tangent lines miss each other by 3.4 d, as two pairs by 0.09 d. On the sparse vertex cloud
+    (3.5 d apart) one corner misses by 1.97 d, which is still a fit, and two pairs by 0.39 d:
+    two corners are taken where they meet in less than half the one corner's miss."""
     corner = _corner(ends, hole, d)
-    if corner is not None:
-        return [corner], [ends]
     if len(ends) != 4:
-        return [], []
+        return ([corner], [ends]) if corner is not None else ([], [])
     best: tuple[float, list[Array], list[list[_FeatureEnd]]] | None = None
     for partner in (1, 2, 3):
         first = [ends[0], ends[partner]]
@@ -402,6 +402,8 @@ def _corners(ends: list[_FeatureEnd], hole: Hole, d: float) -> tuple[list[Array]
         miss = max(_miss(c, e) for c, group in zip(pair, (first, second)) for e in group)
         if best is None or miss < best[0]:
             best = (miss, pair, [first, second])
+    if corner is not None and (best is None or best[0] >= 0.5 * max(_miss(corner, e) for e in ends)):
+        return [corner], [ends]
     return ([], []) if best is None else (best[1], best[2])
 
 
