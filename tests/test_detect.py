@@ -145,7 +145,7 @@ def test_cube_features():
 @given(seed=seeds, offset=offsets, noise=st.floats(0, 0.01),
        where=st.sampled_from(["edge", "corner", "face"]), radius=st.floats(3, 7))
 def test_featured_holes_on_a_cube(seed, offset, noise, where, radius):
-    assume(where != "corner" or radius >= 3.5)  # smaller corner holes: see test_fill
+    assume(where != "corner" or radius >= 2.85)  # smaller corner holes: see test_fill
     rng = np.random.default_rng(seed)
     cube = shapes.cube(30.0, 1.0, rng)
     centre = {"edge": [15, 0, 30], "corner": [30, 30, 30], "face": [15, 15, 30]}[where]

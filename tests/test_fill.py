@@ -121,10 +121,11 @@ def on_faces_error(points, faces):
     return best
 
 
-# From 3.2: at 3.0 the rim points beside the edge often score just under the threshold where
-# the hole lies half-way between lattice points along the edge (measured on 100 such cases:
-# 3.0: 8 missed, 3.1: 2, 3.2 and 3.3: none).
-@given(seed=seeds, radius=st.floats(3.2, 8), angle=st.sampled_from([90.0, 120.0]), shift=st.floats(-5, 5),
+# From 2.75 (3 d; the lattice's d is 0.915). Rim points up to 2.5 d from an edge get the
+# threshold relief (their neighbourhoods fold onto the other face): before, with the relief on
+# the edge's band only, 8 of 100 holes of radius 3.0 were missed. Measured since: 2.75-3.2,
+# 0 of 30; 2.75-8, 0 of 40.
+@given(seed=seeds, radius=st.floats(2.75, 8), angle=st.sampled_from([90.0, 120.0]), shift=st.floats(-5, 5),
        offset=offsets, noise=st.floats(0, 0.01))
 def test_hole_across_a_sharp_edge(seed, radius, angle, shift, offset, noise):
     points, _, _ = shapes.wedge(50.0, 1.0, np.random.default_rng(seed), angle_deg=angle)
@@ -149,12 +150,13 @@ def box_face_error(points, sizes):
     return np.min(np.minimum(np.abs(points), np.abs(points - np.asarray(sizes))), axis=1)
 
 
-# From 3.6: at a corner a hole of radius 3.0-3.1 (3.3 d) keeps only about 7 rim points above
-# the threshold (min_points is 8) and is missed (measured on 3 of 3 seeds; 3.3 and 3.5 found);
-# at 3.5 the rim has 11-12 points, and in 2 of 45 seeds (348, 5117305) an edge's exit one rim
-# point off gave a face another face's points and the corner was lost (2.6-2.7 d); from 3.6,
-# 0 of 85 (those two included).
-@given(seed=seeds, radius=st.floats(3.6, 8), offset=offsets)
+# From 2.85 (3.1 d; the lattice's d is 0.915). With the threshold relief on the edges' band
+# only, holes of 3.0-3.2 lost half their rim (4 of 30 failed at 2.7-3.6) and at 3.5 two seeds
+# (348, 5117305) lost the corner; with it on every point within 2.5 d of an edge or corner,
+# and loops that a walk round three faces left open walked again from other starts: 0 of 40
+# at 2.75-3.6, 0 of 60 at 2.75-8, 0 of 30 at exactly 2.85 and 2.95. At exactly 2.75 (3.0 d),
+# 5 of 30 seeds fail (2 holes missed, 2 covered 94-96 %, 1 corner 2 d off): the limit.
+@given(seed=seeds, radius=st.floats(2.85, 8), offset=offsets)
 def test_hole_at_a_cube_corner(seed, radius, offset):
     cube = shapes.cube(30.0, 1.0, np.random.default_rng(seed))
     centre = np.array([30.0, 30, 30])

@@ -394,7 +394,7 @@ def detect_holes(
     field = _field(cloud, field, workers)
     boundary = detect_boundary(cloud, k=k, weights=weights, threshold=threshold, workers=workers)
     features = detect_features(cloud, field, workers=workers)
-    boundary = _relieved_beside_features(boundary, features, threshold)
+    boundary = _relieved_beside_features(cloud, boundary, features, threshold)
     d = boundary.spacing
     members = np.flatnonzero(boundary.mask)
     i, j = _near_pairs(cloud, members, link * d)
@@ -433,16 +433,21 @@ def detect_holes(
     return Detection(holes, [loop for loop, _ in borders], boundary, features, field, all_loops)
 
 
-def _relieved_beside_features(boundary: Boundary, features: Features, threshold: float) -> Boundary:
+def _relieved_beside_features(cloud: Array, boundary: Boundary, features: Features, threshold: float) -> Boundary:
     """The boundary with the threshold lowered by FEATURE_RELIEF on the band of a sharp edge or
-    corner (the stick field's candidates, before thinning).
+    corner (the stick field's candidates, before thinning) and within 2.5 d of its points.
 
     Beside an edge a rim point's neighbourhood folds over onto the other face, which covers part
     of its empty sector in projection, so every criterion scores lower. Measured on a hole of
     radius 3.3 d across a 90° edge: the four rim points next to the edge scored 0.45-0.49, the
-    loop broke at both crossings and the hole was lost; with the relief it closes.
+    loop broke at both crossings and the hole was lost; with the relief it closes. Its
+    16 neighbours reach about 2.3 d: round a cube corner cut to 3.4 d the rim points between
+    the edges (2.2 d from them, outside the band) scored 0.43-0.49, and 6 of 13 were left.
     """
     band = (features.edge_ratio >= EDGE_RATIO) | (features.corner_ratio >= CORNER_RATIO)
+    marked = np.flatnonzero(features.mask)
+    if len(marked):
+        band |= knn(cloud[marked], 1, cloud)[1][:, 0] <= 2.5 * boundary.spacing
     relieved = boundary.mask | (band & (boundary.score >= threshold - FEATURE_RELIEF))
     return replace(boundary, mask=relieved)
 
@@ -534,19 +539,30 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
             current = nxt
             farthest = max(farthest, float(np.linalg.norm(positions[current] - positions[start])))
 
-    start = 0
-    initial = tangent[start] if np.any(tangent[start]) else np.array([1.0, 0, 0])
-    visited = np.zeros(len(members), dtype=bool)
-    forward, closed = walk(start, initial, visited)
-    if not closed:
-        backward, closed = walk(start, -initial, visited)
-        forward = backward[::-1] + forward[1:]
-    path = np.array(forward, dtype=np.int64)
-    if not closed:
-        # Dead ends close to each other after going at least three quarters of the way around
-        # (in the points' own plane): a loop with a short gap in it.
-        gap = np.linalg.norm(positions[path[0]] - positions[path[-1]])
-        closed = bool(len(path) >= 6 and gap <= 2 * link and abs(_winding(positions[path])) >= 1.5 * np.pi)
+    def from_start(start: int) -> tuple[Indices, bool]:
+        initial = tangent[start] if np.any(tangent[start]) else np.array([1.0, 0, 0])
+        visited = np.zeros(len(members), dtype=bool)
+        forward, closed = walk(start, initial, visited)
+        if not closed:
+            backward, closed = walk(start, -initial, visited)
+            forward = backward[::-1] + forward[1:]
+        path = np.array(forward, dtype=np.int64)
+        if not closed:
+            # Dead ends close to each other after going at least three quarters of the way
+            # around (in the points' own plane): a loop with a short gap in it.
+            gap = np.linalg.norm(positions[path[0]] - positions[path[-1]])
+            closed = bool(len(path) >= 6 and gap <= 2 * link and abs(_winding(positions[path])) >= 1.5 * np.pi)
+        return path, closed
+
+    # Where a walk fails to close, from up to three other starting points: round a cube corner
+    # (a rim on three faces) one walk of 27 points stopped after 21, 8 d short of its start,
+    # and the hole was lost; another start closed it.
+    path, closed = from_start(0)
+    for start in (len(members) // 4, len(members) // 2, 3 * len(members) // 4):
+        if closed or start == 0:
+            break
+        retry, closed = from_start(start)
+        path = retry if closed else path
     return members[_along_path(positions, path)], closed
 
 
