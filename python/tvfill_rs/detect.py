@@ -445,9 +445,10 @@ def _relieved_beside_features(cloud: Array, boundary: Boundary, features: Featur
     the edges (2.2 d from them, outside the band) scored 0.43-0.49, and 6 of 13 were left.
     """
     band = (features.edge_ratio >= EDGE_RATIO) | (features.corner_ratio >= CORNER_RATIO)
+    candidates = np.flatnonzero(~boundary.mask & ~band & (boundary.score >= threshold - FEATURE_RELIEF))
     marked = np.flatnonzero(features.mask)
-    if len(marked):
-        band |= knn(cloud[marked], 1, cloud)[1][:, 0] <= 2.5 * boundary.spacing
+    if len(marked) and len(candidates):
+        band[candidates] = knn(cloud[marked], 1, cloud[candidates])[1][:, 0] <= 2.5 * boundary.spacing
     relieved = boundary.mask | (band & (boundary.score >= threshold - FEATURE_RELIEF))
     return replace(boundary, mask=relieved)
 
