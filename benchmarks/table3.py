@@ -2,6 +2,7 @@
 screened Poisson reconstruction, then the σ sweep of the paper's Fig. 16 and the timings.
 
     pip install ".[bench]" && python benchmarks/table3.py
+    python benchmarks/table3.py --time-only [--repeat 5]   # only the 100k timings, side by side
 
 Data: ../shared/data/models/common-3d-test-models/fandisk.obj (SPEC §10). The cloud is the
 mesh's vertex set (no normals given to us); the holes remove every vertex within 0.35 of the
@@ -12,6 +13,7 @@ inside each hole (within 0.35 of the centre) — the stand-in for the paper's ba
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -36,44 +38,38 @@ def cut_holes(points):
 
 
 def ours(points, vertices, faces, sigma=None):
-    start = time.perf_counter()
     result = tv.fill_holes(points, sigma=sigma)
-    elapsed = time.perf_counter() - start
     rows = {}
     for name, (centre, _) in FANDISK_HOLES.items():
         hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre))
         new = result.points[hole.new_points]
         error = distance_to_mesh(new, vertices, faces) if len(new) else np.array([np.nan])
         rows[name] = (error.max(), error.mean(), len(new))
-    return rows, result, elapsed
+    return rows, result
 
 
 def poisson(points, vertices, faces, depth=9):
     import open3d as o3d
 
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    start = time.perf_counter()
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16))
     cloud.orient_normals_consistent_tangent_plane(16)
-    reconstruct = time.perf_counter()
     mesh, _ = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=depth)
-    end = time.perf_counter()
-    elapsed = (end - start, end - reconstruct)
     made = np.asarray(mesh.vertices)
     rows = {}
     for name, (centre, _) in FANDISK_HOLES.items():
         inside = made[np.linalg.norm(made - centre, axis=1) <= RADIUS]
         error = distance_to_mesh(inside, vertices, faces) if len(inside) else np.array([np.nan])
         rows[name] = (error.max(), error.mean(), len(inside))
-    return rows, elapsed
+    return rows
 
 
 def table(label, points, vertices, faces):
-    """Prints ours beside Poisson on the five holes; returns d and our and Poisson's times."""
+    """Prints ours beside Poisson on the five holes; returns d."""
     d = tv.spacing(points)
     print(f"{label}: {len(points)} points after cutting holes I-V (radius {RADIUS}); spacing d = {d:.4f}\n")
-    mine, result, mine_time = ours(points, vertices, faces)
-    theirs, their_time = poisson(points, vertices, faces)
+    mine, result = ours(points, vertices, faces)
+    theirs = poisson(points, vertices, faces)
     print("| hole | found | ours max | ours mean | ours max (d) | Poisson max | Poisson mean | Poisson max (d) | max ratio |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name, (centre, _) in FANDISK_HOLES.items():
@@ -83,34 +79,56 @@ def table(label, points, vertices, faces):
         ratio = f"{m2 / m1:.1f}x" if m1 > 1e-3 * m2 else "> 1000x"
         print(f"| {name} | {kind} | {m1:.4f} | {a1:.4f} | {m1 / d:.3f} | {m2:.4f} | {a2:.4f} | {m2 / d:.3f} | {ratio} |")
     print()
-    return d, mine_time, their_time
+    return d
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--time-only", action="store_true", help="only the timings on the 100k sample")
+    parser.add_argument("--repeat", type=int, default=3, help="timed runs of each (best kept)")
+    args = parser.parse_args()
     vertices, faces = read_mesh(FANDISK)
+    if args.time_only:
+        time_only(cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0))), args.repeat)
+        return
     points = cut_holes(vertices)
-    d = table("Fandisk vertex cloud (6475 mesh vertices, uneven)", points, vertices, faces)[0]
+    d = table("Fandisk vertex cloud (6475 mesh vertices, uneven)", points, vertices, faces)
     even = cut_holes(sample_evenly(vertices, faces, 20000, np.random.default_rng(0)))
     table("Fandisk sampled evenly (about 20k points)", even, vertices, faces)
     # The same holes are 2.2x larger in units of d here (18 d in radius).
     dense = cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0)))
-    _, first_ours, first_poisson = table("Fandisk sampled evenly (about 100k points)", dense, vertices, faces)
+    table("Fandisk sampled evenly (about 100k points)", dense, vertices, faces)
     print("σ sweep on the vertex cloud (paper Fig. 16): max and mean error over the new points of the five holes")
     print("| σ | σ/d | max | mean | max (d) | holes with new points |")
     print("|---|---|---|---|---|---|")
     for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
-        rows, _, _ = ours(points, vertices, faces, sigma=sigma)
+        rows, _ = ours(points, vertices, faces, sigma=sigma)
         filled = [r for r in rows.values() if r[2] > 0]  # a hole left unfilled has no error
         worst = max(r[0] for r in filled)
         mean = np.mean([r[1] for r in filled])
         print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 |")
 
-    print("\nTime on the 100k-point sample (best of 3, the run above included):")
-    ours_time = min([first_ours] + [_timed(lambda: tv.fill_holes(dense)) for _ in range(2)])
-    total, alone = (min(t) for t in zip(first_poisson, *(poisson(dense, vertices, faces)[1] for _ in range(2))))
-    print(f"  {len(dense)} points: ours {ours_time:.2f} s (everything from raw points); Open3D Poisson "
-          f"depth 9: {alone:.2f} s for the reconstruction alone (ratio {alone / ours_time:.1f}x), "
-          f"{total:.2f} s with the normal estimation and orientation it needs (ratio {total / ours_time:.1f}x)")
+    print()
+    time_only(dense, args.repeat)
+
+
+def time_only(dense, repeat) -> None:
+    """Ours and Poisson's reconstruction on the 100k sample, alternating, best of `repeat`; the
+    normals Poisson needs are estimated and oriented once (timed once)."""
+    import open3d as o3d
+
+    tv.fill_holes(dense)  # warm up: imports, thread pools
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(dense))
+    orient = _timed(lambda: (cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16)),
+                             cloud.orient_normals_consistent_tangent_plane(16)))
+    ours, alone = [], []
+    for _ in range(repeat):
+        ours.append(_timed(lambda: tv.fill_holes(dense)))
+        alone.append(_timed(lambda: o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=9)))
+    print(f"{len(dense)} points, best of {repeat}: ours {min(ours):.2f} s (everything from raw points; runs "
+          f"{', '.join(f'{t:.2f}' for t in ours)}); Open3D Poisson depth 9: {min(alone):.2f} s for the "
+          f"reconstruction alone (runs {', '.join(f'{t:.2f}' for t in alone)}; ratio {min(alone) / min(ours):.1f}x), "
+          f"{orient:.1f} s more for the normals and their orientation")
 
 
 def _timed(work) -> float:
