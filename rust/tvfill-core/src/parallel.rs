@@ -58,8 +58,8 @@ pub const SMALL_WORK: usize = 10_000;
 
 /// [`with_threads`] for work of about `cost` neighbour visits: on the calling thread alone
 /// when that is less than [`SMALL_WORK`] and at most one thread or none in particular was
-/// asked for. The
-/// result is the same either way (every parallel loop here is independent of the thread count).
+/// asked for. The result is the same either way (every parallel loop here is independent of
+/// the thread count).
 pub fn with_threads_for<R: Send>(
     threads: Option<usize>,
     cost: usize,

@@ -56,9 +56,10 @@ fn as_tensor_rows<'a>(array: &'a PyReadonlyArray3<'_, f64>, name: &str) -> PyRes
 }
 
 /// A zeroed array of `dims` that the core writes into (`fill` gets its values, flat, and runs
-/// with the GIL released; `cost` as in [`run`]). Numpy allocates it and asks the kernel for huge pages, which a Rust
-/// `Vec` does not get: measured here, writing a fresh (1M, 9) float64 array took 14.6 ms that
-/// way and 29 ms without huge pages, a third of `eigh3`'s time on 1M tensors.
+/// with the GIL released; `cost` as in [`run`]). Numpy allocates it and asks the kernel for
+/// huge pages, which a Rust `Vec` does not get: measured here, writing a fresh (1M, 9) float64
+/// array took 14.6 ms that way and 29 ms without huge pages, a third of `eigh3`'s time on 1M
+/// tensors.
 fn filled<'py, T, D, R>(
     py: Python<'py>,
     dims: impl IntoDimension<Dim = D>,
@@ -121,6 +122,7 @@ fn knn<'py>(
         out.par_iter_mut().zip(found.indices.par_iter()).for_each(|(o, &i)| *o = i64::from(i));
         Ok(())
     })?;
+    // The core's own vector, written already: handed over as it is, not copied.
     let distances = numpy::ndarray::Array2::from_shape_vec((rows, k), found.distances)
         .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
     Ok((indices, distances.into_pyarray(py)))
