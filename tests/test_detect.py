@@ -47,11 +47,11 @@ def test_one_round_hole_in_a_plane(seed, radius, cx, cy, noise, offset):
     d = found.boundary.spacing
     rim = to_cut <= d
     mask = found.boundary.mask & near_hole
-    # Measured over 100 random holes: recall mean 0.97 (min 0.85), precision mean 0.88 (min
-    # 0.71) against "within 1 d of the cut", short of the 0.95 / 0.9 we aim for: points about
-    # 1 d from the cut are ambiguous (second-row points between two rim points look like rim
-    # points), and a hole of radius 3 d has only about 19 rim points. These bounds are the worst
-    # cases hypothesis has found, not the goal.
+    # Measured over 40 random holes: recall mean 0.957 (min 0.79), precision mean 0.910 (min
+    # 0.76) against "within 1 d of the cut" (before points behind the rim were dropped: 0.972
+    # and 0.888), the 0.95 / 0.9 we aim for on average: points about 1 d from the cut are
+    # ambiguous, and a hole of radius 3 d has only about 19 rim points. These bounds are the
+    # worst cases hypothesis has found, not the goal.
     assert np.count_nonzero(mask & rim) / np.count_nonzero(rim) >= 0.75
     assert np.count_nonzero(mask & rim) / np.count_nonzero(mask) >= 0.6
     assert set(hole.boundary) <= set(np.flatnonzero(found.boundary.mask))

@@ -96,8 +96,26 @@ def detect_boundary(
     # are candidates): measured, it splits the rims of holes that cross sharp edges (Fandisk's
     # corner hole V: 24 rim points with it, 28 without; a cube-corner hole of radius 4.4 d was
     # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
-    mask = score >= threshold
+    mask = _front_row(cloud, score >= threshold, gap_dir, d)
     return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d)
+
+
+def _front_row(cloud: Array, mask: NDArray[np.bool_], gap_directions: Array, d: float) -> NDArray[np.bool_]:
+    """`mask` without the points behind the rim: those with another of its points within 1.6 d
+    at least 0.8 d nearer the empty side (along their gap direction), less than one row of a
+    sample apart. A row behind the rim still sees much of the hole and often scores as a rim
+    point: on planes with round holes of 3-15 d (40 random ones) this took the precision
+    against "within 1 d of the cut" from 0.888 to 0.910 and the recall from 0.972 to 0.957
+    (0.7 d: 0.951 and 0.922; 0.9 d: 0.890 and 0.971)."""
+    members = np.flatnonzero(mask)
+    if len(members) < 2:
+        return mask
+    neighbours, distances = knn(cloud[members], min(8, len(members) - 1))
+    ahead = np.einsum("ikj,ij->ik", cloud[members[neighbours]] - cloud[members][:, None, :], gap_directions[members])
+    behind = np.any((distances <= 1.6 * d) & (ahead >= 0.8 * d), axis=1)
+    kept = mask.copy()
+    kept[members[behind]] = False
+    return kept
 
 
 def _weights(weights: Any) -> tuple[float, float, float]:
