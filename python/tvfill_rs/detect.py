@@ -199,26 +199,26 @@ def detect_features(
     corner[_cluster_peaks(cloud, corner_candidates, rho3, radius=2 * d)] = True
     # Chained apart from the corners, so that each set is one curve between corners.
     edge_points = np.flatnonzero(edge)
+    to_corner = np.full(len(edge_points), np.inf)
     if corner.any() and len(edge_points):
-        clear = knn(cloud[corner], 1, cloud[edge_points])[1][:, 0] > 2.5 * d
-        edge_points = edge_points[clear]
-    sets = _chain(cloud, edge_points, link=2 * d)
-    if corner.any():
-        sets += _short_edges(cloud, np.setdiff1d(np.flatnonzero(edge), edge_points), sets, corner, tangents, d)
+        to_corner = knn(cloud[corner], 1, cloud[edge_points])[1][:, 0]
+    cut = to_corner <= 2.5 * d
+    sets = _chain(cloud, edge_points[~cut], link=2 * d)
+    sets += _short_edges(cloud, edge_points[cut], to_corner[cut], sets, tangents, d)
     # Edge points that belong to no set (isolated) are noise, not edges.
     kept = np.zeros(len(cloud), dtype=bool)
     for s in sets:
         kept[s] = True
     near_corner = np.zeros(len(cloud), dtype=bool)
-    near_corner[np.setdiff1d(np.flatnonzero(edge), edge_points)] = True
+    near_corner[edge_points[cut]] = True
     return Features(edge & (kept | near_corner), corner, tangents, sets, rho2, rho3)
 
 
 def _short_edges(
-    cloud: Array, cut: Indices, sets: list[Indices], corner: NDArray[np.bool_], tangents: Array, d: float
+    cloud: Array, cut: Indices, to_corner: Array, sets: list[Indices], tangents: Array, d: float
 ) -> list[Indices]:
     """Edges that lie entirely within the 2.5 d cleared around corners (`cut`: the edge points
-    cleared), as sets of two or more points.
+    cleared, `to_corner`: their distances to the nearest corner), as sets of two or more points.
 
     An edge between two corners, or between a corner and a hole, can be that short: on
     Fandisk's vertex cloud an edge from a corner inside hole V to one beside it kept two
@@ -231,9 +231,10 @@ def _short_edges(
     4 d beyond the set's end gave the hole a fifth end)."""
     if len(cut) < 2:
         return []
-    keep = knn(cloud[corner], 1, cloud[cut])[1][:, 0] > 1.5 * d
-    if sets:
-        keep &= knn(cloud[np.concatenate(sets)], 1, cloud[cut])[1][:, 0] > 2 * d
+    others = cloud[np.concatenate(sets)] if sets else np.empty((0, 3))
+    keep = to_corner > 1.5 * d
+    if len(others) and np.any(keep):
+        keep[keep] = knn(others, 1, cloud[cut[keep]])[1][:, 0] > 2 * d
     cut = cut[keep]
     if len(cut) < 2:
         return []
@@ -243,7 +244,6 @@ def _short_edges(
     t_i, t_j = tangents[cut[i]], tangents[cut[j]]
     along = np.cos(np.radians(20.0))
     straight = (np.abs(np.sum(t_i * t_j, axis=1)) >= along) & (np.abs(np.sum(step * t_i, axis=1)) >= along)
-    others = cloud[np.concatenate(sets)] if sets else np.empty((0, 3))
     runs = []
     for group in _graph.groups(_graph.components(len(cut), i[straight], j[straight]), min_size=2):
         members = cut[group]
