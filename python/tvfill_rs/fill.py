@@ -638,9 +638,11 @@ def _advance(
 
     Every front point proposes six points one hexagon spacing away in its tangent plane; each
     proposal is moved onto the surface along that normal, kept if it lies in the region and
-    no known point is nearer than 0.75 spacings, and thinned against the other proposals. The
+    no known point is nearer than 0.8 spacings, and thinned against the other proposals. The
     kept points vote for the next front. The front follows the surface, so deep holes on
-    curved surfaces fill as well as flat ones.
+    curved surfaces fill as well as flat ones. Where fronts meet they can leave a void wider
+    than a spacing (measured: a plane hole of radius 16 d whose middle was 1.004 d from every
+    point); once the front dies, such voids get a point each (`_void_guesses`).
     """
     # Measured: proposals one `step` apart, thinned at 0.75 of it, give 0.8-0.9 of the density
     # around the hole and leave gaps at rims; 0.92 of it gives about the same density. Kept
@@ -648,47 +650,95 @@ def _advance(
     # in spheres, new/removed points 1.19 on average and up to 1.51-1.57 (hypothesis) at 0.75,
     # 1.14 on average at 0.8.
     spacing = 0.92 * step
-    placed, placed_normals, placed_confidence = [], [], []
+    rim, rim_normals = front, front_normals
+    placed: list[tuple[Array, Array, Array]] = []  # (points, normals, confidence) of each step
     for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
-        if len(front) == 0:
+        grown = _grow(*_hexagon_guesses(front, front_normals, spacing), known, region, side, spacing,
+                      0.8 * spacing, sigma, surface, workers)
+        if grown is None:
             break
-        a, b = tangent_axes(front_normals)
-        offsets = np.cos(_STEPS)[None, :, None] * a[:, None, :] + np.sin(_STEPS)[None, :, None] * b[:, None, :]
-        guess = (front[:, None, :] + spacing * offsets).reshape(-1, 3)
-        search = np.repeat(front_normals, len(_STEPS), axis=0)
-        keep = region.holds(guess, side, spacing) & (knn(known.everything, 1, guess)[1][:, 0] >= 0.8 * spacing)
-        guess, search = guess[keep], search[keep]
-        if len(guess) == 0:
+        placed.append(grown)
+        front, front_normals = grown[0], grown[1]
+    for _ in range(3):  # rarely does a second pass add anything
+        points = np.vstack([rim, *(p for p, _, _ in placed)])
+        normals = np.vstack([rim_normals, *(n for _, n, _ in placed)])
+        grown = _grow(*_void_guesses(points, normals, known.everything, spacing), known, region, side, spacing,
+                      spacing, sigma, surface, workers)
+        if grown is None:
             break
-        if surface == "voting":
-            points = _saliency_peak(guess, search, known.voters, known.normals, known.strength, sigma,
-                                    spacing, workers)
-        else:
-            points = _quadric_height(guess, search, known.voters, known.strength, spacing, workers=workers)
-        # A guess is one spacing from a known point, on its tangent plane: the surface lies
-        # within curvature x spacing² / 2 of it (0.25 d even for a radius of 2 d). A guess the
-        # fit moves farther had no surface around it to fit: measured on a 100k Fandisk,
-        # guesses beside a rebuilt edge 18 d from the face's rim, with only the edge's line
-        # near, were moved 31 d off (holes III-V: 7-17 d max error; now 0.9-1.9 d).
-        moved = np.linalg.norm(points - guess, axis=1) <= 0.5 * spacing
-        fresh = moved & region.holds(points, side, spacing)
-        fresh &= knn(known.everything, 1, points)[1][:, 0] >= 0.8 * spacing
-        points, search = points[fresh], search[fresh]
-        kept = spaced_subset(points, 0.75 * spacing)
-        points, search = points[kept], search[kept]
-        if len(points) == 0:
-            break
-        normals, confidence = _voted_normals(points, search, known.voters, known.normals, known.strength,
-                                             sigma, workers)
-        known.add(points, normals, confidence)
-        placed.append(points)
-        placed_normals.append(normals)
-        placed_confidence.append(confidence)
-        front, front_normals = points, normals
+        placed.append(grown)
     if not placed:
         return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
-    points = np.vstack(placed)
-    return points, np.vstack(placed_normals), np.concatenate(placed_confidence), np.zeros(len(points), bool)
+    points, normals, confidence = (np.concatenate(parts) for parts in zip(*placed))
+    return points, normals, confidence, np.zeros(len(points), bool)
+
+
+def _hexagon_guesses(front: Array, normals: Array, spacing: float) -> tuple[Array, Array]:
+    """Six guesses around each front point, `spacing` away in its tangent plane, with the
+    point's normal as their search direction."""
+    a, b = tangent_axes(normals)
+    directions = np.cos(_STEPS)[None, :, None] * a[:, None, :] + np.sin(_STEPS)[None, :, None] * b[:, None, :]
+    return (front[:, None, :] + spacing * directions).reshape(-1, 3), np.repeat(normals, len(_STEPS), axis=0)
+
+
+def _void_guesses(points: Array, normals: Array, known: Array, spacing: float) -> tuple[Array, Array]:
+    """Guesses in the voids among `points`: a point whose eight nearest known points leave a
+    gap wider than 90° around it (60° in a hexagonal pattern) proposes one spacing into the
+    gap's middle, and the proposal is pushed away from its three nearest known points, in its
+    tangent plane, toward the void's middle (a few relaxation steps)."""
+    index = knn(known, 9, points)[0][:, 1:]  # the point itself first
+    a, b = tangent_axes(normals)
+    offsets = known[index] - points[:, None, :]
+    angles = np.sort(np.arctan2(np.einsum("nkc,nc->nk", offsets, b), np.einsum("nkc,nc->nk", offsets, a)), axis=1)
+    gaps = np.diff(np.concatenate([angles, angles[:, :1] + 2 * np.pi], axis=1), axis=1)
+    widest = np.argmax(gaps, axis=1)
+    rows = np.flatnonzero(gaps[np.arange(len(gaps)), widest] > np.radians(90.0))
+    middle = angles[rows, widest[rows]] + 0.5 * gaps[rows, widest[rows]]
+    guess = points[rows] + spacing * (np.cos(middle)[:, None] * a[rows] + np.sin(middle)[:, None] * b[rows])
+    search = normals[rows]
+    if len(guess) == 0:
+        return guess, search
+    for _ in range(6):
+        nearest, distance = knn(known, 3, guess)
+        away = (guess[:, None, :] - known[nearest]) / np.maximum(distance, 1e-12)[..., None]
+        push = np.sum(away * np.maximum(spacing - distance, 0.0)[..., None], axis=1)
+        push -= np.sum(push * search, axis=1, keepdims=True) * search
+        guess = guess + 0.5 * push
+    return guess, search
+
+
+def _grow(
+    guess: Array, search: Array, known: _KnownSurface, region: _Region, side: int, spacing: float, room: float,
+    sigma: float, surface: str, workers: int | None,
+) -> tuple[Array, Array, Array] | None:
+    """The guesses that become new points `(points, normals, confidence)`: moved along
+    `search` onto the surface, in the region, with no known point nearer than `room`, spaced
+    0.75 `spacing` apart (the roomiest first), and added to `known`; None when none is left."""
+    keep = region.holds(guess, side, spacing) & (knn(known.everything, 1, guess)[1][:, 0] >= room)
+    guess, search = guess[keep], search[keep]
+    if len(guess) == 0:
+        return None
+    if surface == "voting":
+        points = _saliency_peak(guess, search, known.voters, known.normals, known.strength, sigma, spacing, workers)
+    else:
+        points = _quadric_height(guess, search, known.voters, known.strength, spacing, workers=workers)
+    # A guess is one spacing from a known point, on its tangent plane: the surface lies
+    # within curvature x spacing² / 2 of it (0.25 d even for a radius of 2 d). A guess the
+    # fit moves farther had no surface around it to fit: measured on a 100k Fandisk,
+    # guesses beside a rebuilt edge 18 d from the face's rim, with only the edge's line
+    # near, were moved 31 d off (holes III-V: 7-17 d max error; now 0.9-1.9 d).
+    fresh = (np.linalg.norm(points - guess, axis=1) <= 0.5 * spacing) & region.holds(points, side, spacing)
+    clear = knn(known.everything, 1, points)[1][:, 0]
+    fresh &= clear >= room
+    order = np.flatnonzero(fresh)[np.argsort(-clear[fresh], kind="stable")]  # a void gets its middle
+    points, search = points[order], search[order]
+    kept = spaced_subset(points, 0.75 * spacing)
+    points, search = points[kept], search[kept]
+    if len(points) == 0:
+        return None
+    normals, confidence = _voted_normals(points, search, known.voters, known.normals, known.strength, sigma, workers)
+    known.add(points, normals, confidence)
+    return points, normals, confidence
 
 
 def _surface_share(eigenvalues: Array) -> Array:
