@@ -39,8 +39,11 @@ Indices = NDArray[np.int64]
 #: Imaginary points along the search direction (the paper's Eq. 13): offsets -3d .. 3d.
 SEARCH_OFFSETS = np.arange(-3, 4, dtype=np.float64)
 #: The quadric's curvature terms must explain this much more than a plane (the F statistic of
-#: the three extra terms; its 0.1 % critical value for 3 and 58 degrees of freedom is about 6).
-QUADRIC_F = 10.0
+#: the three extra terms, on the effective number of weighted neighbours; about its 10 % critical
+#: value). Measured, with the effective count: 2 keeps Fandisk's hole V at 1.09 d (vertex cloud)
+#: and 0.10 d (20k), 4 and 10 give 1.23 and 2.19 d on the vertex cloud; a noisy straight edge
+#: through an 8 d hole, 0.04 d off the line at 2, 0.03 d at 4 and more.
+QUADRIC_F = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -533,7 +536,8 @@ def _refine_curve(curve: FeatureCurve, sub_holes: _SubHoles, faces: list, step: 
     def project(points: Array, sides: list[int]) -> Array:
         # Planes where the curvature is not significant: under noise a quadric fitted at the
         # rim bends across the hole (measured: a straight edge through a hole of 8 d with
-        # 0.01 d noise came out 0.107 d off with quadrics, 0.026 d with the choice; Fandisk
+        # 0.01 d noise came out 0.107 d off with quadrics, 0.026 d with the choice (see
+        # QUADRIC_F for the worst of 150 such edges: 0.043 d, was 0.086 d); Fandisk
         # hole III, noise-free, stays at 0.001 d, where planes alone gave 0.034 d).
         for _ in range(8):
             for side in sides:

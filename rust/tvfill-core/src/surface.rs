@@ -8,7 +8,8 @@
 //! `h ≈ c0 + c1 a + c2 b + c3 a² + c4 ab + c5 b²`; the height is `c0 · s`. The fit is invariant
 //! to the choice of `u, v` in the plane. Ill-posed normal equations (condition number ≥ 1e8)
 //! fall back to the plane `c0 + c1 a + c2 b`; with a selection threshold, the plane is also kept
-//! wherever the three curvature terms do not explain significantly more (F statistic below it).
+//! wherever the three curvature terms do not explain significantly more (F statistic below it,
+//! its degrees of freedom from the effective number of weighted neighbours).
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -121,7 +122,13 @@ fn height(
                     .sum()
             };
             let (rp, rq) = (residual(&p), residual(&q));
-            let f = ((rp - rq) / 3.0) / (rq / (best.len().saturating_sub(6).max(1)) as f64);
+            // Degrees of freedom from Kish's effective sample size, not the neighbour count:
+            // read across a hole the Gaussian weights leave a few near voters that count, and
+            // with 58 an F test called noise of 0.006 d significant curvature, which bent a
+            // straight edge 8 d into a hole by 0.12 d (0.04 d with the effective count).
+            let (sum_w, sum_w2) = samples.iter().fold((0.0, 0.0), |(a, b), s| (a + s.2, b + s.2 * s.2));
+            let effective = sum_w * sum_w / sum_w2;
+            let f = ((rp - rq) / 3.0) / (rq / (effective - 6.0).max(1.0));
             if f > threshold {
                 Some(q) // NaN (both exact) keeps the plane
             } else {
