@@ -179,3 +179,41 @@ def test_fill_a_laz_scan_keeps_its_points_exactly(holed_plane, tmp_path):
     np.testing.assert_array_equal(filled.points[:n], original.points)
     np.testing.assert_array_equal(filled.attributes["intensity"][:n], original.attributes["intensity"])
     assert filled.attributes["is_filled"][n:].all() and len(filled) > n + 50
+
+
+def test_fill_a_batch_goes_on_past_a_bad_scan(holed_plane, tmp_path):
+    """Several scans into a folder: each output named after its input, a bad scan reported in
+    one line and in the JSON report while the others are filled, status 2 at the end."""
+    scan, points = holed_plane
+    other = tmp_path / "other.xyz"
+    plane, _ = shapes.plane(30.0, 1.0, np.random.default_rng(2))
+    tv.write(other, shapes.cut(plane, [2, 2, 0], 5))
+    bad = tmp_path / "bad.xyz"
+    bad.write_text("1 2 3\n1 x 3\n")
+    folder, report = tmp_path / "filled", tmp_path / "report.json"
+    before = [p.read_bytes() for p in (scan, other, bad)]
+    result = tvfill("fill", scan, bad, other, "-o", folder, "--quiet", "--report", report)
+    assert result.returncode == 2
+    assert result.stderr.count("error") == 1 and "bad.xyz" in result.stderr and "Traceback" not in result.stderr
+    assert "2 of 3 scans done, 1 failed" in result.stdout
+    assert sorted(p.name for p in folder.iterdir()) == ["other_filled.xyz", "scan_filled.ply"]
+    np.testing.assert_array_equal(tv.read(folder / "scan_filled.ply").points[: len(points)], points)
+    scans = json.loads(report.read_text())["scans"]
+    assert [("error" in s, s["input"]) for s in scans] == [(False, str(scan)), (True, str(bad)), (False, str(other))]
+    assert scans[0]["new_points"] > 20 and scans[2]["new_points"] > 20
+    assert [p.read_bytes() for p in (scan, other, bad)] == before
+
+
+def test_batch_refuses_clashing_outputs_before_any_work(holed_plane, tmp_path):
+    scan, _ = holed_plane
+    twin = tmp_path / "copy" / scan.name
+    twin.parent.mkdir()
+    twin.write_bytes(scan.read_bytes())
+    clash = tvfill("detect", scan, twin, "-o", tmp_path / "out")
+    assert clash.returncode == 2 and "would both be written" in clash.stderr
+    assert not (tmp_path / "out").exists()
+    other = tmp_path / "other.ply"
+    other.write_bytes(scan.read_bytes())
+    onto_a_file = tvfill("fill", scan, other, "-o", tmp_path / "x.ply")  # several inputs, one file
+    assert onto_a_file.returncode == 2 and "folder" in onto_a_file.stderr
+    assert not (tmp_path / "x.ply").exists()

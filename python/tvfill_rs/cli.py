@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,18 @@ class UsageError(Exception):
     """A problem with the command's arguments or input, reported in one line."""
 
 
-def _output_path(value: str, inputs: Sequence[Path]) -> Path:
+#: What a bad input file raises (reported in one line, never a traceback).
+_INPUT_ERRORS = (ValueError, FileNotFoundError, IsADirectoryError, PermissionError, MemoryError)
+
+
+_CLOUD_SUFFIXES = {".ply", ".pcd", ".las", ".laz", ".xyz", ".txt", ".csv"}
+
+
+def _message(error: Exception) -> str:
+    return "not enough memory for this input" if isinstance(error, MemoryError) else str(error)
+
+
+def _output_path(value: str | Path, inputs: Sequence[Path]) -> Path:
     path = Path(value)
     for source in inputs:
         if path.exists() and source.exists() and path.resolve() == source.resolve():
@@ -33,6 +45,55 @@ def _output_path(value: str, inputs: Sequence[Path]) -> Path:
     if path.is_dir():
         raise UsageError(f"{path} is a directory; give an output file name")
     return path
+
+
+def _targets(inputs: Sequence[Path], output: str, tag: str) -> list[Path]:
+    """The output of each input: `output` itself for a single input, else (or when `output` is
+    a folder) `output/<stem>_<tag><suffix>`, the folder created if missing. Refused before
+    any work: an output that is an input, and two inputs with the same output."""
+    folder = Path(output)
+    if len(inputs) == 1 and not folder.is_dir() and not output.endswith(("/", os.sep)):
+        return [_output_path(folder, inputs)]
+    if (folder.exists() and not folder.is_dir()) or (not folder.exists() and folder.suffix.lower() in _CLOUD_SUFFIXES):
+        raise UsageError(f"{folder} is a file name; with several inputs, give a folder for the outputs")
+    targets = [folder / f"{source.stem}_{tag}{source.suffix}" for source in inputs]
+    seen: dict[Path, Path] = {}
+    for source, target in zip(inputs, targets):
+        if target in seen:
+            raise UsageError(f"{seen[target]} and {source} would both be written to {target}; rename one")
+        seen[target] = source
+        _output_path(target, inputs)
+    folder.mkdir(parents=True, exist_ok=True)
+    return targets
+
+
+def _each(command: str, inputs: Sequence[Path], work: Callable[[int], dict[str, Any]], report: Path | None) -> None:
+    """`work(i)` for every input, then the JSON report of them all (if asked). With several
+    inputs, one that fails is reported (one line, and in the JSON) and the others go on; the
+    command then ends with status 2."""
+    if len(inputs) == 1:
+        reports = [work(0)]
+    else:
+        reports = []
+        for i, source in enumerate(inputs):
+            try:
+                reports.append(work(i))
+            except _INPUT_ERRORS as error:
+                message = _message(error)
+                message = message if str(source) in message else f"{source}: {message}"
+                print(f"tvfill {command}: error: {message}", file=sys.stderr)
+                reports.append({"input": str(source), "error": message})
+    failed = sum("error" in r for r in reports)
+    if len(inputs) > 1:
+        print(f"{len(inputs) - failed} of {len(inputs)} scans done" + (f", {failed} failed" if failed else ""))
+    if report:
+        _write_json(report, reports[0] if len(reports) == 1 else {"scans": reports})
+    if failed:
+        raise _BatchFailed
+
+
+class _BatchFailed(Exception):
+    """Some inputs of a batch failed (each already reported)."""
 
 
 def _write_json(path: Path, report: dict[str, Any]) -> None:
@@ -75,28 +136,30 @@ def _print_table(rows: list[dict[str, Any]], borders: int, d: float) -> None:
 
 
 def _detect(args: argparse.Namespace) -> None:
-    source = Path(args.scan)
-    output = _output_path(args.output, [source])
-    report_path = _output_path(args.json, [source, output]) if args.json else None
-    cloud = io.read(source)
-    found = detect_holes(cloud.points)
-    feature = np.zeros(len(cloud), dtype=np.uint8)
-    feature[found.features.edge] = 1
-    feature[found.features.corner] = 2
-    attributes = {
-        "boundary": found.boundary.mask.astype(np.uint8),
-        "feature": feature,
-        "hole_id": found.hole_ids().astype(np.int32),
-    }
-    io.write(output, cloud, **attributes)
-    rows = hole_table(found)
-    _print_table(rows, len(found.borders), found.boundary.spacing)
-    if report_path:
-        _write_json(
-            report_path,
-            {"input": str(source), "points": len(cloud), "spacing": found.boundary.spacing,
-             "holes": rows, "borders": [len(b) for b in found.borders]},
-        )
+    sources = [Path(scan) for scan in args.scan]
+    outputs = _targets(sources, args.output, "holes")
+    report_path = _output_path(args.json, [*sources, *outputs]) if args.json else None
+
+    def detect_one(i: int) -> dict[str, Any]:
+        cloud = io.read(sources[i])
+        found = detect_holes(cloud.points)
+        feature = np.zeros(len(cloud), dtype=np.uint8)
+        feature[found.features.edge] = 1
+        feature[found.features.corner] = 2
+        attributes = {
+            "boundary": found.boundary.mask.astype(np.uint8),
+            "feature": feature,
+            "hole_id": found.hole_ids().astype(np.int32),
+        }
+        io.write(outputs[i], cloud, **attributes)
+        rows = hole_table(found)
+        if len(sources) > 1:
+            print(f"{sources[i]} -> {outputs[i]}: ", end="")
+        _print_table(rows, len(found.borders), found.boundary.spacing)
+        return {"input": str(sources[i]), "output": str(outputs[i]), "points": len(cloud),
+                "spacing": found.boundary.spacing, "holes": rows, "borders": [len(b) for b in found.borders]}
+
+    _each("detect", sources, detect_one, report_path)
 
 
 def _filled_cloud(cloud: io.PointCloud, result: FillResult) -> io.PointCloud:
@@ -121,27 +184,33 @@ def _filled_cloud(cloud: io.PointCloud, result: FillResult) -> io.PointCloud:
 
 
 def _fill(args: argparse.Namespace) -> None:
-    source = Path(args.input)
-    output = _output_path(args.output, [source])
-    for extra in (args.report, args.png):
-        if extra:
-            _output_path(extra, [source, output])
-    cloud = io.read(source)
-    result = fill_holes(cloud.points, sigma=args.sigma, fill_unclosed=args.fill_unclosed, progress=not args.quiet)
-    io.write(output, _filled_cloud(cloud, result))
-    rows = hole_table(result.detection)
-    for row, hole in zip(rows, result.holes):
-        row["new_points"] = len(hole.new_points)
-    if not args.quiet:
-        _print_table(rows, len(result.detection.borders), result.field.spacing)
-        print(f"wrote {output}: {len(cloud)} input points + {int(result.is_filled.sum())} new")
-    if args.report:
-        _write_json(Path(args.report), {"input": str(source), "output": str(output), "points": len(cloud),
-                                        "new_points": int(result.is_filled.sum()), "holes": rows})
+    sources = [Path(scan) for scan in args.input]
+    outputs = _targets(sources, args.output, "filled")
+    if args.png and len(sources) > 1:
+        raise UsageError("--png draws one scan's holes; give it with a single input")
+    report = _output_path(args.report, [*sources, *outputs]) if args.report else None
     if args.png:
-        from .render import render_holes
+        _output_path(args.png, [*sources, *outputs])
 
-        render_holes(result, args.png)
+    def fill_one(i: int) -> dict[str, Any]:
+        cloud = io.read(sources[i])
+        result = fill_holes(cloud.points, sigma=args.sigma, fill_unclosed=args.fill_unclosed,
+                            progress=not args.quiet)
+        io.write(outputs[i], _filled_cloud(cloud, result))
+        rows = hole_table(result.detection)
+        for row, hole in zip(rows, result.holes):
+            row["new_points"] = len(hole.new_points)
+        if not args.quiet:
+            _print_table(rows, len(result.detection.borders), result.field.spacing)
+            print(f"wrote {outputs[i]}: {len(cloud)} input points + {int(result.is_filled.sum())} new")
+        if args.png:
+            from .render import render_holes
+
+            render_holes(result, args.png)
+        return {"input": str(sources[i]), "output": str(outputs[i]), "points": len(cloud),
+                "new_points": int(result.is_filled.sum()), "holes": rows}
+
+    _each("fill", sources, fill_one, report)
 
 
 def _demo(args: argparse.Namespace) -> None:
@@ -222,18 +291,21 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tvfill", description="Find and fill holes in 3-D scans.")
     commands = parser.add_subparsers(dest="command", required=True)
     detect = commands.add_parser("detect", help="find and classify the holes of a scan")
-    detect.add_argument("scan", help="input point cloud (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
+    detect.add_argument("scan", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
     detect.add_argument("-o", "--output", required=True,
-                        help="output cloud with per-point boundary, feature and hole_id")
+                        help="output cloud with per-point boundary, feature and hole_id; with several "
+                             "inputs, a folder (each output named <stem>_holes<suffix>)")
     detect.add_argument("--json", help="also write a JSON report of the holes")
     detect.set_defaults(run=_detect)
 
     fill = commands.add_parser("fill", help="find the holes of a scan and fill them")
-    fill.add_argument("input", help="input point cloud (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
-    fill.add_argument("-o", "--output", required=True, help="output cloud: input points, then the new ones")
+    fill.add_argument("input", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
+    fill.add_argument("-o", "--output", required=True,
+                      help="output cloud: input points, then the new ones; with several inputs, a folder "
+                           "(each output named <stem>_filled<suffix>)")
     fill.add_argument("--sigma", type=float, help="voting scale in model units (default 2.8 d)")
     fill.add_argument("--fill-unclosed", action="store_true", help="also fill notches cut into the scan's border")
-    fill.add_argument("--report", help="write a JSON report of the holes")
+    fill.add_argument("--report", help="write a JSON report of the holes (of every scan)")
     fill.add_argument("--png", help="write a picture of every hole before and after")
     fill.add_argument("--quiet", action="store_true", help="print nothing but errors")
     fill.set_defaults(run=_fill)
@@ -254,11 +326,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         args.run(args)
-    except (UsageError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as error:
-        print(f"tvfill {args.command}: error: {error}", file=sys.stderr)
+    except _BatchFailed:
         return 2
-    except MemoryError:
-        print(f"tvfill {args.command}: error: not enough memory for this input", file=sys.stderr)
+    except (UsageError, *_INPUT_ERRORS) as error:
+        print(f"tvfill {args.command}: error: {_message(error)}", file=sys.stderr)
         return 2
     return 0
 
