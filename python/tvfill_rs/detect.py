@@ -419,6 +419,11 @@ def detect_holes(
     loops = []
     for group in _graph.groups(_graph.components(len(members), i, j), min_size=min_points):
         loops.append(_order_loop(cloud, members[group], boundary, link * d))
+    loops = _closed_with_weak_points(cloud, loops, boundary, link * d, threshold - 2 * FEATURE_RELIEF)
+    mask = boundary.mask.copy()
+    for loop, _ in loops:
+        mask[loop] = True  # the weak points that closed a loop are boundary points too
+    boundary = replace(boundary, mask=mask)
 
     holes_loops, border_loops = [], []
     for loop, closed in loops:
@@ -449,6 +454,32 @@ def detect_holes(
                                features, d, sample))
     all_loops = [loop for loop, _ in loops]
     return Detection(holes, [loop for loop, _ in borders], boundary, features, field, all_loops)
+
+
+def _closed_with_weak_points(
+    cloud: Array, loops: list[tuple[Indices, bool]], boundary: Boundary, link: float, weak: float
+) -> list[tuple[Indices, bool]]:
+    """Loops that do not close, walked again with the weak points beside them (score at least
+    `weak`, within `link` of the loop, in no other loop), kept where that closes them: the
+    hysteresis of edge detectors. Round a cube corner cut to 3.1 d the rim points of one face
+    scored 0.33-0.39 (jitter; the other faces' 0.40-0.53), that face had no boundary point and
+    the hole was lost."""
+    taken = np.zeros(len(cloud), dtype=bool)
+    for loop, _ in loops:
+        taken[loop] = True
+    candidates = np.flatnonzero(~taken & (boundary.score >= weak))
+    if len(candidates) == 0:
+        return loops
+    result = []
+    for loop, closed in loops:
+        if not closed:
+            near = candidates[knn(cloud[loop], 1, cloud[candidates])[1][:, 0] <= link]
+            if len(near):
+                retry, closed_now = _order_loop(cloud, np.concatenate([loop, near]), boundary, link)
+                if closed_now:
+                    loop, closed = retry, True
+        result.append((loop, closed))
+    return result
 
 
 def _relieved_beside_features(cloud: Array, boundary: Boundary, features: Features, threshold: float) -> Boundary:
