@@ -122,6 +122,30 @@ def test_closed_shapes_have_no_holes():
         assert found.holes == [], name
         assert found.borders == [], name
         assert not found.boundary.mask.any(), f"{name}: sharp edges taken for boundaries"
+        assert not found.boundary.stray.any(), f"{name}: corners taken for stray points"
+
+
+def strays(rng, count, size):
+    """`count` points scattered 0.5-5 units over and under the plane z = 0 (|x|, |y| < size)."""
+    xy = rng.uniform(-size, size, (count, 2))
+    return np.column_stack([xy, rng.uniform(0.5, 5, count) * rng.choice([-1, 1], count)])
+
+
+@given(seed=seeds, count=st.integers(1, 25), offset=offsets)
+def test_stray_points_are_found_and_make_no_hole(seed, count, offset):
+    """Outliers off a plane (up to 1 % of the points) are flagged stray, no surface point is,
+    and they neither make holes nor join a hole's rim. (Not over the hole: a point floating
+    there has no surface under it to stray from.) Denser, a few are missed: measured with
+    20-100 strays (up to 4 %), 7 of 2116."""
+    rng = np.random.default_rng(seed)
+    plane, _ = shapes.plane(50.0, 1.0, rng)
+    plane = shapes.cut(plane, [0, 0, 0], 6)
+    scattered = strays(rng, count, 24.0)
+    points = np.vstack([plane, scattered[np.linalg.norm(scattered[:, :2], axis=1) > 6]])
+    found = tv.detect_holes(place(points, seed, offset, 0.0))
+    assert found.boundary.stray[len(plane):].all() and not found.boundary.stray[: len(plane)].any()
+    assert summary(found.holes) == [("closed", False, 0, 0)]
+    assert (found.holes[0].boundary < len(plane)).all()
 
 
 def test_cube_features():

@@ -64,6 +64,24 @@ def test_plane_is_exact(seed, radius, cx, cy, offset):
     check_quality(kept, new, removed, d, truth)
 
 
+@given(seed=seeds, radius=st.floats(3, 8), offset=offsets)
+def test_stray_points_do_not_bend_the_fill(seed, radius, offset):
+    """0.5 % of the points stray 0.5-5 units off the plane (none over the hole): before they were
+    set aside, one 1.4 units under a hole's rim joined it and the fill grew 6-7 d off the plane."""
+    rng = np.random.default_rng(seed)
+    plane, _ = shapes.plane(50.0, 1.0, rng)
+    centre = [rng.uniform(-5, 5), rng.uniform(-5, 5), 0.0]
+    kept, removed = shapes.cut(plane, centre, radius), plane[np.linalg.norm(plane - centre, axis=1) <= radius]
+    stray = np.column_stack([rng.uniform(-24, 24, (len(kept) // 200, 2)),
+                             rng.uniform(0.5, 5, len(kept) // 200) * rng.choice([-1, 1], len(kept) // 200)])
+    stray = stray[np.linalg.norm(stray[:, :2] - centre[:2], axis=1) > radius]  # none over the hole itself
+    result, new, d = filled(np.vstack([kept, stray]), removed, seed, offset)
+    assert len(result.holes) == 1
+    assert np.abs(new[:, 2]).max() <= 1e-6 * d
+    truth = inside(shapes.plane(50.0, 0.25, np.random.default_rng(seed))[0], centre, radius)
+    check_quality(kept, new, removed, d, truth)
+
+
 @given(seed=seeds, radius=st.floats(3, 8), big=st.floats(20, 30), noise=st.floats(0, 0.01), offset=offsets)
 def test_sphere(seed, radius, big, noise, offset):
     sphere, normals = shapes.sphere(big, 1.0)

@@ -49,5 +49,7 @@ def boundary_criteria(
     NDArray[np.float64],
     NDArray[np.float64],
     NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.float64],
     float,
 ]: ...

@@ -150,6 +150,7 @@ def _detect(args: argparse.Namespace) -> None:
             "boundary": found.boundary.mask.astype(np.uint8),
             "feature": feature,
             "hole_id": found.hole_ids().astype(np.int32),
+            "stray": found.boundary.stray.astype(np.uint8),
         }
         io.write(outputs[i], cloud, **attributes)
         rows = hole_table(found)
@@ -293,7 +294,7 @@ def _parser() -> argparse.ArgumentParser:
     detect = commands.add_parser("detect", help="find and classify the holes of a scan")
     detect.add_argument("scan", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
     detect.add_argument("-o", "--output", required=True,
-                        help="output cloud with per-point boundary, feature and hole_id; with several "
+                        help="output cloud with per-point boundary, feature, hole_id and stray; with several "
                              "inputs, a folder (each output named <stem>_holes<suffix>)")
     detect.add_argument("--json", help="also write a JSON report of the holes")
     detect.set_defaults(run=_detect)

@@ -39,6 +39,16 @@ CORNER_RATIO = 0.2
 #: How much lower the boundary threshold is beside sharp edges and corners (see
 #: ``_relieved_beside_features``).
 FEATURE_RELIEF = 0.1
+#: A stray point (an outlier: a flying pixel, dust) stands this far (in d) off the plane of its
+#: k neighbours, and this many times their own rms distance from it. Measured (k = 16): sharp
+#: corners stand up to 1.9 d off their neighbours' plane but at most 3.4 times its rms (cube,
+#: wedges, plates, Fandisk, block, the demo); points 0.5-5 d above a plane stand 5 to 10^15
+#: times. One stray point 1.4 d under a hole on a plane joined its rim and the fill grew from
+#: it, 6-7 d off the surface (1 in 5 random holes with 0.1 % such points).
+STRAY_HEIGHT = 0.5
+STRAY_SIGNIFICANCE = 5.0
+#: Neighbours left out when a suspect point is measured again (see `_strays`).
+STRAY_TRIM = 2
 
 
 # --------------------------------------------------------------------------- boundary points
@@ -58,6 +68,9 @@ class Boundary:
     gap_neighbours: Indices  #: (n, 2) the neighbours bounding that sector
     mean_radius: Array  #: (n,) mean projected distance of the k neighbours
     spacing: float  #: the cloud's spacing d
+    #: (n,) stray points (outliers): off the plane of their own neighbours by at least STRAY_HEIGHT d
+    #: and STRAY_SIGNIFICANCE times the neighbours' rms distance from it; never boundary points
+    stray: NDArray[np.bool_]
 
 
 def detect_boundary(
@@ -88,16 +101,62 @@ def detect_boundary(
     threshold = float(threshold)
     if not 0.0 < threshold <= 1.0:
         raise ValueError(f"threshold must be in (0, 1], got {threshold}")
-    angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb, d = _core.boundary_criteria(
+    angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb, height, roughness, d = _core.boundary_criteria(
         cloud, k, _validate.workers(workers)
     )
+    stray = _strays(cloud, height, roughness, k, d)
     score = w[0] * angle + w[1] * half_disc + w[2] * shape
     # No coherence filter (Bendels keeps a candidate only if both neighbours bounding its gap
     # are candidates): measured, it splits the rims of holes that cross sharp edges (Fandisk's
     # corner hole V: 24 rim points with it, 28 without; a cube-corner hole of radius 4.4 d was
     # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
-    mask = _front_row(cloud, score >= threshold, gap_dir, d)
-    return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d)
+    mask = _front_row(cloud, (score >= threshold) & ~stray, gap_dir, d)
+    return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d, stray)
+
+
+def _strays(cloud: Array, height: Array, roughness: Array, k: int, d: float) -> NDArray[np.bool_]:
+    """Stray points (see `Boundary.stray`). Strays near each other hide one another: one among
+    a point's neighbours roughens them or tilts their plane. So the points off their
+    neighbours' plane, and the rough points near a stray (within 6 d, the reach of a
+    neighbourhood 5 d off a surface), are measured again: among the points not yet stray, and
+    without the STRAY_TRIM neighbours farthest from the plane, which is then fitted again;
+    until no more are found. A sharp corner's neighbourhood stays rough without two of them;
+    a stray's becomes flat. Measured: 20-100 strays 0.5-5 d off a plane (up to 4 % of the
+    points), 2109 of 2116 found over 40 clouds (33 of 50 without this step), no point of the
+    plane; no point of the cube, plates, wedge, capped cylinder, demo part, Fandisk or block;
+    58 of 9069 points of a sphere with noise of 0.2 d rms (its tails, 2.5 sigma and more)."""
+    off = height >= STRAY_HEIGHT * d
+    stray = off & (height >= STRAY_SIGNIFICANCE * roughness)
+    rough = np.flatnonzero(~off & (roughness >= 0.5 * STRAY_HEIGHT * d))
+    for _ in range(3):
+        suspect = off & ~stray
+        if stray.any() and len(rough):
+            suspect[rough[knn(cloud[stray], 1, cloud[rough])[1][:, 0] <= 6 * d]] = True
+        suspects = np.flatnonzero(suspect & ~stray)
+        if len(suspects) == 0:
+            break
+        kept = np.flatnonzero(~stray)
+        index = knn(cloud[kept], k + 1, cloud[suspects])[0][:, 1:]  # the suspect itself first
+        offsets = cloud[kept[index]] - cloud[suspects][:, None, :]
+        mean, _, normal = _plane_fit(offsets)
+        residual = np.abs(np.einsum("nkc,nc->nk", offsets - mean[:, None, :], normal))
+        closest = np.argsort(residual, axis=1, kind="stable")[:, : k - STRAY_TRIM]
+        mean, rms, normal = _plane_fit(np.take_along_axis(offsets, closest[:, :, None], axis=1))
+        again = np.abs(np.sum(mean * normal, axis=1))
+        found = (again >= STRAY_HEIGHT * d) & (again >= STRAY_SIGNIFICANCE * rms)
+        if not found.any():
+            break
+        stray[suspects[found]] = True
+    return stray
+
+
+def _plane_fit(offsets: Array) -> tuple[Array, Array, Array]:
+    """Least-squares planes of rows of points (m, k, 3): their centroids, rms distances from
+    the plane and unit normals."""
+    mean = offsets.mean(axis=1)
+    centred = offsets - mean[:, None, :]
+    values, vectors = eigh3(np.einsum("nki,nkj->nij", centred, centred))
+    return mean, np.sqrt(np.maximum(values[:, 2], 0) / offsets.shape[1]), vectors[:, :, 2]
 
 
 def _front_row(cloud: Array, mask: NDArray[np.bool_], gap_directions: Array, d: float) -> NDArray[np.bool_]:
@@ -411,7 +470,7 @@ def detect_holes(
     min_points = _validate.count(min_points, "min_points", minimum=2)
     field = _field(cloud, field, workers)
     boundary = detect_boundary(cloud, k=k, weights=weights, threshold=threshold, workers=workers)
-    features = detect_features(cloud, field, workers=workers)
+    features = _without(detect_features(cloud, field, workers=workers), boundary.stray)
     boundary = _relieved_beside_features(cloud, boundary, features, threshold)
     d = boundary.spacing
     members = np.flatnonzero(boundary.mask)
@@ -456,6 +515,15 @@ def detect_holes(
     return Detection(holes, [loop for loop, _ in borders], boundary, features, field, all_loops)
 
 
+def _without(features: Features, stray: NDArray[np.bool_]) -> Features:
+    """`features` without the stray points (a lone point over a face can look like a corner)."""
+    if not stray.any():
+        return features
+    sets = [s[~stray[s]] for s in features.sets]
+    return replace(features, edge=features.edge & ~stray, corner=features.corner & ~stray,
+                   sets=[s for s in sets if len(s) >= 2])
+
+
 def _closed_with_weak_points(
     cloud: Array, loops: list[tuple[Indices, bool]], boundary: Boundary, link: float, weak: float
 ) -> list[tuple[Indices, bool]]:
@@ -467,7 +535,7 @@ def _closed_with_weak_points(
     taken = np.zeros(len(cloud), dtype=bool)
     for loop, _ in loops:
         taken[loop] = True
-    candidates = np.flatnonzero(~taken & (boundary.score >= weak))
+    candidates = np.flatnonzero(~taken & (boundary.score >= weak) & ~boundary.stray)
     if len(candidates) == 0:
         return loops
     result = []
@@ -498,7 +566,7 @@ def _relieved_beside_features(cloud: Array, boundary: Boundary, features: Featur
     marked = np.flatnonzero(features.mask)
     if len(marked) and len(candidates):
         band[candidates] = knn(cloud[marked], 1, cloud[candidates])[1][:, 0] <= 2.5 * boundary.spacing
-    relieved = boundary.mask | (band & (boundary.score >= threshold - FEATURE_RELIEF))
+    relieved = boundary.mask | (band & (boundary.score >= threshold - FEATURE_RELIEF) & ~boundary.stray)
     return replace(boundary, mask=relieved)
 
 

@@ -460,6 +460,7 @@ def fill_hole(
     # search below needs the whole cloud.
     nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach + 3 * d)
     around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= 3 * sigma]
+    around = around[~detection.boundary.stray[around]]  # outliers are no surface to fill from
     strength = _surface_share(field.eigenvalues[around])
     step = _sample_spacing(cloud[nearby], cloud[around], d)
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None

@@ -40,6 +40,11 @@ pub struct BoundaryCriteria {
     /// The two neighbours that bound the largest empty sector, `[start, end]` counter-clockwise
     /// about `normal` (input indices).
     pub gap_neighbours: Vec<[u32; 2]>,
+    /// Distance of the point from the least-squares plane of its neighbours (their centroid,
+    /// `normal`): large for a point off the surface, such as a stray point above a scan.
+    pub height: Vec<f64>,
+    /// Root-mean-square distance of the neighbours from that plane (`√(η3 / k)`).
+    pub roughness: Vec<f64>,
     /// The cloud's spacing `d` (mean nearest-neighbour distance), computed on the way.
     pub spacing: f64,
 }
@@ -54,6 +59,8 @@ struct Row {
     gap_direction: DVec3,
     normal: DVec3,
     gap_neighbours: [u32; 2],
+    height: f64,
+    roughness: f64,
 }
 
 impl Default for Row {
@@ -66,6 +73,8 @@ impl Default for Row {
             gap_direction: DVec3::ZERO,
             normal: DVec3::Z,
             gap_neighbours: [0, 0],
+            height: 0.0,
+            roughness: 0.0,
         }
     }
 }
@@ -116,6 +125,9 @@ fn criteria(
 ) -> Row {
     let normal = covariance.vectors[2];
     let shape = shape_criterion(weighted);
+    let mean = offsets.iter().copied().sum::<DVec3>() / offsets.len() as f64;
+    let height = mean.dot(normal).abs();
+    let roughness = (covariance.values[2].max(0.0) / offsets.len() as f64).sqrt();
     let a = any_orthogonal(normal);
     let b = normal.cross(a);
     // (angle, projected distance, index) of every neighbour that is not on top of the point.
@@ -128,7 +140,7 @@ fn criteria(
     }));
     if around.len() < 3 {
         // All neighbours on top of the point: nothing to say about a boundary.
-        return Row { normal, shape, ..Row::default() };
+        return Row { normal, shape, height, roughness, ..Row::default() };
     }
     around.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.2.cmp(&y.2)));
     let count = around.len();
@@ -156,6 +168,8 @@ fn criteria(
         gap_direction,
         normal,
         gap_neighbours: [around[widest].2, around[(widest + 1) % count].2],
+        height,
+        roughness,
     }
 }
 
@@ -209,6 +223,8 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
         gap_direction: rows.iter().map(|r| r.gap_direction).collect(),
         normal: rows.iter().map(|r| r.normal).collect(),
         gap_neighbours: rows.iter().map(|r| r.gap_neighbours).collect(),
+        height: rows.iter().map(|r| r.height).collect(),
+        roughness: rows.iter().map(|r| r.roughness).collect(),
         spacing,
     })
 }

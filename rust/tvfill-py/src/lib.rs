@@ -261,11 +261,13 @@ type BoundaryArrays<'py> = (
     Matrix<'py>,
     Matrix<'py>,
     Bound<'py, PyArray2<i64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
     f64,
 );
 
 /// Hole-boundary criteria over the `k` nearest neighbours: `(angle, half_disc, shape,
-/// mean_radius, gap_direction, normal, gap_neighbours, spacing)`.
+/// mean_radius, gap_direction, normal, gap_neighbours, height, roughness, spacing)`.
 #[pyfunction]
 #[pyo3(signature = (points, k, workers=None))]
 fn boundary_criteria<'py>(
@@ -294,6 +296,8 @@ fn boundary_criteria<'py>(
         vectors(py, &found.gap_direction, workers)?,
         vectors(py, &found.normal, workers)?,
         gaps,
+        found.height.into_pyarray(py),
+        found.roughness.into_pyarray(py),
         found.spacing,
     ))
 }
