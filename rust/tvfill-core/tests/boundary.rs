@@ -62,3 +62,21 @@ fn bad_input_is_an_error() {
     points[5].x = f64::NAN;
     assert!(boundary_criteria(&points, 16).unwrap_err().to_string().contains("NaN"));
 }
+
+#[test]
+fn a_point_above_the_plane_stands_off_its_neighbours_plane() {
+    let mut points = holed_plane(4.0);
+    let above = DVec3::new(10.3, -7.6, 2.5);
+    points.push(above);
+    let found = boundary_criteria(&points, 16).unwrap();
+    let last = points.len() - 1;
+    // Its neighbours are the plane's points: their plane is z = 0, flat, 2.5 below it.
+    assert!((found.height[last] - 2.5).abs() < 1e-9, "height {}", found.height[last]);
+    assert!(found.roughness[last] < 1e-9, "roughness {}", found.roughness[last]);
+    for i in 0..last {
+        // Plane points: on their neighbours' plane, unless the point above is among them.
+        if (points[i] - above).length() > 4.0 {
+            assert!(found.height[i] < 1e-9 && found.roughness[i] < 1e-9, "plane point {}", points[i]);
+        }
+    }
+}
