@@ -148,6 +148,21 @@ def test_stray_points_are_found_and_make_no_hole(seed, count, offset):
     assert (found.holes[0].boundary < len(plane)).all()
 
 
+def test_find_holes_votes_less_and_finds_the_same():
+    """find_holes votes only the first pass and the unit sticks: the same holes, rims and
+    feature ends as detect_holes, which votes the whole field."""
+    rng = np.random.default_rng(3)
+    cube = shapes.cube(30.0, 1.0, rng)
+    for centre, radius in [([30, 30, 30], 4.0), ([15, 0, 30], 5.0), ([15, 15, 0], 6.0)]:
+        cube = shapes.cut(cube, centre, radius)
+    quick, full = tv.find_holes(cube), tv.detect_holes(cube).holes
+    assert summary(quick) == summary(full) == [("closed", False, 0, 0), ("closed", True, 2, 0),
+                                               ("closed", True, 3, 0)]
+    for a, b in zip(quick, full):
+        np.testing.assert_array_equal(a.boundary, b.boundary)
+        np.testing.assert_array_equal(a.feature_ends, b.feature_ends)
+
+
 def test_cube_features():
     rng = np.random.default_rng(1)
     cube = shapes.cube(30.0, 1.0, rng)

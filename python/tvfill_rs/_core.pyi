@@ -29,6 +29,7 @@ def tensor_field(
     normals: NDArray[np.float64] | None = None,
     workers: int | None = None,
     stick_field: bool = False,
+    first_pass_only: bool = False,
 ) -> tuple[
     NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, float, NDArray[np.float64] | None
 ]: ...

@@ -20,6 +20,7 @@ from . import io
 from .core import knn, spacing
 from .detect import Detection, detect_holes
 from .fill import FillResult, fill_holes
+from .voting import vote
 
 
 class UsageError(Exception):
@@ -142,7 +143,8 @@ def _detect(args: argparse.Namespace) -> None:
 
     def detect_one(i: int) -> dict[str, Any]:
         cloud = io.read(sources[i])
-        found = detect_holes(cloud.points)
+        # Only what detection reads is voted (see find_holes).
+        found = detect_holes(cloud.points, vote(cloud.points, stick_field=True, first_pass_only=True))
         feature = np.zeros(len(cloud), dtype=np.uint8)
         feature[found.features.edge] = 1
         feature[found.features.corner] = 2

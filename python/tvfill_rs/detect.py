@@ -434,7 +434,12 @@ class Detection:
 
 
 def find_holes(points: Any, field: TensorField | None = None, **params: Any) -> list[Hole]:
-    """The holes of a cloud; see :func:`detect_holes` for the parameters."""
+    """The holes of a cloud; see :func:`detect_holes` for the parameters. Without a field,
+    only what detection reads is voted (``vote(..., first_pass_only=True)``): the same holes
+    as :func:`detect_holes`, in less time."""
+    if field is None:  # checked as detect_holes checks it, before the votes
+        points = _validate.points(points, min_count=_validate.count(params.get("k", 16), "k", minimum=3) + 1)
+        field = vote(points, workers=params.get("workers"), stick_field=True, first_pass_only=True)
     return detect_holes(points, field, **params).holes
 
 

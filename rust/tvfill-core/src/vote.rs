@@ -151,6 +151,10 @@ pub struct VoteParams {
     pub sigma: Option<f64>,
     /// Also compute [`TensorField::stick_field`].
     pub stick_field: bool,
+    /// Unoriented points: stop after the first (ball) pass, whose tensors are returned; with
+    /// `stick_field`, the second pass casts only the unit sticks. For feature and hole
+    /// detection alone, which read only the stick field.
+    pub first_pass_only: bool,
 }
 
 /// The voted tensor of every point, in input order (decompose with [`crate::eigh3_batch`] or
@@ -264,6 +268,17 @@ fn sparse_pass_with_unit_sticks(tree: &KdTree, tokens: &[Token], sigma: f64) -> 
     pairs.into_par_iter().with_min_len(1024).map(|[votes, units]| (votes, units)).unzip()
 }
 
+/// The votes of the tokens cast as unit sticks along their normals only (their strengths,
+/// plates and balls ignored).
+fn unit_stick_pass(tree: &KdTree, tokens: &[Token], sigma: f64) -> Vec<Sym3> {
+    let none = Parts { stick: false, plate: false, ball: false };
+    let mut sums = vec![Sym3::ZERO; tree.len()];
+    tree.for_each_leaf(&mut sums, &|range, out| {
+        vote_block(tree, tokens, none, true, sigma, &tree.points()[range], |i, _, units| out[i] = units)
+    });
+    sums
+}
+
 /// Pass-2 token of a pass-1 tensor: its stick and plate parts normalised by `λ1`, so that
 /// every token has strength at most 1; the ball part carries no orientation and is dropped.
 fn refined_token(eigen: &Eigen3) -> Token {
@@ -323,12 +338,15 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
                 .par_chunks(1024)
                 .flat_map_iter(|chunk| eigh3_batch(chunk).into_iter().map(|eigen| refined_token(&eigen)))
                 .collect();
-            drop(first);
-            if params.stick_field {
+            if params.first_pass_only {
+                let sticks = params.stick_field.then(|| unit_stick_pass(&tree, &tokens, sigma));
+                (first, sticks)
+            } else if params.stick_field {
                 // One pass for both: the unit sticks share each pair's decay and transported normal.
                 let (votes, sticks) = sparse_pass_with_unit_sticks(&tree, &tokens, sigma);
                 (votes, Some(sticks))
             } else {
+                drop(first);
                 (sparse_pass(&tree, &tokens, sigma), None)
             }
         }

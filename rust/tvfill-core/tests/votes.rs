@@ -238,7 +238,7 @@ fn oriented_pass_equals_dense_votes_of_unit_sticks() {
 fn stick_field_is_the_unit_stick_vote_along_first_pass_normals() {
     let mut rng = Rng::new(34);
     let points = noisy_plane(&mut rng, 30);
-    let params = VoteParams { sigma: Some(2.0), stick_field: true };
+    let params = VoteParams { sigma: Some(2.0), stick_field: true, ..Default::default() };
     let field = tensor_field(&points, None, params).unwrap();
     let first = vote_at(&points, &vec![Token::ball(1.0); points.len()], &points, 2.0).unwrap();
     let sticks: Vec<Token> = first.iter().map(|t| Token::stick(eigh3(t).vectors[0], 1.0)).collect();
@@ -247,6 +247,10 @@ fn stick_field_is_the_unit_stick_vote_along_first_pass_normals() {
     // Asking for it leaves the field itself unchanged.
     let plain = tensor_field(&points, None, VoteParams { sigma: Some(2.0), ..Default::default() }).unwrap();
     assert_eq!(plain.tensors, field.tensors);
+    // The first pass alone: its own tensors, and the same stick field to the last bit.
+    let detection = tensor_field(&points, None, VoteParams { first_pass_only: true, ..params }).unwrap();
+    assert_eq!(detection.stick_field, field.stick_field);
+    assert!(relative_diff(&detection.tensors, &first) < 1e-12);
 }
 
 #[test]

@@ -205,7 +205,7 @@ fn eigh3<'py>(
 /// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing, stick_field)`,
 /// the last `None` unless asked for and the points are unoriented.
 #[pyfunction]
-#[pyo3(signature = (points, sigma=None, normals=None, workers=None, stick_field=false))]
+#[pyo3(signature = (points, sigma=None, normals=None, workers=None, stick_field=false, first_pass_only=false))]
 fn tensor_field<'py>(
     py: Python<'py>,
     points: PyReadonlyArray2<'py, f64>,
@@ -213,11 +213,12 @@ fn tensor_field<'py>(
     normals: Option<PyReadonlyArray2<'py, f64>>,
     workers: Option<usize>,
     stick_field: bool,
+    first_pass_only: bool,
 ) -> PyResult<FieldArrays<'py>> {
     let cloud = as_points(&points, "points")?;
     let normals = normals.as_ref().map(|n| as_points(n, "normals")).transpose()?;
     let field = run(py, workers, 300 * cloud.len(), || {
-        core::tensor_field(cloud, normals, core::VoteParams { sigma, stick_field })
+        core::tensor_field(cloud, normals, core::VoteParams { sigma, stick_field, first_pass_only })
     })?;
     let (values, vectors) = decomposed(py, field.tensors.len(), workers, |values, vectors| {
         core::eigh3_columns(&field.tensors, values, vectors)
