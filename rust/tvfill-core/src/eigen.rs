@@ -1,10 +1,12 @@
-//! Eigen-decomposition of symmetric 3x3 matrices, four at a time.
+//! Eigen-decomposition of symmetric 3x3 matrices, eight at a time.
 //!
 //! Every matrix gets a closed-form starting basis: the eigenvector of its best separated
 //! eigenvalue (from Smith's trigonometric formula, evaluated by Newton's method, and a cross
 //! product), completed to an orthonormal basis. In that basis the matrix is block diagonal to
-//! rounding error, and one Jacobi rotation finishes the 2x2 block. Four matrices go through
-//! these steps together in SIMD lanes ([`eigh3_lanes`]), branch-free. A matrix whose result
+//! rounding error, and one Jacobi rotation finishes the 2x2 block. Eight matrices go through
+//! these steps together in SIMD lanes ([`eigh3_lanes`]), branch-free: measured on 1M random
+//! tensors, one thread, 107 ms with four lanes and 88 ms with eight (SSE2 computes two at a
+//! time; eight give the processor independent chains to overlap). A matrix whose result
 //! is not diagonal to 4ε afterwards (nearly repeated eigenvalues, where the closed form loses
 //! half its digits) is redone by cyclic Jacobi from the same start until it is.
 //!
@@ -16,9 +18,14 @@
 
 use glam::DVec3;
 use rayon::prelude::*;
-use wide::f64x4;
+use wide::f64x8;
 
 use crate::lanes::Lanes3;
+
+/// Matrices decomposed at once, one per SIMD lane (see the module docs).
+pub const LANES: usize = 8;
+type Wide = f64x8;
+type Vectors = Lanes3<Wide>;
 
 use crate::sym3::Sym3;
 use crate::{Error, Result};
@@ -217,60 +224,59 @@ fn canonical_sign(v: DVec3) -> DVec3 {
     }
 }
 
-/// `(A v)` for four symmetric matrices given by their upper triangles.
+/// `(A v)` for the lanes' symmetric matrices given by their upper triangles.
 #[inline]
-fn mul_lanes(a: &[f64x4; 6], v: Lanes3) -> Lanes3 {
+fn mul_lanes(a: &[Wide; 6], v: Vectors) -> Vectors {
     let [xx, xy, xz, yy, yz, zz] = *a;
-    Lanes3 {
+    Vectors {
         x: xx * v.x + xy * v.y + xz * v.z,
         y: xy * v.x + yy * v.y + yz * v.z,
         z: xz * v.x + yz * v.y + zz * v.z,
     }
 }
 
-/// Eigen-decomposition of four symmetric 3x3 matrices at once (see the module docs).
+/// Eigen-decomposition of `LANES` symmetric 3x3 matrices at once (see the module docs).
 ///
 /// Eigenvalues come sorted in descending order; each eigenvector's sign is fixed so that its
 /// largest-magnitude component is positive. Each lane's result depends only on its own matrix,
 /// so a matrix gets the same answer wherever it stands in a batch. Non-finite input gives NaN.
-pub fn eigh3_lanes(tensors: &[Sym3; 4]) -> [Eigen3; 4] {
-    let [t0, t1, t2, t3] = tensors;
+pub fn eigh3_lanes(tensors: &[Sym3; LANES]) -> [Eigen3; LANES] {
     let raw = [
-        f64x4::new([t0.xx, t1.xx, t2.xx, t3.xx]),
-        f64x4::new([t0.xy, t1.xy, t2.xy, t3.xy]),
-        f64x4::new([t0.xz, t1.xz, t2.xz, t3.xz]),
-        f64x4::new([t0.yy, t1.yy, t2.yy, t3.yy]),
-        f64x4::new([t0.yz, t1.yz, t2.yz, t3.yz]),
-        f64x4::new([t0.zz, t1.zz, t2.zz, t3.zz]),
+        Wide::new(tensors.map(|t| t.xx)),
+        Wide::new(tensors.map(|t| t.xy)),
+        Wide::new(tensors.map(|t| t.xz)),
+        Wide::new(tensors.map(|t| t.yy)),
+        Wide::new(tensors.map(|t| t.yz)),
+        Wide::new(tensors.map(|t| t.zz)),
     ];
     // Scaling by the largest entry keeps every intermediate within range.
-    let scale = raw.iter().fold(f64x4::ZERO, |m, v| m.max(v.abs()));
-    let inv = f64x4::ONE / scale;
+    let scale = raw.iter().fold(Wide::ZERO, |m, v| m.max(v.abs()));
+    let inv = Wide::ONE / scale;
     let a = raw.map(|v| v * inv);
     let [xx, xy, xz, yy, yz, zz] = a;
 
     // The isolated eigenvalue, as in `isolated_eigenvalue`.
-    let m = (xx + yy + zz) / f64x4::splat(3.0);
+    let m = (xx + yy + zz) / Wide::splat(3.0);
     let (k00, k11, k22) = (xx - m, yy - m, zz - m);
-    let p = (k00 * k00 + k11 * k11 + k22 * k22 + f64x4::splat(2.0) * (xy * xy + xz * xz + yz * yz))
-        / f64x4::splat(6.0);
+    let p = (k00 * k00 + k11 * k11 + k22 * k22 + Wide::splat(2.0) * (xy * xy + xz * xz + yz * yz))
+        / Wide::splat(6.0);
     let det = k00 * (k11 * k22 - yz * yz) - xy * (xy * k22 - yz * xz) + xz * (xy * yz - k11 * xz);
     let sp = p.sqrt();
-    let x = (f64x4::splat(0.5) * det / (p * sp)).max(f64x4::splat(-1.0)).min(f64x4::ONE);
+    let x = (Wide::splat(0.5) * det / (p * sp)).max(Wide::splat(-1.0)).min(Wide::ONE);
     let target = x.abs();
     const HALF_SQRT3: f64 = 0.866_025_403_784_438_6;
-    let mut c = f64x4::splat(HALF_SQRT3) + f64x4::splat(1.0 - HALF_SQRT3) * target;
+    let mut c = Wide::splat(HALF_SQRT3) + Wide::splat(1.0 - HALF_SQRT3) * target;
     for _ in 0..4 {
-        c -= (f64x4::splat(4.0) * c * c * c - f64x4::splat(3.0) * c - target)
-            / (f64x4::splat(12.0) * c * c - f64x4::splat(3.0));
+        c -= (Wide::splat(4.0) * c * c * c - Wide::splat(3.0) * c - target)
+            / (Wide::splat(12.0) * c * c - Wide::splat(3.0));
     }
-    let signed = x.simd_lt(f64x4::ZERO).select(-c, c);
-    let lambda = m + f64x4::splat(2.0) * sp * signed;
+    let signed = x.simd_lt(Wide::ZERO).select(-c, c);
+    let lambda = m + Wide::splat(2.0) * sp * signed;
 
     // Its eigenvector: the largest cross product of two rows of A − λI.
-    let r0 = Lanes3 { x: xx - lambda, y: xy, z: xz };
-    let r1 = Lanes3 { x: xy, y: yy - lambda, z: yz };
-    let r2 = Lanes3 { x: xz, y: yz, z: zz - lambda };
+    let r0 = Vectors { x: xx - lambda, y: xy, z: xz };
+    let r1 = Vectors { x: xy, y: yy - lambda, z: yz };
+    let r2 = Vectors { x: xz, y: yz, z: zz - lambda };
     let (c01, c02, c12) = (r0.cross(r1), r0.cross(r2), r1.cross(r2));
     let (n01, n02, n12) = (c01.dot(c01), c02.dot(c02), c12.dot(c12));
     let take02 = n02.simd_gt(n01);
@@ -278,24 +284,24 @@ pub fn eigh3_lanes(tensors: &[Sym3; 4]) -> [Eigen3; 4] {
     let take12 = n12.simd_gt(len2);
     direction = direction.replace_where(take12, c12);
     len2 = take12.select(n12, len2);
-    let first = direction.scale(f64x4::ONE / len2.sqrt());
-    let use_x = first.x.abs().simd_lt(f64x4::splat(0.6));
-    let helper = Lanes3::splat(DVec3::Y).replace_where(use_x, Lanes3::splat(DVec3::X));
+    let first = direction.scale(Wide::ONE / len2.sqrt());
+    let use_x = first.x.abs().simd_lt(Wide::splat(0.6));
+    let helper = Vectors::splat(DVec3::Y).replace_where(use_x, Vectors::splat(DVec3::X));
     let second = helper.sub(first.scale(first.dot(helper)));
-    let mut second = second.scale(f64x4::ONE / second.dot(second).sqrt());
+    let mut second = second.scale(Wide::ONE / second.dot(second).sqrt());
     let mut third = first.cross(second);
 
     // The matrix in that basis, and the rotation that zeroes its (1, 2) entry.
     let (af, as_, at) = (mul_lanes(&a, first), mul_lanes(&a, second), mul_lanes(&a, third));
     let (b00, mut b01, mut b02) = (first.dot(af), first.dot(as_), first.dot(at));
     let (mut b11, b12, mut b22) = (second.dot(as_), second.dot(at), third.dot(at));
-    let theta = f64x4::splat(0.5) * (b22 - b11) / b12;
-    let t = f64x4::ONE / (theta.abs() + (f64x4::ONE + theta * theta).sqrt());
-    let t = theta.simd_lt(f64x4::ZERO).select(-t, t);
-    let t = b12.abs().simd_le(f64x4::splat(NEGLIGIBLE)).select(f64x4::ZERO, t);
-    let cos = f64x4::ONE / (f64x4::ONE + t * t).sqrt();
+    let theta = Wide::splat(0.5) * (b22 - b11) / b12;
+    let t = Wide::ONE / (theta.abs() + (Wide::ONE + theta * theta).sqrt());
+    let t = theta.simd_lt(Wide::ZERO).select(-t, t);
+    let t = b12.abs().simd_le(Wide::splat(NEGLIGIBLE)).select(Wide::ZERO, t);
+    let cos = Wide::ONE / (Wide::ONE + t * t).sqrt();
     let sin = t * cos;
-    let tau = sin / (f64x4::ONE + cos);
+    let tau = sin / (Wide::ONE + cos);
     b11 -= t * b12;
     b22 += t * b12;
     let (o1, o2) = (b01, b02);
@@ -306,10 +312,10 @@ pub fn eigh3_lanes(tensors: &[Sym3; 4]) -> [Eigen3; 4] {
     third = t0.add(s0.sub(t0.scale(tau)).scale(sin));
 
     // Lanes not diagonal to NEGLIGIBLE, or with degenerate intermediates, start over alone.
-    let finished = b01.abs().simd_le(f64x4::splat(NEGLIGIBLE))
-        & b02.abs().simd_le(f64x4::splat(NEGLIGIBLE))
-        & len2.simd_gt(f64x4::splat(1e-200))
-        & p.simd_gt(f64x4::ZERO)
+    let finished = b01.abs().simd_le(Wide::splat(NEGLIGIBLE))
+        & b02.abs().simd_le(Wide::splat(NEGLIGIBLE))
+        & len2.simd_gt(Wide::splat(1e-200))
+        & p.simd_gt(Wide::ZERO)
         & (b00 + b11 + b22).is_finite();
     let finished = finished.to_bitmask();
     let values = [b00, b11, b22].map(|v| (v * scale).to_array());
@@ -336,17 +342,7 @@ pub fn eigh3_lanes(tensors: &[Sym3; 4]) -> [Eigen3; 4] {
 /// descending order, orthonormal eigenvectors, each with its largest-magnitude component
 /// positive. The same function of the matrix as every batch entry point here.
 pub fn eigh3(tensor: &Sym3) -> Eigen3 {
-    eigh3_lanes(&[*tensor; 4])[0]
-}
-
-/// Calls `work(batch, n)` on batches of four tensors, the last one padded by repetition.
-#[inline]
-fn in_fours(tensors: &[Sym3], mut work: impl FnMut([Eigen3; 4], usize)) {
-    for chunk in tensors.chunks(4) {
-        let mut four = [chunk[0]; 4];
-        four[..chunk.len()].copy_from_slice(chunk);
-        work(eigh3_lanes(&four), chunk.len());
-    }
+    eigh3_lanes(&[*tensor; LANES])[0]
 }
 
 /// [`eigh3`] over row-major `(n, 3, 3)` data (`tensors.len() == 9n`, upper triangles read),
@@ -376,9 +372,16 @@ pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> R
                 let row = rows.chunks_exact(9).position(|m| !m.iter().all(|v| v.is_finite()));
                 return Some(c * CHUNK + row.expect("a non-finite value"));
             }
-            let sym: Vec<Sym3> =
-                rows.chunks_exact(9).map(|m| Sym3::from_rows(m.try_into().expect("chunks of 9"))).collect();
-            decompose_into(&sym, value, vector);
+            // Read straight from the rows, a lane group at a time (a list of them per chunk
+            // first cost about a fifth of the single-thread time: 1M tensors, 140 -> 107 ms).
+            let groups = rows.chunks(9 * LANES).map(|group| {
+                let used = group.len() / 9;
+                let tensor = |i: usize| {
+                    Sym3::from_rows(group[9 * i.min(used - 1)..][..9].try_into().expect("9 values"))
+                };
+                (std::array::from_fn(tensor), used)
+            });
+            decompose_into(groups, value, vector);
             None
         })
         .min();
@@ -393,16 +396,25 @@ pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> R
 /// Tensors per parallel task of the batch entry points.
 const CHUNK: usize = 256;
 
-/// Writes the decompositions of `tensors` as rows of `values` (3 each) and `vectors` (9 each,
-/// column `i` belonging to eigenvalue `i`).
-fn decompose_into(tensors: &[Sym3], values: &mut [f64], vectors: &mut [f64]) {
+/// Writes the decompositions of groups of `LANES` tensors (the first `used` of each count) as rows
+/// of `values` (3 each) and `vectors` (9 each, column `i` belonging to eigenvalue `i`).
+fn decompose_into(
+    groups: impl Iterator<Item = ([Sym3; LANES], usize)>,
+    values: &mut [f64],
+    vectors: &mut [f64],
+) {
     let (mut value, mut vector) = (values.chunks_exact_mut(3), vectors.chunks_exact_mut(9));
-    in_fours(tensors, |four, used| {
-        for eigen in &four[..used] {
+    for (tensors, used) in groups {
+        for eigen in &eigh3_lanes(&tensors)[..used] {
             value.next().expect("3 per tensor").copy_from_slice(&eigen.values);
             vector.next().expect("9 per tensor").copy_from_slice(&eigen.vectors_as_columns());
         }
-    });
+    }
+}
+
+/// `tensors` in groups of `LANES`, the last one padded by repetition, with the count used.
+fn lane_groups(tensors: &[Sym3]) -> impl Iterator<Item = ([Sym3; LANES], usize)> + '_ {
+    tensors.chunks(LANES).map(|chunk| (std::array::from_fn(|i| chunk[i.min(chunk.len() - 1)]), chunk.len()))
 }
 
 /// [`eigh3`] over many tensors, in parallel, written as in [`eigh3_rows`]: `(n, 3)` values and
@@ -420,7 +432,7 @@ pub fn eigh3_columns(tensors: &[Sym3], values: &mut [f64], vectors: &mut [f64]) 
         .par_chunks(CHUNK)
         .zip(values.par_chunks_mut(3 * CHUNK))
         .zip(vectors.par_chunks_mut(9 * CHUNK))
-        .for_each(|((chunk, value), vector)| decompose_into(chunk, value, vector));
+        .for_each(|((chunk, value), vector)| decompose_into(lane_groups(chunk), value, vector));
     Ok(())
 }
 
@@ -430,11 +442,11 @@ pub fn eigh3_batch(tensors: &[Sym3]) -> Vec<Eigen3> {
     let mut out = vec![blank; tensors.len()];
     out.par_chunks_mut(1024).zip(tensors.par_chunks(1024)).for_each(|(out, chunk)| {
         let mut slots = out.iter_mut();
-        in_fours(chunk, |four, used| {
-            for eigen in &four[..used] {
+        for (tensors, used) in lane_groups(chunk) {
+            for eigen in &eigh3_lanes(&tensors)[..used] {
                 *slots.next().expect("one per tensor") = *eigen;
             }
-        });
+        }
     });
     out
 }

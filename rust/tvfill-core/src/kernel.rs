@@ -196,7 +196,7 @@ impl VoterLanes {
         r2: f64,
         inv_sigma2: f64,
     ) -> (Sym3, Sym3) {
-        let q = Lanes3::splat(receiver);
+        let q = Lanes3::<f64x4>::splat(receiver);
         let (r2, neg_inv_sigma2) = (f64x4::splat(r2), f64x4::splat(-inv_sigma2));
         let (one, zero) = (f64x4::ONE, f64x4::ZERO);
         let mut acc = SymLanes::ZERO;
@@ -209,7 +209,7 @@ impl VoterLanes {
                 continue;
             }
             // Out-of-reach lanes get v = 0, l² = 1 and weight 0, so every term is a finite 0.
-            let v = Lanes3::splat(DVec3::ZERO).replace_where(reached, v);
+            let v = Lanes3::<f64x4>::splat(DVec3::ZERO).replace_where(reached, v);
             let l2 = reached.select(l2, one);
             let inv_l2 = one / l2;
             let c = reached.select(exp_within_reach(l2 * neg_inv_sigma2), zero);
