@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import os
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -29,9 +29,6 @@ class UsageError(Exception):
 
 #: What a bad input file raises (reported in one line, never a traceback).
 _INPUT_ERRORS = (ValueError, FileNotFoundError, IsADirectoryError, PermissionError, MemoryError)
-
-
-_CLOUD_SUFFIXES = {".ply", ".pcd", ".las", ".laz", ".xyz", ".txt", ".csv"}
 
 
 def _message(error: Exception) -> str:
@@ -55,7 +52,7 @@ def _targets(inputs: Sequence[Path], output: str, tag: str) -> list[Path]:
     folder = Path(output)
     if len(inputs) == 1 and not folder.is_dir() and not output.endswith(("/", os.sep)):
         return [_output_path(folder, inputs)]
-    if (folder.exists() and not folder.is_dir()) or (not folder.exists() and folder.suffix.lower() in _CLOUD_SUFFIXES):
+    if (folder.exists() and not folder.is_dir()) or (not folder.exists() and folder.suffix.lower() in io.CLOUD_SUFFIXES):
         raise UsageError(f"{folder} is a file name; with several inputs, give a folder for the outputs")
     targets = [folder / f"{source.stem}_{tag}{source.suffix}" for source in inputs]
     seen: dict[Path, Path] = {}

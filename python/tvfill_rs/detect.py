@@ -42,9 +42,9 @@ FEATURE_RELIEF = 0.1
 #: A stray point (an outlier: a flying pixel, dust) stands this far (in d) off the plane of its
 #: k neighbours, and this many times their own rms distance from it. Measured (k = 16): sharp
 #: corners stand up to 1.9 d off their neighbours' plane but at most 3.4 times its rms (cube,
-#: wedges, plates, Fandisk, block, the demo); points 0.5-5 d above a plane stand 5 to 10^15
-#: times. One stray point 1.4 d under a hole on a plane joined its rim and the fill grew from
-#: it, 6-7 d off the surface (1 in 5 random holes with 0.1 % such points).
+#: wedges, plates, Fandisk, block, the demo); a lone point 0.5-5 d over a plane stands off a
+#: flat neighbourhood (rms 0). One stray point 1.4 d under a hole on a plane joined its rim and
+#: the fill grew from it, 6-7 d off the surface (1 in 5 random holes with 0.1 % such points).
 STRAY_HEIGHT = 0.5
 STRAY_SIGNIFICANCE = 5.0
 #: Neighbours left out when a suspect point is measured again (see `_strays`).
@@ -136,6 +136,8 @@ def _strays(cloud: Array, height: Array, roughness: Array, k: int, d: float) -> 
         if len(suspects) == 0:
             break
         kept = np.flatnonzero(~stray)
+        if len(kept) <= k:
+            break
         index = knn(cloud[kept], k + 1, cloud[suspects])[0][:, 1:]  # the suspect itself first
         offsets = cloud[kept[index]] - cloud[suspects][:, None, :]
         mean, _, normal = _plane_fit(offsets)

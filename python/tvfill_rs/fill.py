@@ -691,7 +691,7 @@ def _void_guesses(points: Array, normals: Array, known: Array, spacing: float) -
     gap wider than 90° around it (60° in a hexagonal pattern) proposes one spacing into the
     gap's middle, and the proposal is pushed away from its three nearest known points, in its
     tangent plane, toward the void's middle (a few relaxation steps)."""
-    index = knn(known, 9, points)[0][:, 1:]  # the point itself first
+    index = knn(known, min(9, len(known)), points)[0][:, 1:]  # the point itself first
     a, b = tangent_axes(normals)
     offsets = known[index] - points[:, None, :]
     angles = np.sort(np.arctan2(np.einsum("nkc,nc->nk", offsets, b), np.einsum("nkc,nc->nk", offsets, a)), axis=1)

@@ -22,6 +22,8 @@ from numpy.typing import NDArray
 from . import _validate
 
 _TEXT_SUFFIXES = {".xyz", ".txt", ".csv"}
+#: Every point cloud suffix read and written here.
+CLOUD_SUFFIXES = (".ply", ".pcd", ".las", ".laz", ".xyz", ".txt", ".csv")
 _NORMAL_NAMES = ("nx", "ny", "nz")
 
 
@@ -103,7 +105,7 @@ def _format(path: Path) -> str:
         return "las"
     if suffix in _TEXT_SUFFIXES:
         return "csv" if suffix == ".csv" else "text"
-    raise ValueError(f"{path}: unknown point cloud format {suffix!r} (use .ply, .pcd, .las, .laz, .xyz, .txt or .csv)")
+    raise ValueError(f"{path}: unknown point cloud format {suffix!r} (use {', '.join(CLOUD_SUFFIXES)})")
 
 
 def read(path: str | os.PathLike[str]) -> PointCloud:

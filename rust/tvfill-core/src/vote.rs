@@ -342,6 +342,7 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
                 let sticks = params.stick_field.then(|| unit_stick_pass(&tree, &tokens, sigma));
                 (first, sticks)
             } else if params.stick_field {
+                drop(first);
                 // One pass for both: the unit sticks share each pair's decay and transported normal.
                 let (votes, sticks) = sparse_pass_with_unit_sticks(&tree, &tokens, sigma);
                 (votes, Some(sticks))
