@@ -106,7 +106,8 @@ def vote(
         Unoriented points only: return the first (ball) pass's field, and with `stick_field`
         cast just the unit sticks in the second pass. What hole and feature detection need
         (they read the stick field alone), in about 70 % of the time (1M points: 2.6 s
-        against 3.6 s; the same stick field to the last bit).
+        against 3.6 s; the same stick field to the last bit). Not for filling, whose normals
+        and surface strengths come from the refined field.
     """
     cloud = _validate.points(points, min_count=2)
     given = None if normals is None else _validate.normals(normals, len(cloud))
