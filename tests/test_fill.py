@@ -173,7 +173,9 @@ def box_face_error(points, sizes):
 # (348, 5117305) lost the corner; with it on every point within 2.5 d of an edge or corner,
 # and loops that a walk round three faces left open walked again from other starts: 0 of 40
 # at 2.75-3.6, 0 of 60 at 2.75-8, 0 of 30 at exactly 2.85 and 2.95. At exactly 2.75 (3.0 d),
-# 5 of 30 seeds fail (2 holes missed, 2 covered 94-96 %, 1 corner 2 d off): the limit.
+# 5 of 30 seeds failed; since loops are closed with weak points, and rim fragments beside
+# features are too, 1 of 30 (its corner 1.6 d off); 2.75-2.85: 4 of 40 (covered 96 %, or a
+# corner 2 d off); 2.85-3.3: 0 of 40. The limit.
 @given(seed=seeds, radius=st.floats(2.85, 8), offset=offsets)
 def test_hole_at_a_cube_corner(seed, radius, offset):
     cube = shapes.cube(30.0, 1.0, np.random.default_rng(seed))

@@ -482,10 +482,18 @@ def detect_holes(
     d = boundary.spacing
     members = np.flatnonzero(boundary.mask)
     i, j = _near_pairs(cloud, members, link * d)
-    loops = []
-    for group in _graph.groups(_graph.components(len(members), i, j), min_size=min_points):
-        loops.append(_order_loop(cloud, members[group], boundary, link * d))
+    loops, fragments = [], []
+    for group in _graph.groups(_graph.components(len(members), i, j), min_size=max(3, min_points // 2)):
+        if len(group) >= min_points:
+            loops.append(_order_loop(cloud, members[group], boundary, link * d))
+        else:
+            fragments.append(members[group])
+    # Fragments of a rim beside sharp features may be a small hole's: round a cube corner cut
+    # to 3.0 d, 6-7 of its 12 rim points scored as boundary (3 of 30 such holes were lost).
+    near_features = _near_features(cloud, fragments, features, d)
+    loops += [(fragment, False) for fragment in near_features]
     loops = _closed_with_weak_points(cloud, loops, boundary, link * d, threshold - 2 * FEATURE_RELIEF)
+    loops = [(loop, closed) for loop, closed in loops if len(loop) >= min_points]
     mask = boundary.mask.copy()
     for loop, _ in loops:
         mask[loop] = True  # the weak points that closed a loop are boundary points too
@@ -529,6 +537,14 @@ def _without(features: Features, stray: NDArray[np.bool_]) -> Features:
     sets = [s[~stray[s]] for s in features.sets]
     return replace(features, edge=features.edge & ~stray, corner=features.corner & ~stray,
                    sets=[s for s in sets if len(s) >= 2])
+
+
+def _near_features(cloud: Array, fragments: list[Indices], features: Features, d: float) -> list[Indices]:
+    """The fragments with a point within 2.5 d of an edge or corner point."""
+    marked = np.flatnonzero(features.mask)
+    if not fragments or len(marked) == 0:
+        return []
+    return [f for f in fragments if knn(cloud[marked], 1, cloud[f])[1][:, 0].min() <= 2.5 * d]
 
 
 def _closed_with_weak_points(
