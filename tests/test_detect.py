@@ -157,6 +157,7 @@ def test_find_holes_votes_less_and_finds_the_same():
     for centre, radius in [([30, 30, 30], 4.0), ([15, 0, 30], 5.0), ([15, 15, 0], 6.0)]:
         cube = shapes.cut(cube, centre, radius)
     quick, full = tv.find_holes(cube), tv.detect_holes(cube).holes
+    assert summary(tv.detect_holes(*tv.detection_field(cube)).holes) == summary(full)
     assert summary(quick) == summary(full) == [("closed", False, 0, 0), ("closed", True, 2, 0),
                                                ("closed", True, 3, 0)]
     for a, b in zip(quick, full):

@@ -8,7 +8,17 @@ best read in multiples of the cloud's spacing ``d`` (see :func:`spacing`).
 from importlib.metadata import PackageNotFoundError, version
 
 from .core import eigh3, knn, spacing
-from .detect import Boundary, Detection, Features, Hole, detect_boundary, detect_features, detect_holes, find_holes
+from .detect import (
+    Boundary,
+    Detection,
+    Features,
+    Hole,
+    detect_boundary,
+    detect_features,
+    detect_holes,
+    detection_field,
+    find_holes,
+)
 from .fill import FilledHole, FillResult, fill_hole, fill_holes, reconstruct_features
 from .io import PointCloud, from_open3d, from_trimesh, read, to_open3d, to_trimesh, write
 from .voting import DEFAULT_SIGMA_PER_SPACING, VOTE_REACH, TensorField, vote, vote_at
@@ -30,6 +40,7 @@ __all__ = [
     "detect_boundary",
     "detect_features",
     "detect_holes",
+    "detection_field",
     "fill_hole",
     "fill_holes",
     "find_holes",

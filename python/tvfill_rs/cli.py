@@ -18,9 +18,8 @@ import numpy as np
 
 from . import io
 from .core import knn, spacing
-from .detect import Detection, detect_holes
+from .detect import Detection, detect_holes, detection_field
 from .fill import FillResult, fill_holes
-from .voting import vote
 
 
 class UsageError(Exception):
@@ -140,8 +139,7 @@ def _detect(args: argparse.Namespace) -> None:
 
     def detect_one(i: int) -> dict[str, Any]:
         cloud = io.read(sources[i])
-        # Only what detection reads is voted (see find_holes).
-        found = detect_holes(cloud.points, vote(cloud.points, stick_field=True, first_pass_only=True))
+        found = detect_holes(*detection_field(cloud.points))  # only what detection reads is voted
         feature = np.zeros(len(cloud), dtype=np.uint8)
         feature[found.features.edge] = 1
         feature[found.features.corner] = 2

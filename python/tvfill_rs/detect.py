@@ -439,10 +439,16 @@ def find_holes(points: Any, field: TensorField | None = None, **params: Any) -> 
     """The holes of a cloud; see :func:`detect_holes` for the parameters. Without a field,
     only what detection reads is voted (``vote(..., first_pass_only=True)``): the same holes
     as :func:`detect_holes`, in less time."""
-    if field is None:  # checked as detect_holes checks it, before the votes
-        points = _validate.points(points, min_count=_validate.count(params.get("k", 16), "k", minimum=3) + 1)
-        field = vote(points, workers=params.get("workers"), stick_field=True, first_pass_only=True)
+    if field is None:
+        points, field = detection_field(points, k=params.get("k", 16), workers=params.get("workers"))
     return detect_holes(points, field, **params).holes
+
+
+def detection_field(points: Any, *, k: int = 16, workers: int | None = None) -> tuple[Array, TensorField]:
+    """The cloud (checked as :func:`detect_holes` checks it) and the field that detection
+    reads, voted alone (``vote(..., stick_field=True, first_pass_only=True)``)."""
+    cloud = _validate.points(points, min_count=_validate.count(k, "k", minimum=3) + 1)
+    return cloud, vote(cloud, workers=workers, stick_field=True, first_pass_only=True)
 
 
 def detect_holes(
