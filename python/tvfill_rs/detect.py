@@ -132,7 +132,7 @@ def _strays(cloud: Array, height: Array, roughness: Array, k: int, d: float) -> 
         suspect = off & ~stray
         if stray.any() and len(rough):
             suspect[rough[knn(cloud[stray], 1, cloud[rough])[1][:, 0] <= 6 * d]] = True
-        suspects = np.flatnonzero(suspect & ~stray)
+        suspects = np.flatnonzero(suspect)  # never stray: strays are off, the rough are not
         if len(suspects) == 0:
             break
         kept = np.flatnonzero(~stray)
@@ -496,8 +496,7 @@ def detect_holes(
             fragments.append(members[group])
     # Fragments of a rim beside sharp features may be a small hole's: round a cube corner cut
     # to 3.0 d, 6-7 of its 12 rim points scored as boundary (3 of 30 such holes were lost).
-    near_features = _near_features(cloud, fragments, features, d)
-    loops += [(fragment, False) for fragment in near_features]
+    loops += [(fragment, False) for fragment in fragments if _beside_features(cloud, fragment, features, d).any()]
     loops = _closed_with_weak_points(cloud, loops, boundary, link * d, threshold - 2 * FEATURE_RELIEF)
     loops = [(loop, closed) for loop, closed in loops if len(loop) >= min_points]
     mask = boundary.mask.copy()
@@ -545,12 +544,13 @@ def _without(features: Features, stray: NDArray[np.bool_]) -> Features:
                    sets=[s for s in sets if len(s) >= 2])
 
 
-def _near_features(cloud: Array, fragments: list[Indices], features: Features, d: float) -> list[Indices]:
-    """The fragments with a point within 2.5 d of an edge or corner point."""
+def _beside_features(cloud: Array, which: Indices, features: Features, d: float) -> NDArray[np.bool_]:
+    """Which of the points `which` lie within 2.5 d of an edge or corner point (about the
+    reach of their 16 neighbours, see `_relieved_beside_features`)."""
     marked = np.flatnonzero(features.mask)
-    if not fragments or len(marked) == 0:
-        return []
-    return [f for f in fragments if knn(cloud[marked], 1, cloud[f])[1][:, 0].min() <= 2.5 * d]
+    if len(marked) == 0 or len(which) == 0:
+        return np.zeros(len(which), dtype=bool)
+    return knn(cloud[marked], 1, cloud[which])[1][:, 0] <= 2.5 * d
 
 
 def _closed_with_weak_points(
@@ -592,9 +592,7 @@ def _relieved_beside_features(cloud: Array, boundary: Boundary, features: Featur
     """
     band = (features.edge_ratio >= EDGE_RATIO) | (features.corner_ratio >= CORNER_RATIO)
     candidates = np.flatnonzero(~boundary.mask & ~band & (boundary.score >= threshold - FEATURE_RELIEF))
-    marked = np.flatnonzero(features.mask)
-    if len(marked) and len(candidates):
-        band[candidates] = knn(cloud[marked], 1, cloud[candidates])[1][:, 0] <= 2.5 * boundary.spacing
+    band[candidates] = _beside_features(cloud, candidates, features, boundary.spacing)
     relieved = boundary.mask | (band & (boundary.score >= threshold - FEATURE_RELIEF) & ~boundary.stray)
     return replace(boundary, mask=relieved)
 
