@@ -95,8 +95,7 @@ def detect_boundary(
     The tensor field is not used: at a sharp edge its normal is one of the face normals, and
     projecting onto one face makes edge points look like boundary points (SPEC §3.1).
     """
-    k = _validate.count(k, "k", minimum=3)
-    cloud = _validate.points(points, min_count=k + 1)
+    cloud, k = _cloud_for(points, k)
     w = _weights(weights)
     threshold = float(threshold)
     if not 0.0 < threshold <= 1.0:
@@ -112,6 +111,12 @@ def detect_boundary(
     # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
     mask = _front_row(cloud, (score >= threshold) & ~stray, gap_dir, d)
     return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d, stray)
+
+
+def _cloud_for(points: Any, k: Any) -> tuple[Array, int]:
+    """The cloud and `k`, checked for criteria over k neighbours (at least 3, and k + 1 points)."""
+    k = _validate.count(k, "k", minimum=3)
+    return _validate.points(points, min_count=k + 1), k
 
 
 def _strays(cloud: Array, height: Array, roughness: Array, k: int, d: float) -> NDArray[np.bool_]:
@@ -447,7 +452,7 @@ def find_holes(points: Any, field: TensorField | None = None, **params: Any) -> 
 def detection_field(points: Any, *, k: int = 16, workers: int | None = None) -> tuple[Array, TensorField]:
     """The cloud (checked as :func:`detect_holes` checks it) and the field that detection
     reads, voted alone (``vote(..., stick_field=True, first_pass_only=True)``)."""
-    cloud = _validate.points(points, min_count=_validate.count(k, "k", minimum=3) + 1)
+    cloud, _ = _cloud_for(points, k)
     return cloud, vote(cloud, workers=workers, stick_field=True, first_pass_only=True)
 
 
@@ -477,8 +482,7 @@ def detect_holes(
     border (a pocket of the border's outline, deeper than a third of its mouth and small next to
     the whole scan) is an unclosed hole; the rest of the border stays a border, never filled.
     """
-    k = _validate.count(k, "k", minimum=3)
-    cloud = _validate.points(points, min_count=k + 1)
+    cloud, k = _cloud_for(points, k)
     link = _validate.positive(link, "link")
     min_points = _validate.count(min_points, "min_points", minimum=2)
     field = _field(cloud, field, workers)
