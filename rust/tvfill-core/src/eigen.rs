@@ -20,7 +20,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 use wide::f64x8;
 
-use crate::lanes::Lanes3;
+use crate::simd::Lanes3;
 
 /// Matrices decomposed at once, one per SIMD lane (see the module docs).
 pub const LANES: usize = 8;
@@ -235,6 +235,12 @@ fn mul_lanes(a: &[Wide; 6], v: Vectors) -> Vectors {
     }
 }
 
+/// The vector in one lane.
+#[inline]
+fn lane_of(v: Vectors, lane: usize) -> DVec3 {
+    DVec3::new(v.x.to_array()[lane], v.y.to_array()[lane], v.z.to_array()[lane])
+}
+
 /// Eigen-decomposition of `LANES` symmetric 3x3 matrices at once (see the module docs).
 ///
 /// Eigenvalues come sorted in descending order; each eigenvector's sign is fixed so that its
@@ -334,7 +340,7 @@ pub fn eigh3_lanes(tensors: &[Sym3; LANES]) -> [Eigen3; LANES] {
         swap_if_smaller(0, 1);
         swap_if_smaller(1, 2);
         swap_if_smaller(0, 1);
-        Eigen3 { values: order.map(value), vectors: order.map(|k| canonical_sign(vectors[k].lane(lane))) }
+        Eigen3 { values: order.map(value), vectors: order.map(|k| canonical_sign(lane_of(vectors[k], lane))) }
     })
 }
 
