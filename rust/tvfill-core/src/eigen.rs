@@ -16,16 +16,12 @@
 //! several sweeps of rotations. Together: reconstruction to ~1e-15 relative, orthonormal to
 //! rounding, at the cost of about one rotation.
 
+use crate::simd::{fastest, Lanes3, Simd, Simd4, Simd8, Work};
 use glam::DVec3;
 use rayon::prelude::*;
-use wide::f64x8;
-
-use crate::simd::Lanes3;
 
 /// Matrices decomposed at once, one per SIMD lane (see the module docs).
 pub const LANES: usize = 8;
-type Wide = f64x8;
-type Vectors = Lanes3<Wide>;
 
 use crate::sym3::Sym3;
 use crate::{Error, Result};
@@ -225,10 +221,10 @@ fn canonical_sign(v: DVec3) -> DVec3 {
 }
 
 /// `(A v)` for the lanes' symmetric matrices given by their upper triangles.
-#[inline]
-fn mul_lanes(a: &[Wide; 6], v: Vectors) -> Vectors {
+#[inline(always)]
+fn mul_lanes<W: Simd>(a: &[W; 6], v: Lanes3<W>) -> Lanes3<W> {
     let [xx, xy, xz, yy, yz, zz] = *a;
-    Vectors {
+    Lanes3 {
         x: xx * v.x + xy * v.y + xz * v.z,
         y: xy * v.x + yy * v.y + yz * v.z,
         z: xz * v.x + yz * v.y + zz * v.z,
@@ -236,8 +232,8 @@ fn mul_lanes(a: &[Wide; 6], v: Vectors) -> Vectors {
 }
 
 /// The vector in one lane.
-#[inline]
-fn lane_of(v: Vectors, lane: usize) -> DVec3 {
+#[inline(always)]
+fn lane_of<W: Simd8>(v: Lanes3<W>, lane: usize) -> DVec3 {
     DVec3::new(v.x.to_array()[lane], v.y.to_array()[lane], v.z.to_array()[lane])
 }
 
@@ -247,67 +243,84 @@ fn lane_of(v: Vectors, lane: usize) -> DVec3 {
 /// largest-magnitude component is positive. Each lane's result depends only on its own matrix,
 /// so a matrix gets the same answer wherever it stands in a batch. Non-finite input gives NaN.
 pub fn eigh3_lanes(tensors: &[Sym3; LANES]) -> [Eigen3; LANES] {
+    fastest(Decompose(tensors))
+}
+
+/// [`eigh3_lanes`] as a [`Work`].
+struct Decompose<'a>(&'a [Sym3; LANES]);
+
+impl Work for Decompose<'_> {
+    type Output = [Eigen3; LANES];
+    #[inline(always)]
+    fn run<F: Simd4>(self) -> [Eigen3; LANES] {
+        decompose::<F::Pair>(self.0)
+    }
+}
+
+/// [`eigh3_lanes`] with the lanes `W`.
+#[inline(always)]
+fn decompose<W: Simd8>(tensors: &[Sym3; LANES]) -> [Eigen3; LANES] {
     let raw = [
-        Wide::new(tensors.map(|t| t.xx)),
-        Wide::new(tensors.map(|t| t.xy)),
-        Wide::new(tensors.map(|t| t.xz)),
-        Wide::new(tensors.map(|t| t.yy)),
-        Wide::new(tensors.map(|t| t.yz)),
-        Wide::new(tensors.map(|t| t.zz)),
+        W::from_array(tensors.map(|t| t.xx)),
+        W::from_array(tensors.map(|t| t.xy)),
+        W::from_array(tensors.map(|t| t.xz)),
+        W::from_array(tensors.map(|t| t.yy)),
+        W::from_array(tensors.map(|t| t.yz)),
+        W::from_array(tensors.map(|t| t.zz)),
     ];
     // Scaling by the largest entry keeps every intermediate within range.
-    let scale = raw.iter().fold(Wide::ZERO, |m, v| m.max(v.abs()));
-    let inv = Wide::ONE / scale;
+    let scale = raw.iter().fold(W::splat(0.0), |m, v| m.max(v.abs()));
+    let inv = W::splat(1.0) / scale;
     let a = raw.map(|v| v * inv);
     let [xx, xy, xz, yy, yz, zz] = a;
 
     // The isolated eigenvalue, as in `isolated_eigenvalue`.
-    let m = (xx + yy + zz) / Wide::splat(3.0);
+    let m = (xx + yy + zz) / W::splat(3.0);
     let (k00, k11, k22) = (xx - m, yy - m, zz - m);
-    let p = (k00 * k00 + k11 * k11 + k22 * k22 + Wide::splat(2.0) * (xy * xy + xz * xz + yz * yz))
-        / Wide::splat(6.0);
+    let p =
+        (k00 * k00 + k11 * k11 + k22 * k22 + W::splat(2.0) * (xy * xy + xz * xz + yz * yz)) / W::splat(6.0);
     let det = k00 * (k11 * k22 - yz * yz) - xy * (xy * k22 - yz * xz) + xz * (xy * yz - k11 * xz);
     let sp = p.sqrt();
-    let x = (Wide::splat(0.5) * det / (p * sp)).max(Wide::splat(-1.0)).min(Wide::ONE);
+    let x = (W::splat(0.5) * det / (p * sp)).max(W::splat(-1.0)).min(W::splat(1.0));
     let target = x.abs();
     const HALF_SQRT3: f64 = 0.866_025_403_784_438_6;
-    let mut c = Wide::splat(HALF_SQRT3) + Wide::splat(1.0 - HALF_SQRT3) * target;
+    let mut c = W::splat(HALF_SQRT3) + W::splat(1.0 - HALF_SQRT3) * target;
     for _ in 0..4 {
-        c -= (Wide::splat(4.0) * c * c * c - Wide::splat(3.0) * c - target)
-            / (Wide::splat(12.0) * c * c - Wide::splat(3.0));
+        c -= (W::splat(4.0) * c * c * c - W::splat(3.0) * c - target)
+            / (W::splat(12.0) * c * c - W::splat(3.0));
     }
-    let signed = x.simd_lt(Wide::ZERO).select(-c, c);
-    let lambda = m + Wide::splat(2.0) * sp * signed;
+    let signed = W::select(x.simd_lt(W::splat(0.0)), -c, c);
+    let lambda = m + W::splat(2.0) * sp * signed;
 
     // Its eigenvector: the largest cross product of two rows of A − λI.
-    let r0 = Vectors { x: xx - lambda, y: xy, z: xz };
-    let r1 = Vectors { x: xy, y: yy - lambda, z: yz };
-    let r2 = Vectors { x: xz, y: yz, z: zz - lambda };
+    let r0 = Lanes3::<W> { x: xx - lambda, y: xy, z: xz };
+    let r1 = Lanes3::<W> { x: xy, y: yy - lambda, z: yz };
+    let r2 = Lanes3::<W> { x: xz, y: yz, z: zz - lambda };
     let (c01, c02, c12) = (r0.cross(r1), r0.cross(r2), r1.cross(r2));
     let (n01, n02, n12) = (c01.dot(c01), c02.dot(c02), c12.dot(c12));
     let take02 = n02.simd_gt(n01);
-    let (mut direction, mut len2) = (c01.replace_where(take02, c02), take02.select(n02, n01));
+    let (mut direction, mut len2) = (c01.replace_where(take02, c02), W::select(take02, n02, n01));
     let take12 = n12.simd_gt(len2);
     direction = direction.replace_where(take12, c12);
-    len2 = take12.select(n12, len2);
-    let first = direction.scale(Wide::ONE / len2.sqrt());
-    let use_x = first.x.abs().simd_lt(Wide::splat(0.6));
-    let helper = Vectors::splat(DVec3::Y).replace_where(use_x, Vectors::splat(DVec3::X));
+    len2 = W::select(take12, n12, len2);
+    let first = direction.scale(W::splat(1.0) / len2.sqrt());
+    let use_x = first.x.abs().simd_lt(W::splat(0.6));
+    let helper = Lanes3::<W>::splat(DVec3::Y).replace_where(use_x, Lanes3::<W>::splat(DVec3::X));
     let second = helper.sub(first.scale(first.dot(helper)));
-    let mut second = second.scale(Wide::ONE / second.dot(second).sqrt());
+    let mut second = second.scale(W::splat(1.0) / second.dot(second).sqrt());
     let mut third = first.cross(second);
 
     // The matrix in that basis, and the rotation that zeroes its (1, 2) entry.
     let (af, as_, at) = (mul_lanes(&a, first), mul_lanes(&a, second), mul_lanes(&a, third));
     let (b00, mut b01, mut b02) = (first.dot(af), first.dot(as_), first.dot(at));
     let (mut b11, b12, mut b22) = (second.dot(as_), second.dot(at), third.dot(at));
-    let theta = Wide::splat(0.5) * (b22 - b11) / b12;
-    let t = Wide::ONE / (theta.abs() + (Wide::ONE + theta * theta).sqrt());
-    let t = theta.simd_lt(Wide::ZERO).select(-t, t);
-    let t = b12.abs().simd_le(Wide::splat(NEGLIGIBLE)).select(Wide::ZERO, t);
-    let cos = Wide::ONE / (Wide::ONE + t * t).sqrt();
+    let theta = W::splat(0.5) * (b22 - b11) / b12;
+    let t = W::splat(1.0) / (theta.abs() + (W::splat(1.0) + theta * theta).sqrt());
+    let t = W::select(theta.simd_lt(W::splat(0.0)), -t, t);
+    let t = W::select(b12.abs().simd_le(W::splat(NEGLIGIBLE)), W::splat(0.0), t);
+    let cos = W::splat(1.0) / (W::splat(1.0) + t * t).sqrt();
     let sin = t * cos;
-    let tau = sin / (Wide::ONE + cos);
+    let tau = sin / (W::splat(1.0) + cos);
     b11 -= t * b12;
     b22 += t * b12;
     let (o1, o2) = (b01, b02);
@@ -318,12 +331,12 @@ pub fn eigh3_lanes(tensors: &[Sym3; LANES]) -> [Eigen3; LANES] {
     third = t0.add(s0.sub(t0.scale(tau)).scale(sin));
 
     // Lanes not diagonal to NEGLIGIBLE, or with degenerate intermediates, start over alone.
-    let finished = b01.abs().simd_le(Wide::splat(NEGLIGIBLE))
-        & b02.abs().simd_le(Wide::splat(NEGLIGIBLE))
-        & len2.simd_gt(Wide::splat(1e-200))
-        & p.simd_gt(Wide::ZERO)
+    let finished = b01.abs().simd_le(W::splat(NEGLIGIBLE))
+        & b02.abs().simd_le(W::splat(NEGLIGIBLE))
+        & len2.simd_gt(W::splat(1e-200))
+        & p.simd_gt(W::splat(0.0))
         & (b00 + b11 + b22).is_finite();
-    let finished = finished.to_bitmask();
+    let finished = W::to_bitmask(finished);
     let values = [b00, b11, b22].map(|v| (v * scale).to_array());
     let vectors = [first, second, third];
     std::array::from_fn(|lane| {
@@ -455,4 +468,37 @@ pub fn eigh3_batch(tensors: &[Sym3]) -> Vec<Eigen3> {
         }
     });
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn avx2_lanes_decompose_as_the_baseline_does() {
+        let rows = |m: [f64; 6]| Sym3 { xx: m[0], xy: m[1], xz: m[2], yy: m[3], yz: m[4], zz: m[5] };
+        let awkward = [
+            [1.0, 0.0, 0.0, 1.0, 0.0, 1.0],             // identity: three equal eigenvalues
+            [0.0; 6],                                   // zero
+            [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],             // rank 1
+            [2.0, 0.0, 0.0, 1.0, 0.0, 1.0 + 1e-13],     // a nearly repeated pair
+            [1e-300, 3e-301, 0.0, 2e-300, 0.0, 5e-301], // tiny
+            [1e300, -2e299, 1e299, 3e300, 0.0, 1e300],  // huge
+            [0.3, -1.7, 2.2, 0.9, 0.4, -1.1],           // generic
+            [f64::NAN, 0.0, 0.0, 1.0, 0.0, 1.0],        // invalid: NaN out
+        ]
+        .map(rows);
+        let mut rotated = awkward;
+        rotated.rotate_left(3);
+        for tensors in [awkward, rotated, [awkward[6]; LANES]] {
+            let bits = |e: [Eigen3; LANES]| -> Vec<u64> {
+                e.iter()
+                    .flat_map(|e| e.values.into_iter().chain(e.vectors.iter().flat_map(|v| v.to_array())))
+                    .map(f64::to_bits)
+                    .collect()
+            };
+            let fast = bits(fastest(Decompose(&tensors)));
+            assert_eq!(fast, bits(crate::simd::baseline(Decompose(&tensors))));
+        }
+    }
 }

@@ -33,15 +33,27 @@ pub(crate) trait Simd:
     /// One flag per lane.
     type Mask: Copy + BitAnd<Output = Self::Mask>;
     fn splat(v: f64) -> Self;
+    fn abs(self) -> Self;
+    fn sqrt(self) -> Self;
+    /// `self > o ? self : o`, and `self` where `o` is NaN (`wide`'s max).
+    fn max(self, o: Self) -> Self;
+    /// `self < o ? self : o`, and `self` where `o` is NaN (`wide`'s min).
+    fn min(self, o: Self) -> Self;
+    fn simd_lt(self, o: Self) -> Self::Mask;
     fn simd_le(self, o: Self) -> Self::Mask;
     fn simd_gt(self, o: Self) -> Self::Mask;
+    fn is_finite(self) -> Self::Mask;
     /// Per lane: `if_true` where `mask` is set, else `if_false`.
     fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
     fn any(mask: Self::Mask) -> bool;
+    /// Bit `i` set where lane `i` of `mask` is.
+    fn to_bitmask(mask: Self::Mask) -> u32;
 }
 
 /// Four lanes, to and from arrays.
 pub(crate) trait Simd4: Simd {
+    /// Eight lanes of the same kind (the eigensolver's width).
+    type Pair: Simd8;
     fn from_array(values: [f64; 4]) -> Self;
     fn to_array(self) -> [f64; 4];
     /// The sum of the lanes, as `(a + b) + (c + d)` whatever the instructions.
@@ -50,6 +62,12 @@ pub(crate) trait Simd4: Simd {
         let [a, b, c, d] = self.to_array();
         (a + b) + (c + d)
     }
+}
+
+/// Eight lanes, to and from arrays.
+pub(crate) trait Simd8: Simd {
+    fn from_array(values: [f64; 8]) -> Self;
+    fn to_array(self) -> [f64; 8];
 }
 
 macro_rules! simd_by_wide {
@@ -61,8 +79,32 @@ macro_rules! simd_by_wide {
                 <$wide>::splat(v)
             }
             #[inline(always)]
+            fn abs(self) -> Self {
+                <$wide>::abs(self)
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                <$wide>::sqrt(self)
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                <$wide>::max(self, o)
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                <$wide>::min(self, o)
+            }
+            #[inline(always)]
+            fn simd_lt(self, o: Self) -> Self {
+                <$wide>::simd_lt(self, o)
+            }
+            #[inline(always)]
             fn simd_le(self, o: Self) -> Self {
                 <$wide>::simd_le(self, o)
+            }
+            #[inline(always)]
+            fn is_finite(self) -> Self {
+                <$wide>::is_finite(self)
             }
             #[inline(always)]
             fn simd_gt(self, o: Self) -> Self {
@@ -76,6 +118,10 @@ macro_rules! simd_by_wide {
             fn any(mask: Self) -> bool {
                 mask.any()
             }
+            #[inline(always)]
+            fn to_bitmask(mask: Self) -> u32 {
+                mask.to_bitmask()
+            }
         }
     };
 }
@@ -84,6 +130,7 @@ simd_by_wide!(f64x4);
 simd_by_wide!(f64x8);
 
 impl Simd4 for f64x4 {
+    type Pair = f64x8;
     #[inline(always)]
     fn from_array(values: [f64; 4]) -> Self {
         f64x4::new(values)
@@ -91,6 +138,17 @@ impl Simd4 for f64x4 {
     #[inline(always)]
     fn to_array(self) -> [f64; 4] {
         f64x4::to_array(self)
+    }
+}
+
+impl Simd8 for f64x8 {
+    #[inline(always)]
+    fn from_array(values: [f64; 8]) -> Self {
+        f64x8::new(values)
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 8] {
+        f64x8::to_array(self)
     }
 }
 
@@ -195,10 +253,14 @@ mod avx {
     use std::arch::x86_64::*;
     use std::ops::{Add, AddAssign, BitAnd, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
-    use super::{Simd, Simd4, Work};
+    use super::{Simd, Simd4, Simd8, Work};
 
     #[derive(Clone, Copy)]
     pub(crate) struct Avx4(__m256d);
+
+    /// Eight lanes: two [`Avx4`], lanes 0-3 and 4-7.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx8([Avx4; 2]);
 
     /// # Safety
     /// The processor must support AVX2.
@@ -217,9 +279,22 @@ mod avx {
                     Avx4(unsafe { $intrinsic(self.0, o.0) })
                 }
             }
+            impl $op for Avx8 {
+                type Output = Avx8;
+                #[inline(always)]
+                fn $method(self, o: Avx8) -> Avx8 {
+                    Avx8([$op::$method(self.0[0], o.0[0]), $op::$method(self.0[1], o.0[1])])
+                }
+            }
             impl $assign for Avx4 {
                 #[inline(always)]
                 fn $assign_method(&mut self, o: Avx4) {
+                    *self = $op::$method(*self, o);
+                }
+            }
+            impl $assign for Avx8 {
+                #[inline(always)]
+                fn $assign_method(&mut self, o: Avx8) {
                     *self = $op::$method(*self, o);
                 }
             }
@@ -236,6 +311,22 @@ mod avx {
         #[inline(always)]
         fn mul(self, o: f64) -> Avx4 {
             self * Avx4::splat(o)
+        }
+    }
+
+    impl Mul<f64> for Avx8 {
+        type Output = Avx8;
+        #[inline(always)]
+        fn mul(self, o: f64) -> Avx8 {
+            self * Avx8::splat(o)
+        }
+    }
+
+    impl Neg for Avx8 {
+        type Output = Avx8;
+        #[inline(always)]
+        fn neg(self) -> Avx8 {
+            Avx8([-self.0[0], -self.0[1]])
         }
     }
 
@@ -262,12 +353,56 @@ mod avx {
         }
     }
 
+    /// [`Avx8`]'s mask: lanes 0-3 and 4-7.
+    #[derive(Clone, Copy)]
+    pub(crate) struct AvxMask8([AvxMask; 2]);
+
+    impl BitAnd for AvxMask8 {
+        type Output = AvxMask8;
+        #[inline(always)]
+        fn bitand(self, o: AvxMask8) -> AvxMask8 {
+            AvxMask8([self.0[0] & o.0[0], self.0[1] & o.0[1]])
+        }
+    }
+
     impl Simd for Avx4 {
         type Mask = AvxMask;
         #[inline(always)]
         fn splat(v: f64) -> Avx4 {
             // SAFETY: see the module docs.
             Avx4(unsafe { _mm256_set1_pd(v) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Avx4 {
+            // SAFETY: see the module docs. Clears the sign bit, as `wide` does.
+            Avx4(unsafe { _mm256_and_pd(self.0, _mm256_set1_pd(f64::from_bits(i64::MAX as u64))) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Avx4 {
+            // SAFETY: see the module docs.
+            Avx4(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn max(self, o: Avx4) -> Avx4 {
+            // SAFETY: see the module docs. `_mm256_max_pd` is `self > o ? self : o`.
+            let max = Avx4(unsafe { _mm256_max_pd(self.0, o.0) });
+            Avx4::select(o.is_nan(), self, max)
+        }
+        #[inline(always)]
+        fn min(self, o: Avx4) -> Avx4 {
+            // SAFETY: see the module docs. `_mm256_min_pd` is `self < o ? self : o`.
+            let min = Avx4(unsafe { _mm256_min_pd(self.0, o.0) });
+            Avx4::select(o.is_nan(), self, min)
+        }
+        #[inline(always)]
+        fn simd_lt(self, o: Avx4) -> AvxMask {
+            // SAFETY: see the module docs. Ordered and signalling, as SSE2's `cmplt`.
+            AvxMask(unsafe { _mm256_cmp_pd::<_CMP_LT_OS>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn is_finite(self) -> AvxMask {
+            // SAFETY: see the module docs. |x| < ∞ fails for ±∞ and NaN only.
+            AvxMask(unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.abs().0, _mm256_set1_pd(f64::INFINITY)) })
         }
         #[inline(always)]
         fn simd_le(self, o: Avx4) -> AvxMask {
@@ -286,12 +421,97 @@ mod avx {
         }
         #[inline(always)]
         fn any(mask: AvxMask) -> bool {
+            Avx4::to_bitmask(mask) != 0
+        }
+        #[inline(always)]
+        fn to_bitmask(mask: AvxMask) -> u32 {
             // SAFETY: see the module docs.
-            unsafe { _mm256_movemask_pd(mask.0) != 0 }
+            unsafe { _mm256_movemask_pd(mask.0) as u32 }
+        }
+    }
+
+    impl Avx4 {
+        #[inline(always)]
+        fn is_nan(self) -> AvxMask {
+            // SAFETY: see the module docs.
+            AvxMask(unsafe { _mm256_cmp_pd::<_CMP_UNORD_Q>(self.0, self.0) })
+        }
+    }
+
+    /// Applies an [`Avx4`] operation to both halves.
+    macro_rules! halves {
+        ($f:expr, $($arg:expr),*) => {
+            [$f($($arg.0[0]),*), $f($($arg.0[1]),*)]
+        };
+    }
+
+    impl Simd for Avx8 {
+        type Mask = AvxMask8;
+        #[inline(always)]
+        fn splat(v: f64) -> Avx8 {
+            Avx8([Avx4::splat(v); 2])
+        }
+        #[inline(always)]
+        fn abs(self) -> Avx8 {
+            Avx8(halves!(Avx4::abs, self))
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Avx8 {
+            Avx8(halves!(Avx4::sqrt, self))
+        }
+        #[inline(always)]
+        fn max(self, o: Avx8) -> Avx8 {
+            Avx8(halves!(Avx4::max, self, o))
+        }
+        #[inline(always)]
+        fn min(self, o: Avx8) -> Avx8 {
+            Avx8(halves!(Avx4::min, self, o))
+        }
+        #[inline(always)]
+        fn simd_lt(self, o: Avx8) -> AvxMask8 {
+            AvxMask8(halves!(Avx4::simd_lt, self, o))
+        }
+        #[inline(always)]
+        fn simd_le(self, o: Avx8) -> AvxMask8 {
+            AvxMask8(halves!(Avx4::simd_le, self, o))
+        }
+        #[inline(always)]
+        fn simd_gt(self, o: Avx8) -> AvxMask8 {
+            AvxMask8(halves!(Avx4::simd_gt, self, o))
+        }
+        #[inline(always)]
+        fn is_finite(self) -> AvxMask8 {
+            AvxMask8(halves!(Avx4::is_finite, self))
+        }
+        #[inline(always)]
+        fn select(mask: AvxMask8, if_true: Avx8, if_false: Avx8) -> Avx8 {
+            Avx8(halves!(Avx4::select, mask, if_true, if_false))
+        }
+        #[inline(always)]
+        fn any(mask: AvxMask8) -> bool {
+            Avx8::to_bitmask(mask) != 0
+        }
+        #[inline(always)]
+        fn to_bitmask(mask: AvxMask8) -> u32 {
+            Avx4::to_bitmask(mask.0[0]) | (Avx4::to_bitmask(mask.0[1]) << 4)
+        }
+    }
+
+    impl Simd8 for Avx8 {
+        #[inline(always)]
+        fn from_array(values: [f64; 8]) -> Avx8 {
+            let [a, b, c, d, e, f, g, h] = values;
+            Avx8([Avx4::from_array([a, b, c, d]), Avx4::from_array([e, f, g, h])])
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f64; 8] {
+            let ([a, b, c, d], [e, f, g, h]) = (self.0[0].to_array(), self.0[1].to_array());
+            [a, b, c, d, e, f, g, h]
         }
     }
 
     impl Simd4 for Avx4 {
+        type Pair = Avx8;
         #[inline(always)]
         fn from_array(values: [f64; 4]) -> Avx4 {
             // SAFETY: see the module docs; the load reads exactly the array's four values.
@@ -304,5 +524,43 @@ mod avx {
             unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
             out
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every operation of the eight-lane type on awkward values, as bit patterns.
+    struct EveryOperation([f64; 8], [f64; 8]);
+
+    impl Work for EveryOperation {
+        type Output = Vec<u64>;
+        fn run<F: Simd4>(self) -> Vec<u64> {
+            let (a, b) = (F::Pair::from_array(self.0), F::Pair::from_array(self.1));
+            let mask = |m| F::Pair::to_bitmask(m) as u64;
+            let mut out = Vec::new();
+            for v in [a + b, a - b, a * b, a / b, a * 3.5, -a, a.abs(), a.sqrt(), a.max(b), a.min(b)] {
+                out.extend(v.to_array().map(f64::to_bits));
+            }
+            out.extend(
+                [a.simd_lt(b), a.simd_le(b), a.simd_gt(b), a.is_finite(), a.simd_lt(b) & b.is_finite()]
+                    .map(mask),
+            );
+            out.push(u64::from(F::Pair::any(a.simd_gt(b))));
+            out.extend(F::Pair::select(a.simd_gt(b), a, b).to_array().map(f64::to_bits));
+            let (lo, hi) = (F::from_array([self.0[0], self.0[1], self.0[2], self.0[3]]), F::splat(-0.0));
+            out.push((lo * lo + hi).reduce_add().to_bits());
+            out
+        }
+    }
+
+    #[test]
+    fn avx2_lanes_compute_what_the_baseline_computes() {
+        let (nan, inf) = (f64::NAN, f64::INFINITY);
+        let a = [1.5, -0.0, nan, inf, -inf, 1e-310, -2.0, 3.0];
+        let b = [nan, 0.0, 1.0, inf, 2.0, -1e-310, -2.0, -7.25];
+        assert_eq!(fastest(EveryOperation(a, b)), baseline(EveryOperation(a, b)));
+        assert_eq!(fastest(EveryOperation(b, a)), baseline(EveryOperation(b, a)));
     }
 }
