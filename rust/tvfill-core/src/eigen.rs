@@ -231,10 +231,10 @@ fn mul_lanes<W: Simd>(a: &[W; 6], v: Lanes3<W>) -> Lanes3<W> {
     }
 }
 
-/// The vector in one lane.
+/// The lanes' x, y and z coordinates.
 #[inline(always)]
-fn lane_of<W: Simd8>(v: Lanes3<W>, lane: usize) -> DVec3 {
-    DVec3::new(v.x.to_array()[lane], v.y.to_array()[lane], v.z.to_array()[lane])
+fn coordinates<W: Simd8>(v: Lanes3<W>) -> [[f64; LANES]; 3] {
+    [v.x.to_array(), v.y.to_array(), v.z.to_array()]
 }
 
 /// Eigen-decomposition of `LANES` symmetric 3x3 matrices at once (see the module docs).
@@ -269,9 +269,14 @@ fn decompose<W: Simd8>(tensors: &[Sym3; LANES]) -> [Eigen3; LANES] {
         W::from_array(tensors.map(|t| t.zz)),
     ];
     // Scaling by the largest entry keeps every intermediate within range.
-    let scale = raw.iter().fold(W::splat(0.0), |m, v| m.max(v.abs()));
+    // Loops and arrays written out, not closures: a closure is compiled without AVX2, and
+    // the AVX2 instructions in it would become calls.
+    let mut scale = W::splat(0.0);
+    for v in raw {
+        scale = scale.max(v.abs());
+    }
     let inv = W::splat(1.0) / scale;
-    let a = raw.map(|v| v * inv);
+    let a = [raw[0] * inv, raw[1] * inv, raw[2] * inv, raw[3] * inv, raw[4] * inv, raw[5] * inv];
     let [xx, xy, xz, yy, yz, zz] = a;
 
     // The isolated eigenvalue, as in `isolated_eigenvalue`.
@@ -337,8 +342,8 @@ fn decompose<W: Simd8>(tensors: &[Sym3; LANES]) -> [Eigen3; LANES] {
         & p.simd_gt(W::splat(0.0))
         & (b00 + b11 + b22).is_finite();
     let finished = W::to_bitmask(finished);
-    let values = [b00, b11, b22].map(|v| (v * scale).to_array());
-    let vectors = [first, second, third];
+    let values = [(b00 * scale).to_array(), (b11 * scale).to_array(), (b22 * scale).to_array()];
+    let vectors = [coordinates(first), coordinates(second), coordinates(third)];
     std::array::from_fn(|lane| {
         if finished & (1 << lane) == 0 {
             return eigh3_scalar(&tensors[lane]);
@@ -353,7 +358,10 @@ fn decompose<W: Simd8>(tensors: &[Sym3; LANES]) -> [Eigen3; LANES] {
         swap_if_smaller(0, 1);
         swap_if_smaller(1, 2);
         swap_if_smaller(0, 1);
-        Eigen3 { values: order.map(value), vectors: order.map(|k| canonical_sign(lane_of(vectors[k], lane))) }
+        Eigen3 {
+            values: order.map(value),
+            vectors: order.map(|k| canonical_sign(DVec3::from_array(vectors[k].map(|c| c[lane])))),
+        }
     })
 }
 

@@ -69,7 +69,16 @@ impl<F: Simd4> SymLanes<F> {
     /// The sum of the four lanes.
     #[inline(always)]
     fn reduce(&self) -> Sym3 {
-        let [xx, xy, xz, yy, yz, zz] = self.0.map(|v| v.reduce_add());
+        // Not `map` with a closure: it would be compiled without AVX2 (see simd::Work).
+        let [xx, xy, xz, yy, yz, zz] = self.0;
+        let [xx, xy, xz, yy, yz, zz] = [
+            xx.reduce_add(),
+            xy.reduce_add(),
+            xz.reduce_add(),
+            yy.reduce_add(),
+            yz.reduce_add(),
+            zz.reduce_add(),
+        ];
         Sym3 { xx, xy, xz, yy, yz, zz }
     }
 }
