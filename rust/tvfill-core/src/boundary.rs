@@ -7,7 +7,7 @@
 //! the other face onto the edge line and leaves an empty half-plane, so edge points look like
 //! boundary points. The PCA normal bisects the faces and both project onto a full disc.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use glam::DVec3;
 
@@ -113,6 +113,28 @@ fn shape_criterion(weighted: &Eigen3) -> f64 {
     }
 }
 
+/// A neighbour projected onto the point's tangent plane.
+#[derive(Debug, Clone, Copy)]
+struct Around {
+    /// [`pseudo_angle`] of its direction.
+    key: f64,
+    length: f64,
+    index: u32,
+    x: f64,
+    y: f64,
+}
+
+/// A strictly increasing function of `atan2(y, x)`, in `(-2, 2]`, without trigonometry.
+#[inline]
+fn pseudo_angle(x: f64, y: f64) -> f64 {
+    let r = x / (x.abs() + y.abs());
+    if y >= 0.0 {
+        1.0 - r
+    } else {
+        r - 1.0
+    }
+}
+
 /// The criteria of one point from its neighbours (`offsets` relative to it, input `indices`)
 /// and the decompositions of their two covariances.
 /// `around` is scratch space.
@@ -121,7 +143,7 @@ fn criteria(
     indices: &[u32],
     [covariance, weighted]: [&Eigen3; 2],
     reach: f64,
-    around: &mut Vec<(f64, f64, u32)>,
+    around: &mut Vec<Around>,
 ) -> Row {
     let normal = covariance.vectors[2];
     let shape = shape_criterion(weighted);
@@ -130,34 +152,64 @@ fn criteria(
     let roughness = (covariance.values[2].max(0.0) / offsets.len() as f64).sqrt();
     let a = any_orthogonal(normal);
     let b = normal.cross(a);
-    // (angle, projected distance, index) of every neighbour that is not on top of the point.
+    // (pseudo-angle, projected distance, index, x, y) of every neighbour that is not on top
+    // of the point, (x, y) its projection in the frame (a, b).
     around.clear();
     around.extend(offsets.iter().zip(indices).filter_map(|(&r, &j)| {
         let projected = r - r.dot(normal) * normal;
         let length = projected.length();
-        (length > 0.0 && length >= COINCIDENT * reach)
-            .then(|| (projected.dot(b).atan2(projected.dot(a)), length, j))
+        let (x, y) = (projected.dot(a), projected.dot(b));
+        (length > 0.0 && length >= COINCIDENT * reach).then(|| Around {
+            key: pseudo_angle(x, y),
+            length,
+            index: j,
+            x,
+            y,
+        })
     }));
     if around.len() < 3 {
         // All neighbours on top of the point: nothing to say about a boundary.
         return Row { normal, shape, height, roughness, ..Row::default() };
     }
-    around.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.2.cmp(&y.2)));
+    around.sort_by(|p, q| p.key.total_cmp(&q.key).then(p.index.cmp(&q.index)));
     let count = around.len();
-    // Gap after neighbour i (counter-clockwise), the last one wrapping around.
-    let (mut widest, mut gap) = (count - 1, around[0].0 + TAU - around[count - 1].0);
+    // The gap after neighbour i (counter-clockwise) to the next, the last one wrapping around,
+    // compared by a strictly increasing function of its angle: one arctangent per point, not
+    // one per neighbour (measured: 13 % of the criteria's time). Opposite directions differ by
+    // exactly 2 in pseudo-angle, so the keys tell whether a gap exceeds a half turn, which the
+    // sign of a cross product of two nearly parallel directions could not.
+    let gap_after = |i: usize| {
+        let (p, q) = (&around[i], &around[(i + 1) % count]);
+        let turn = if i + 1 < count { q.key - p.key } else { q.key + 4.0 - p.key };
+        let (sin, cos) = (p.x * q.y - p.y * q.x, p.x * q.x + p.y * q.y); // times the lengths
+        let beyond_half = turn > 2.0;
+        let r = cos / (cos.abs() + sin.abs());
+        (if beyond_half { 3.0 + r } else { 1.0 - r }, sin, cos, beyond_half)
+    };
+    let (mut widest, mut widest_key) = (count - 1, gap_after(count - 1).0);
     for i in 0..count - 1 {
-        let g = around[i + 1].0 - around[i].0;
-        if g > gap {
-            (widest, gap) = (i, g);
+        let key = gap_after(i).0;
+        if key > widest_key {
+            (widest, widest_key) = (i, key);
         }
     }
+    let (_, sin, cos, beyond_half) = gap_after(widest);
+    let turned = sin.atan2(cos);
+    let gap = match (beyond_half, turned < 0.0) {
+        (true, true) => turned + TAU,
+        (false, true) if turned < -FRAC_PI_2 => turned + TAU, // a half turn, rounded below -π
+        (false, true) => 0.0,                                 // no turn, rounded below 0
+        _ => turned,
+    };
     let uniform = TAU / count as f64;
     let angle = ((gap - uniform) / (PI - uniform)).clamp(0.0, 1.0);
-    let middle = around[widest].0 + 0.5 * gap;
-    let gap_direction = a * middle.cos() + b * middle.sin();
+    // The start of the gap turned by half of it.
+    let start = &around[widest];
+    let (half_sin, half_cos) = (0.5 * gap).sin_cos();
+    let (x, y) = ((start.x * half_cos - start.y * half_sin), (start.x * half_sin + start.y * half_cos));
+    let gap_direction = (a * x + b * y) / x.hypot(y);
 
-    let mean_radius = around.iter().map(|x| x.1).sum::<f64>() / count as f64;
+    let mean_radius = around.iter().map(|n| n.length).sum::<f64>() / count as f64;
     let centroid = offsets.iter().map(|&r| r - r.dot(normal) * normal).sum::<DVec3>() / offsets.len() as f64;
     let half_disc = (3.0 * PI * centroid.length() / (4.0 * mean_radius) / 1.5).clamp(0.0, 1.0);
     Row {
@@ -167,7 +219,7 @@ fn criteria(
         mean_radius,
         gap_direction,
         normal,
-        gap_neighbours: [around[widest].2, around[(widest + 1) % count].2],
+        gap_neighbours: [around[widest].index, around[(widest + 1) % count].index],
         height,
         roughness,
     }
@@ -227,4 +279,49 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
         roughness: rows.iter().map(|r| r.roughness).collect(),
         spacing,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pseudo_angle_increases_with_the_angle_and_gains_2_per_half_turn() {
+        let angles: Vec<f64> = (0..200_000).map(|i| -PI + TAU * (i as f64 + 0.5) / 200_000.0).collect();
+        let keys: Vec<f64> = angles.iter().map(|t| pseudo_angle(t.cos(), t.sin())).collect();
+        assert!(keys.windows(2).all(|w| w[0] < w[1]));
+        for (t, key) in angles.iter().zip(&keys).filter(|(t, _)| **t < 0.0) {
+            let opposite = pseudo_angle((t + PI).cos(), (t + PI).sin());
+            assert!((opposite - key - 2.0).abs() < 1e-12, "{t}");
+        }
+    }
+
+    /// The direction into the largest gap of neighbours at these angles around a point on the
+    /// plane z = 0, and the neighbours bounding it.
+    fn widest_gap(angles: &[f64]) -> (DVec3, [u32; 2]) {
+        let offsets: Vec<DVec3> = angles.iter().map(|t| DVec3::new(t.cos(), t.sin(), 0.0)).collect();
+        let indices: Vec<u32> = (0..offsets.len() as u32).collect();
+        let flat = Eigen3 { values: [1.0, 1.0, 0.0], vectors: [DVec3::X, DVec3::Y, DVec3::Z] };
+        let row = criteria(&offsets, &indices, [&flat, &flat], 1.0, &mut Vec::new());
+        (row.gap_direction, row.gap_neighbours)
+    }
+
+    fn at(angle: f64) -> DVec3 {
+        DVec3::new(angle.cos(), angle.sin(), 0.0)
+    }
+
+    #[test]
+    fn the_widest_gap_is_found_beyond_a_half_turn_and_between_parallel_neighbours() {
+        // A narrow sector: the gap is 2π − 1, from the neighbour at 1.1 round to the one at 0.1.
+        let (direction, ends) = widest_gap(&[0.1, 0.3, 0.5, 0.7, 1.1]);
+        assert!((direction - at(1.1 + 0.5 * (TAU - 1.0))).length() < 1e-12 && ends == [4, 0]);
+        // Neighbours along the same direction (a cross product of 0 or of rounding noise) are
+        // no gap at all.
+        let t = 0.2_f64;
+        let (direction, ends) = widest_gap(&[t, t + 1e-17, t + 1e-16, 1.0, 2.0, 3.0, 3.8]);
+        assert!((direction - at(3.8 + 0.5 * (TAU - 3.8 + t))).length() < 1e-12 && ends == [6, 0]);
+        // A half disc: the gap is the half turn from the neighbour at π to the one at 0.
+        let (direction, ends) = widest_gap(&[0.0, 0.5, 1.5, 2.5, PI]);
+        assert!((direction - at(1.5 * PI)).length() < 1e-12 && ends == [4, 0]);
+    }
 }
