@@ -4,7 +4,7 @@ density, sharp edges and corners, and what must never happen (moved input, point
 import numpy as np
 import pytest
 import shapes
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
@@ -177,6 +177,7 @@ def box_face_error(points, sizes):
 # features are too, 1 of 30 (its corner 1.6 d off); 2.75-2.85: 4 of 40 (covered 96 %, or a
 # corner 2 d off); 2.85-3.3: 0 of 40. The limit.
 @given(seed=seeds, radius=st.floats(2.85, 8), offset=offsets)
+@example(seed=11264, radius=2.875, offset=0.0)  # a rim point off the edge where it left: 0.86 d off a face
 def test_hole_at_a_cube_corner(seed, radius, offset):
     cube = shapes.cube(30.0, 1.0, np.random.default_rng(seed))
     centre = np.array([30.0, 30, 30])

@@ -833,6 +833,14 @@ class _SubHoles:
         for face_number, face in enumerate(faces):
             for arc in face.arcs:
                 rim_faces[arc] = face_number
+        # An exit ends one stretch and starts the next; it belongs to the face on its side of
+        # the edge (with the last face drawn, a cube corner cut to 3.14 d gave a face's rim
+        # point 1.9 d off the edge to the next face, and that face's fit pulled the rebuilt
+        # edge 2.6-3.1 d off its line).
+        for m, (i, end) in enumerate(exits):
+            piece = curve.pieces[i] if end == 0 else curve.pieces[i][::-1]
+            after = _sides_with_next(cloud[loop], at[m], piece)
+            rim_faces[at[m]] = face_of_arc[m] if after else face_of_arc[m - 1]
         return cls(curve, loop, faces, rim_faces)
 
     @property
@@ -885,21 +893,55 @@ class _SubHoles:
 
 
 def _crossing(rim: Array, piece: Array, d: float) -> int:
-    """The rim point where an edge leaves the hole: of the rim points up to 4 d ahead of (and
-    1 d behind) the piece's first point, the one nearest the line of its first step. The end
-    lies up to 3.5 d before the rim, and on a small hole its nearest rim point can be the next
-    face's (a cube corner cut to 3.5 d, 11 rim points: a face was given a third of another's)."""
+    """The rim point where an edge leaves the hole. Of the rim's segments (consecutive points)
+    with both ends up to 4 d ahead of (and 1 d behind) the piece's first point, the one passing
+    nearest the line of its first step; of its two ends, the nearer that line (its face is
+    then told by `_sides_with_next`). The end lies up to 3.5 d before the rim, and on a small
+    hole its nearest rim point can be the next face's (a cube corner cut to 3.5 d, 11 rim
+    points: a face was given a third of another's). The rim point nearest the line misleads
+    where none lies near it: at a cube corner cut to 3.66 d the points either side of an edge
+    were 2.15 and 2.24 d from it, one beyond them 2.10 d, and a face lost two of its points to
+    the next, which then spread 2 d off its plane. (With one end in reach, a segment of a
+    narrow hole's far side, which the line meets again 4.5 d on, was taken: Fandisk's hole V
+    on its vertex cloud came out 1.6 d off.)"""
     start = piece[0]
     offsets = rim - start
     step = np.linalg.norm(piece[1] - start) if len(piece) >= 2 else 0.0
     if step > 0:
         tangent = (piece[1] - start) / step
         along = offsets @ tangent
-        ahead = np.flatnonzero((along >= -d) & (along <= 4 * d))
-        if len(ahead):
-            across = np.linalg.norm(offsets[ahead] - along[ahead, None] * tangent, axis=1)
-            return int(ahead[np.argmin(across)])
+        across = offsets - along[:, None] * tangent
+        ahead = (along >= -d) & (along <= 4 * d)
+        following = np.roll(np.arange(len(rim)), -1)
+        segments = np.flatnonzero(ahead & ahead[following])
+        if len(segments):
+            p, q = across[segments], across[following[segments]]
+            span = q - p
+            u = np.clip(-np.sum(p * span, axis=1) / np.maximum(np.sum(span * span, axis=1), 1e-300), 0.0, 1.0)
+            nearest = segments[np.argmin(np.linalg.norm(p + u[:, None] * span, axis=1))]
+            ends = [nearest, following[nearest]]
+            return int(min(ends, key=lambda i: np.linalg.norm(across[i])))
+        if ahead.any():
+            candidates = np.flatnonzero(ahead)
+            return int(candidates[np.argmin(np.linalg.norm(across[candidates], axis=1))])
     return int(np.argmin(np.linalg.norm(offsets, axis=1)))
+
+
+def _sides_with_next(rim: Array, position: int, piece: Array) -> bool:
+    """Whether the rim point at `position`, where the edge `piece` (starting at its exit)
+    leaves, lies on the side of the edge of the next rim point rather than the previous one:
+    their directions from the edge's line, across it, compared."""
+    step = piece[1] - piece[0] if len(piece) >= 2 else np.zeros(3)
+    if not step.any() or len(rim) < 3:
+        return True
+    tangent = step / np.linalg.norm(step)
+    offsets = rim[[position - 1, position, (position + 1) % len(rim)]] - piece[0]
+    across = offsets - np.outer(offsets @ tangent, tangent)
+    lengths = np.linalg.norm(across, axis=1)
+    if np.any(lengths == 0):
+        return True  # on the line: either side will do
+    directions = across / lengths[:, None]
+    return bool(directions[1] @ directions[2] >= directions[1] @ directions[0])
 
 
 def _cyclic_range(start: int, stop: int, length: int) -> Indices:
