@@ -64,6 +64,24 @@ def test_plane_is_exact(seed, radius, cx, cy, offset):
     check_quality(kept, new, removed, d, truth)
 
 
+@given(seed=seeds, radius=st.floats(3, 8), twice=st.sampled_from([1.0, 0.5]), jitter=st.sampled_from([0.0, 1e-3]))
+def test_duplicated_points_change_nothing_but_the_density(seed, radius, twice, jitter):
+    """Merged scans repeat points (all or some, exactly or nearly): still one hole, filled on
+    the plane, at the density around it."""
+    rng = np.random.default_rng(seed)
+    plane, _ = shapes.plane(40.0, 1.0, rng)
+    kept, removed = shapes.cut(plane, [0.0, 0.0, 0.0], radius), inside(plane, [0.0, 0.0, 0.0], radius)
+    again = kept[rng.random(len(kept)) < twice]
+    doubled = np.vstack([kept, again + rng.normal(0, jitter, again.shape)])
+    result, new, d = filled(doubled, removed, seed)
+    assert len(result.holes) == 1
+    assert np.abs(new[:, 2]).max() <= max(1e-6, 4 * jitter) * d
+    assert d == pytest.approx(tv.spacing(kept), rel=0.01)
+    truth = inside(shapes.plane(40.0, 0.25, np.random.default_rng(seed))[0], [0.0, 0.0, 0.0], radius)
+    assert covered(doubled, new, truth, d) >= 0.97
+    assert 0.7 <= len(new) / (len(removed) * len(doubled) / len(kept)) <= 1.5  # the density around it
+
+
 @given(seed=seeds, radius=st.floats(3, 8), offset=offsets)
 def test_stray_points_do_not_bend_the_fill(seed, radius, offset):
     """0.5 % of the points stray 0.5-5 units off the plane (none over the hole): before they were

@@ -92,6 +92,21 @@ def test_spacing_is_the_mean_nearest_neighbour_distance():
     assert tv.spacing(points) == pytest.approx(full.min(axis=1).mean(), rel=1e-12)
 
 
+def test_spacing_sets_duplicates_aside():
+    """Merged scans repeat points, exactly or nearly: a duplicate is no neighbour for the
+    spacing (with every point twice, the plain mean nearest-neighbour distance is 0)."""
+    rng = np.random.default_rng(2)
+    grid = np.stack(np.meshgrid(np.arange(30.0), np.arange(30.0)), -1).reshape(-1, 2)
+    points = np.column_stack([grid + rng.uniform(-0.2, 0.2, grid.shape), np.zeros(len(grid))])
+    d = tv.spacing(points)
+    twice = np.vstack([points, points])
+    assert tv.spacing(twice) == pytest.approx(d, rel=1e-12)
+    assert tv.detect_boundary(twice).spacing == pytest.approx(tv.spacing(twice), rel=1e-12)
+    # Repeated points weigh twice in the mean, so these change it a little.
+    assert tv.spacing(np.vstack([points, points[::3]])) == pytest.approx(d, rel=0.01)
+    assert tv.spacing(np.vstack([points, points + rng.normal(0, 1e-3 * d, points.shape)])) == pytest.approx(d, rel=0.01)
+
+
 @pytest.mark.parametrize(
     "call, message",
     [

@@ -41,7 +41,10 @@ def spacing(points: Any, *, workers: int | None = None) -> float:
     """The cloud's spacing `d`: the mean distance from each point to its nearest other point.
 
     `points` is `(n, 3)` with ``n >= 2``; the result is in model units. Every length
-    parameter of tvfill_rs is measured against `d`.
+    parameter of tvfill_rs is measured against `d`. Duplicates are no neighbours: points
+    nearer each other than 5 % of the cloud's median distance to the 8th nearest neighbour
+    count as one sample (merged scans repeat points, exactly or nearly; with every point
+    given twice the plain mean would be 0).
     """
     return _core.spacing(_validate.points(points, min_count=2), _validate.workers(workers))
 

@@ -12,7 +12,7 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use glam::DVec3;
 
 use crate::eigen::{any_orthogonal, eigh3_batch, Eigen3};
-use crate::kdtree::{check_points, compute_in_order, KdTree};
+use crate::kdtree::{check_points, compute_in_order, duplicate_floor2, nearest_distinct, KdTree};
 use crate::sym3::Sym3;
 use crate::{Error, Result};
 
@@ -45,7 +45,8 @@ pub struct BoundaryCriteria {
     pub height: Vec<f64>,
     /// Root-mean-square distance of the neighbours from that plane (`√(η3 / k)`).
     pub roughness: Vec<f64>,
-    /// The cloud's spacing `d` (mean nearest-neighbour distance), computed on the way.
+    /// The cloud's spacing `d` (mean nearest-neighbour distance, duplicates aside: see
+    /// [`crate::kdtree::DUPLICATE_FRACTION`]), computed on the way.
     pub spacing: f64,
 }
 
@@ -240,6 +241,7 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
     let tree = KdTree::new(points)?;
     // First the neighbours and covariances of a block of points, then all their
     // decompositions four at a time, then the angles; the spacing comes from the same search.
+    let floor2 = duplicate_floor2(&tree);
     let rows = compute_in_order(tree.original(), 1, 64, (0.0, Row::default()), |first, out| {
         let mut best = vec![(0.0f64, 0u32); k];
         let mut offsets = Vec::with_capacity(k * out.len());
@@ -250,7 +252,11 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
         for (p, (nearest, _)) in (first..).zip(out.iter_mut()) {
             let centre = tree.points()[p];
             tree.nearest(centre, Some(p), &mut best);
-            *nearest = best[0].0.sqrt();
+            // The spacing's distance, as `tree_spacing` finds it: to the nearest non-duplicate.
+            *nearest = match best.iter().find(|&&(d2, _)| d2 > floor2) {
+                Some(&(d2, _)) => d2.sqrt(),
+                None => nearest_distinct(&tree, p, floor2),
+            };
             // Offsets relative to the point keep full precision far from the origin.
             offsets.extend(best.iter().map(|&(_, j)| points[j as usize] - centre));
             indices.extend(best.iter().map(|&(_, j)| j));

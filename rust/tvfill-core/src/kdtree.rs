@@ -118,12 +118,14 @@ struct KBest<'a> {
     len: usize,
     /// The squared distance a candidate must not exceed to enter (infinite until full).
     worst: f64,
+    /// The squared distance a candidate must exceed to enter (-1: none).
+    floor: f64,
 }
 
 impl KBest<'_> {
     #[inline]
-    fn new(slots: &mut [(f64, u32)]) -> KBest<'_> {
-        KBest { slots, len: 0, worst: f64::INFINITY }
+    fn new(slots: &mut [(f64, u32)], floor: f64) -> KBest<'_> {
+        KBest { slots, len: 0, worst: f64::INFINITY, floor }
     }
 
     /// Inserts a candidate with `d2 <= self.worst`.
@@ -187,10 +189,21 @@ impl KdTree {
     /// the tree's shape. `exclude` (a tree position) is skipped. Writes `min(k, available)`
     /// results and returns that count.
     pub fn nearest(&self, query: DVec3, exclude: Option<usize>, best: &mut [(f64, u32)]) -> usize {
+        self.nearest_beyond(query, exclude, -1.0, best)
+    }
+
+    /// [`KdTree::nearest`] among the points farther than `sqrt(floor2)` from `query`.
+    pub fn nearest_beyond(
+        &self,
+        query: DVec3,
+        exclude: Option<usize>,
+        floor2: f64,
+        best: &mut [(f64, u32)],
+    ) -> usize {
         if best.is_empty() || self.points.is_empty() {
             return 0;
         }
-        let mut best = KBest::new(best);
+        let mut best = KBest::new(best, floor2);
         let exclude = exclude.map_or(u32::MAX, |e| e as u32);
         let mut offsets = [0.0f64; 3];
         self.nearest_in(query, exclude, 0, self.height, 0, self.points.len(), 0.0, &mut offsets, &mut best);
@@ -216,7 +229,7 @@ impl KdTree {
                     continue;
                 }
                 let d2 = (self.points[j] - query).length_squared();
-                if d2 <= best.worst {
+                if d2 <= best.worst && d2 > best.floor {
                     best.push(d2, self.original[j]);
                 }
             }
@@ -501,21 +514,65 @@ pub fn knn(points: &[DVec3], k: usize, queries: Option<&[DVec3]>) -> Result<Neig
     Ok(Neighbours { indices, distances, k })
 }
 
-/// Mean distance from each point to its nearest other point, summed in a fixed order.
+/// Neighbours nearer than this fraction of the cloud's typical distance to its 8th nearest
+/// neighbour count as the same sample, not as a spacing: merged scans hold duplicates, exact
+/// or nearly so, and with every point of a holed plane given twice the mean nearest-neighbour
+/// distance was 0 (no scale could be chosen), with half of them twice 0.33 of the true
+/// spacing (and no hole was found). No point of the test shapes, Fandisk's vertices or a
+/// 20k sample of it has a neighbour that near; 1.8 % of uniformly random points do.
+pub const DUPLICATE_FRACTION: f64 = 0.05;
+
+/// Points up to 1024 spread over the tree: enough for a typical neighbour distance.
+const SPACING_SAMPLES: usize = 1024;
+
+/// The squared distance within which two points count as duplicates: [`DUPLICATE_FRACTION`]
+/// of the median distance to the 8th nearest neighbour over points spread over the tree.
+pub(crate) fn duplicate_floor2(tree: &KdTree) -> f64 {
+    let n = tree.len();
+    let k = 8.min(n.saturating_sub(1));
+    if k == 0 {
+        return -1.0;
+    }
+    let samples = n.min(SPACING_SAMPLES);
+    let mut reach2: Vec<f64> = (0..samples)
+        .map(|s| {
+            let p = s * n / samples;
+            let mut best = [(0.0f64, 0u32); 8];
+            tree.nearest(tree.points()[p], Some(p), &mut best[..k]);
+            best[k - 1].0
+        })
+        .collect();
+    reach2.sort_by(f64::total_cmp);
+    DUPLICATE_FRACTION * DUPLICATE_FRACTION * reach2[samples / 2]
+}
+
+/// The distance from the tree's point at `position` to its nearest point beyond `floor2`
+/// (0 if there is none).
+pub(crate) fn nearest_distinct(tree: &KdTree, position: usize, floor2: f64) -> f64 {
+    let mut best = [(0.0f64, 0u32)];
+    let found = tree.nearest_beyond(tree.points()[position], Some(position), floor2, &mut best);
+    if found == 1 {
+        best[0].0.sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// The cloud's spacing: the mean distance from each point to its nearest point that is not
+/// a duplicate of it (see [`DUPLICATE_FRACTION`]), summed in a fixed order.
 pub(crate) fn tree_spacing(tree: &KdTree) -> f64 {
+    let floor2 = duplicate_floor2(tree);
     let nearest: Vec<f64> = (0..tree.len())
         .into_par_iter()
         .with_min_len(256)
-        .map(|p| {
-            let mut best = [(0.0f64, 0u32)];
-            tree.nearest(tree.points()[p], Some(p), &mut best);
-            best[0].0.sqrt()
-        })
+        .map(|p| nearest_distinct(tree, p, floor2))
         .collect();
     nearest.iter().sum::<f64>() / tree.len() as f64
 }
 
-/// The cloud's spacing `d`: the mean distance from each point to its nearest other point.
+/// The cloud's spacing `d`: the mean distance from each point to its nearest other point,
+/// duplicates aside (points nearer each other than [`DUPLICATE_FRACTION`] of the typical
+/// distance to the 8th nearest neighbour count as one).
 pub fn spacing(points: &[DVec3]) -> Result<f64> {
     if points.len() < 2 {
         return Err(Error::invalid(format!("the spacing needs at least 2 points, got {}", points.len())));
