@@ -153,8 +153,7 @@ fn criteria(
     let roughness = (covariance.values[2].max(0.0) / offsets.len() as f64).sqrt();
     let a = any_orthogonal(normal);
     let b = normal.cross(a);
-    // (pseudo-angle, projected distance, index, x, y) of every neighbour that is not on top
-    // of the point, (x, y) its projection in the frame (a, b).
+    // Every neighbour that is not on top of the point, projected into the frame (a, b).
     around.clear();
     around.extend(offsets.iter().zip(indices).filter_map(|(&r, &j)| {
         let projected = r - r.dot(normal) * normal;

@@ -6,7 +6,8 @@
 //! rounding error, and one Jacobi rotation finishes the 2x2 block. Eight matrices go through
 //! these steps together in SIMD lanes ([`eigh3_lanes`]), branch-free: measured on 1M random
 //! tensors, one thread, 107 ms with four lanes and 88 ms with eight (SSE2 computes two at a
-//! time; eight give the processor independent chains to overlap). A matrix whose result
+//! time; eight give the processor independent chains to overlap; with AVX2, four at a time,
+//! [`crate::simd::fastest`]). A matrix whose result
 //! is not diagonal to 4ε afterwards (nearly repeated eigenvalues, where the closed form loses
 //! half its digits) is redone by cyclic Jacobi from the same start until it is.
 //!
@@ -16,9 +17,10 @@
 //! several sweeps of rotations. Together: reconstruction to ~1e-15 relative, orthonormal to
 //! rounding, at the cost of about one rotation.
 
-use crate::simd::{fastest, Lanes3, Simd, Simd4, Simd8, Work};
 use glam::DVec3;
 use rayon::prelude::*;
+
+use crate::simd::{fastest, Lanes3, Simd, Simd4, Simd8, Work};
 
 /// Matrices decomposed at once, one per SIMD lane (see the module docs).
 pub const LANES: usize = 8;

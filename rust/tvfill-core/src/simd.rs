@@ -1,4 +1,5 @@
-//! SIMD lanes, and a switch that runs the vote kernel with AVX2 when the processor has it.
+//! SIMD lanes, and a switch that runs the vote kernel and the eigensolver with AVX2 when the
+//! processor has it.
 //!
 //! [`Simd`] is what the kernels need of a vector of f64 lanes; [`Lanes3`] is a 3-vector per
 //! lane on top of it. Lanes never interact (except in [`Simd4::reduce_add`], in a fixed
@@ -7,11 +8,12 @@
 //! The `wide` crate's vectors fix their instructions when the library is compiled, and a
 //! library compiled for more than the x86-64 baseline (SSE2, two f64 per instruction) would
 //! crash on processors without those instructions. So [`fastest`] runs a piece of [`Work`]
-//! with [`Avx4`] (four f64 per AVX instruction) after checking that the processor has AVX2,
+//! with `Avx4` (four f64 per AVX instruction) after checking that the processor has AVX2,
 //! else with `wide`'s `f64x4`. Both execute the same IEEE operations in the same order (no
-//! fused multiply-add), so they give the same results to the last bit; only the speed
-//! differs. Measured on a 1M-point plane, two threads: the ball pass 1.66 s -> 1.08 s when the
-//! whole library was compiled for AVX2.
+//! fused multiply-add), so they give the same results to the last bit (the tests compare
+//! them); only the speed differs. Measured on a 1M-point plane, two threads: the ball pass
+//! 1.66 -> 1.09 s, the ball pass and the unit sticks 2.96 -> 1.84 s (the whole library
+//! compiled for AVX2 gave the same); 1M tensors decomposed 49 -> 42 ms.
 
 use std::ops::{Add, AddAssign, BitAnd, Div, Mul, Neg, Sub, SubAssign};
 
@@ -217,8 +219,9 @@ impl<F: Simd4> Lanes3<F> {
 }
 
 /// A piece of hot work for [`fastest`]: a struct of its inputs whose `run` is
-/// `#[inline(always)]`, as is everything `run` calls (only code inlined into the AVX2 entry
-/// point is compiled with AVX2).
+/// `#[inline(always)]`, as is everything `run` calls. Only code inlined into the AVX2 entry
+/// point is compiled with AVX2, and a closure is not inlined there: lane arithmetic inside
+/// one becomes a call per operation.
 pub(crate) trait Work {
     type Output;
     fn run<F: Simd4>(self) -> Self::Output;
