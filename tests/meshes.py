@@ -13,6 +13,7 @@ from tvfill_rs._geometry import spaced_subset
 MODELS = Path(__file__).resolve().parents[2] / "shared" / "data" / "models"
 FANDISK = MODELS / "common-3d-test-models" / "fandisk.obj"
 BLOCK = MODELS / "meshlab" / "block.off"
+BUNNY = MODELS / "gpytoolbox" / "bunny.ply"  # a real scan: its mesh has five scanner holes
 
 #: Hole centres on Fandisk (SPEC §10.2): plane, smooth curved, plane-plane edge, plane-curve edge, corner.
 FANDISK_HOLES = {
@@ -65,3 +66,22 @@ def distance_to_segments(points: NDArray[np.float64], segments: NDArray[np.float
         t = np.clip(np.sum((p - a) * ab, axis=2) / np.sum(ab * ab, axis=1), 0, 1)
         best[start : start + 512] = np.linalg.norm(p - (a + t[..., None] * ab), axis=2).min(axis=1)
     return best
+
+
+def boundary_loops(faces: NDArray[np.int64]) -> list[NDArray[np.int64]]:
+    """The vertices of each boundary loop of a mesh (edges used by one triangle, joined)."""
+    edges = np.sort(np.vstack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    unique, counts = np.unique(edges, axis=0, return_counts=True)
+    rim = unique[counts == 1]
+    parent = np.arange(int(faces.max()) + 1)
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in rim:
+        parent[root(a)] = root(b)
+    roots = np.array([root(a) for a in rim[:, 0]])
+    return [np.unique(rim[roots == r]) for r in np.unique(roots)]

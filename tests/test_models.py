@@ -7,7 +7,8 @@ is featured when a sharp mesh edge (faces more than 45° apart) passes within it
 import numpy as np
 import pytest
 import shapes
-from meshes import BLOCK, FANDISK, FANDISK_HOLES, distance_to_segments, read_mesh, sample_evenly, sharp_edges
+from meshes import (BLOCK, BUNNY, FANDISK, FANDISK_HOLES, boundary_loops, distance_to_segments, read_mesh,
+                    sample_evenly, sharp_edges)
 
 import tvfill_rs as tv
 
@@ -73,3 +74,16 @@ def test_block_holes_on_faces_and_edges():
         hole = min(holes, key=lambda h: np.linalg.norm(h.centroid - centre))
         assert np.linalg.norm(hole.centroid - centre) < radius
         assert hole.featured == (c >= 2), c
+
+
+def test_the_scanner_holes_of_the_stanford_bunny():
+    """A real scan, as scanned: each of the five holes its mesh leaves open is found as one
+    closed hole, and nothing is taken for a border (the bunny is closed). Its rims have steps
+    of up to 3.8 d, longer than the link; three holes were once found as two open halves each,
+    taken for borders and left unfilled."""
+    vertices, faces = read_mesh(BUNNY)
+    detection = tv.detect_holes(vertices)
+    assert detection.borders == []
+    for rim in boundary_loops(faces):
+        found = [h for h in detection.holes if np.isin(rim, h.boundary).mean() >= 0.6]
+        assert len(found) == 1 and found[0].kind == "closed"

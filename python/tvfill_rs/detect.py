@@ -502,6 +502,7 @@ def detect_holes(
     # to 3.0 d, 6-7 of its 12 rim points scored as boundary (3 of 30 such holes were lost).
     loops += [(fragment, False) for fragment in fragments if _beside_features(cloud, fragment, features, d).any()]
     loops = _closed_with_weak_points(cloud, loops, boundary, link * d, threshold - 2 * FEATURE_RELIEF)
+    loops = _joined_chains(cloud, loops, link * d)
     loops = [(loop, closed) for loop, closed in loops if len(loop) >= min_points]
     mask = boundary.mask.copy()
     for loop, _ in loops:
@@ -581,6 +582,36 @@ def _closed_with_weak_points(
                     loop, closed = retry, True
         result.append((loop, closed))
     return result
+
+
+def _joined_chains(cloud: Array, loops: list[tuple[Indices, bool]], link: float) -> list[tuple[Indices, bool]]:
+    """Open chains whose two ends each meet an end of another (within 2 `link`) joined into
+    one loop, kept where it winds at least three quarters round (as a single walk's dead ends
+    are). Where a scan thins out, a rim can hold a step longer than the link: the Stanford
+    bunny's rims have steps of up to 3.8 d, and 3 of its 5 holes came out as two open halves
+    each, taken for borders and left unfilled."""
+    closed_loops = [(loop, True) for loop, closed in loops if closed]
+    chains = [loop for loop, closed in loops if not closed]
+    joined = True
+    while joined:
+        joined = False
+        for a in range(len(chains)):
+            for b in range(a + 1, len(chains)):
+                first, second = chains[a], chains[b]
+                ends_a, ends_b = cloud[first[[0, -1]]], cloud[second[[0, -1]]]
+                straight = np.linalg.norm(ends_a - ends_b, axis=1).max()  # start to start, end to end
+                crossed = np.linalg.norm(ends_a - ends_b[::-1], axis=1).max()
+                if min(straight, crossed) > 2 * link:
+                    continue
+                loop = np.concatenate([first, second[::-1] if straight <= crossed else second])
+                if abs(_winding(cloud[loop])) >= 1.5 * np.pi:
+                    closed_loops.append((loop, True))
+                    chains = [chain for i, chain in enumerate(chains) if i not in (a, b)]
+                    joined = True
+                    break
+            if joined:
+                break
+    return closed_loops + [(chain, False) for chain in chains]
 
 
 def _relieved_beside_features(cloud: Array, boundary: Boundary, features: Features, threshold: float) -> Boundary:
