@@ -112,3 +112,27 @@ fn spacing_of_a_grid() {
         (0..100).map(|i| DVec3::new((i % 10) as f64 * 0.5, (i / 10) as f64 * 0.5, 0.0)).collect();
     assert_eq!(spacing(&grid).unwrap(), 0.5);
 }
+
+#[test]
+fn nearest_beyond_a_floor_matches_brute_force() {
+    for points in clouds() {
+        let tree = KdTree::new(&points).unwrap();
+        // The tree's position of each input point, to exclude the query itself.
+        let mut position = vec![0; points.len()];
+        for (p, &i) in tree.original().iter().enumerate() {
+            position[i as usize] = p;
+        }
+        for floor2 in [-1.0, 0.0, 0.5, 1.0] {
+            for (i, &p) in points.iter().enumerate().step_by(7) {
+                let mut best = [(0.0, 0); 3];
+                let found = tree.nearest_beyond(p, Some(position[i]), floor2, &mut best);
+                let expected: Vec<(f64, u32)> = brute_knn(&points, p, points.len(), Some(i))
+                    .into_iter()
+                    .filter(|&(d2, _)| d2 > floor2)
+                    .take(3)
+                    .collect();
+                assert_eq!(&best[..found], &expected[..], "floor² {floor2}, cloud of {}", points.len());
+            }
+        }
+    }
+}
