@@ -426,6 +426,10 @@ pub(crate) fn to_input_order<T: Copy + Send + Sync>(
     by_position: &[T],
 ) -> Vec<T> {
     let position_of = positions_of(order);
+    if width == 1 {
+        // Written once, in parallel (a copy first, then overwritten, touched every value twice).
+        return position_of.par_iter().with_min_len(256).map(|&p| by_position[p as usize]).collect();
+    }
     let mut by_input = by_position.to_vec();
     by_input.par_chunks_mut(width.max(1)).with_min_len(256).enumerate().for_each(|(i, out)| {
         let p = position_of[i] as usize;
