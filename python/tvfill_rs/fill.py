@@ -798,11 +798,12 @@ class _SubHoles:
         """The sub-holes, or None where the edges do not leave the rim in a consistent way."""
         loop = hole.boundary
         exits = [(i, end) for i, joint in enumerate(curve.joints) for end in (0, 1) if joint[end] is None]
-        at = [_crossing(cloud[loop], curve.pieces[i] if end == 0 else curve.pieces[i][::-1], d) for i, end in exits]
+        leaving = [curve.pieces[i] if end == 0 else curve.pieces[i][::-1] for i, end in exits]  # from the exit
+        at = [_crossing(cloud[loop], piece, d) for piece in leaving]
         if len(exits) < 2 or len(set(at)) < len(at):
             return None
         order = np.argsort(at)
-        exits, at = [exits[i] for i in order], [at[i] for i in order]
+        exits, leaving, at = [exits[i] for i in order], [leaving[i] for i in order], [at[i] for i in order]
         graph = _EdgeGraph(curve)
         component = [graph.component(("exit", *e)) for e in exits]
         count = len(exits)
@@ -837,8 +838,7 @@ class _SubHoles:
         # the edge (with the last face drawn, a cube corner cut to 3.14 d gave a face's rim
         # point 1.9 d off the edge to the next face, and that face's fit pulled the rebuilt
         # edge 2.6-3.1 d off its line).
-        for m, (i, end) in enumerate(exits):
-            piece = curve.pieces[i] if end == 0 else curve.pieces[i][::-1]
+        for m, piece in enumerate(leaving):
             after = _sides_with_next(cloud[loop], at[m], piece)
             rim_faces[at[m]] = face_of_arc[m] if after else face_of_arc[m - 1]
         return cls(curve, loop, faces, rim_faces)
@@ -904,13 +904,9 @@ def _crossing(rim: Array, piece: Array, d: float) -> int:
     the next, which then spread 2 d off its plane. (With one end in reach, a segment of a
     narrow hole's far side, which the line meets again 4.5 d on, was taken: Fandisk's hole V
     on its vertex cloud came out 1.6 d off.)"""
-    start = piece[0]
-    offsets = rim - start
-    step = np.linalg.norm(piece[1] - start) if len(piece) >= 2 else 0.0
-    if step > 0:
-        tangent = (piece[1] - start) / step
-        along = offsets @ tangent
-        across = offsets - along[:, None] * tangent
+    from_line = _from_line(rim, piece)
+    if from_line is not None:
+        along, across = from_line
         ahead = (along >= -d) & (along <= 4 * d)
         following = np.roll(np.arange(len(rim)), -1)
         segments = np.flatnonzero(ahead & ahead[following])
@@ -924,19 +920,32 @@ def _crossing(rim: Array, piece: Array, d: float) -> int:
         if ahead.any():
             candidates = np.flatnonzero(ahead)
             return int(candidates[np.argmin(np.linalg.norm(across[candidates], axis=1))])
-    return int(np.argmin(np.linalg.norm(offsets, axis=1)))
+    return int(np.argmin(np.linalg.norm(rim - piece[0], axis=1)))
+
+
+def _from_line(points: Array, piece: Array) -> tuple[Array, Array] | None:
+    """Where `points` lie against the line of the piece's first step (through its first
+    point): how far along it, and their offsets across it; None if the piece makes no step."""
+    step = piece[1] - piece[0] if len(piece) >= 2 else np.zeros(3)
+    length = np.linalg.norm(step)
+    if length == 0:
+        return None
+    tangent = step / length
+    offsets = points - piece[0]
+    along = offsets @ tangent
+    return along, offsets - along[:, None] * tangent
 
 
 def _sides_with_next(rim: Array, position: int, piece: Array) -> bool:
     """Whether the rim point at `position`, where the edge `piece` (starting at its exit)
     leaves, lies on the side of the edge of the next rim point rather than the previous one:
     their directions from the edge's line, across it, compared."""
-    step = piece[1] - piece[0] if len(piece) >= 2 else np.zeros(3)
-    if not step.any() or len(rim) < 3:
+    if len(rim) < 3:
         return True
-    tangent = step / np.linalg.norm(step)
-    offsets = rim[[position - 1, position, (position + 1) % len(rim)]] - piece[0]
-    across = offsets - np.outer(offsets @ tangent, tangent)
+    from_line = _from_line(rim[[position - 1, position, (position + 1) % len(rim)]], piece)
+    if from_line is None:
+        return True
+    across = from_line[1]
     lengths = np.linalg.norm(across, axis=1)
     if np.any(lengths == 0):
         return True  # on the line: either side will do
