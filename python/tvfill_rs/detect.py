@@ -592,26 +592,27 @@ def _joined_chains(cloud: Array, loops: list[tuple[Indices, bool]], link: float)
     each, taken for borders and left unfilled."""
     closed_loops = [(loop, True) for loop, closed in loops if closed]
     chains = [loop for loop, closed in loops if not closed]
-    joined = True
-    while joined:
-        joined = False
-        for a in range(len(chains)):
-            for b in range(a + 1, len(chains)):
-                first, second = chains[a], chains[b]
-                ends_a, ends_b = cloud[first[[0, -1]]], cloud[second[[0, -1]]]
-                straight = np.linalg.norm(ends_a - ends_b, axis=1).max()  # start to start, end to end
-                crossed = np.linalg.norm(ends_a - ends_b[::-1], axis=1).max()
-                if min(straight, crossed) > 2 * link:
-                    continue
-                loop = np.concatenate([first, second[::-1] if straight <= crossed else second])
-                if abs(_winding(cloud[loop])) >= 1.5 * np.pi:
-                    closed_loops.append((loop, True))
-                    chains = [chain for i, chain in enumerate(chains) if i not in (a, b)]
-                    joined = True
-                    break
-            if joined:
-                break
+    while (joined := _closing_pair(cloud, chains, link)) is not None:
+        a, b, loop = joined
+        closed_loops.append((loop, True))
+        chains = [chain for i, chain in enumerate(chains) if i not in (a, b)]
     return closed_loops + [(chain, False) for chain in chains]
+
+
+def _closing_pair(cloud: Array, chains: list[Indices], link: float) -> tuple[int, int, Indices] | None:
+    """The first two chains (and their loop) that `_joined_chains` joins, if any."""
+    for a in range(len(chains)):
+        for b in range(a + 1, len(chains)):
+            first, second = chains[a], chains[b]
+            ends_a, ends_b = cloud[first[[0, -1]]], cloud[second[[0, -1]]]
+            straight = np.linalg.norm(ends_a - ends_b, axis=1).max()  # start to start, end to end
+            crossed = np.linalg.norm(ends_a - ends_b[::-1], axis=1).max()
+            if min(straight, crossed) > 2 * link:
+                continue
+            loop = np.concatenate([first, second[::-1] if straight <= crossed else second])
+            if _winds_round(cloud[loop]):
+                return a, b, loop
+    return None
 
 
 def _relieved_beside_features(cloud: Array, boundary: Boundary, features: Features, threshold: float) -> Boundary:
@@ -731,7 +732,7 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
             # Dead ends close to each other after going at least three quarters of the way
             # around (in the points' own plane): a loop with a short gap in it.
             gap = np.linalg.norm(positions[path[0]] - positions[path[-1]])
-            closed = bool(len(path) >= 6 and gap <= 2 * link and abs(_winding(positions[path])) >= 1.5 * np.pi)
+            closed = bool(len(path) >= 6 and gap <= 2 * link and _winds_round(positions[path]))
         return path, closed
 
     # Where a walk fails to close, from up to three other starting points: round a cube corner
@@ -744,6 +745,12 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
         retry, closed = from_start(start)
         path = retry if closed else path
     return members[_along_path(positions, path)], closed
+
+
+def _winds_round(path: Array) -> bool:
+    """Whether an ordered path turns at least three quarters round its centroid: a loop with
+    a short gap in it."""
+    return abs(_winding(path)) >= 1.5 * np.pi
 
 
 def _winding(path: Array) -> float:
