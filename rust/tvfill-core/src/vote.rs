@@ -334,19 +334,24 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
             let balls = vec![Token::ball(1.0); tree.len()];
             let first = sparse_pass(&tree, &balls, sigma);
             // Decomposed in chunks, so that no full-size list of decompositions is ever held.
-            let tokens: Vec<Token> = first
-                .par_chunks(1024)
-                .flat_map_iter(|chunk| eigh3_batch(chunk).into_iter().map(|eigen| refined_token(&eigen)))
-                .collect();
+            let refined = |first: &[Sym3]| -> Vec<Token> {
+                first
+                    .par_chunks(1024)
+                    .flat_map_iter(|chunk| eigh3_batch(chunk).into_iter().map(|eigen| refined_token(&eigen)))
+                    .collect()
+            };
             if params.first_pass_only {
-                let sticks = params.stick_field.then(|| unit_stick_pass(&tree, &tokens, sigma));
+                // The refined tokens only for the unit sticks, when those are asked for.
+                let sticks = params.stick_field.then(|| unit_stick_pass(&tree, &refined(&first), sigma));
                 (first, sticks)
             } else if params.stick_field {
+                let tokens = refined(&first);
                 drop(first);
                 // One pass for both: the unit sticks share each pair's decay and transported normal.
                 let (votes, sticks) = sparse_pass_with_unit_sticks(&tree, &tokens, sigma);
                 (votes, Some(sticks))
             } else {
+                let tokens = refined(&first);
                 drop(first);
                 (sparse_pass(&tree, &tokens, sigma), None)
             }
