@@ -105,8 +105,8 @@ def vote(
     first_pass_only : bool
         Unoriented points only: return the first (ball) pass's field, and with `stick_field`
         cast just the unit sticks in the second pass. What hole and feature detection need
-        (they read the stick field alone), in about 70 % of the time (1M points: 2.6 s
-        against 3.6 s; the same stick field to the last bit). Not for filling, whose normals
+        (they read the stick field alone), in about 70 % of the time (1M points, two cores:
+        1.8-2.2 s against 2.8-3.3 s; the same stick field to the last bit). Not for filling, whose normals
         and surface strengths come from the refined field.
     """
     cloud = _validate.points(points, min_count=2)
