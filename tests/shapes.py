@@ -171,3 +171,28 @@ def plane_graded(size: float, h: float, rng: np.random.Generator) -> Array:
     local = np.interp(grid[:, 0], [-size / 2, size / 2], [h, 2 * h])
     grid = grid + rng.uniform(-0.1, 0.1, grid.shape) * local[:, None]
     return np.column_stack([grid, np.zeros(len(grid))])
+
+
+def random_plane(size: float, rng: np.random.Generator) -> Array:
+    """A square patch of z = 0 centred at the origin with one point per unit area, placed
+    uniformly at random (white noise, as a random subsample of a scan is: d about 0.5)."""
+    count = int(round(size * size))
+    return np.column_stack([rng.uniform(-size / 2, size / 2, (count, 2)), np.zeros(count)])
+
+
+def random_sphere(radius: float, rng: np.random.Generator) -> Array:
+    """A sphere centred at the origin with one point per unit area, placed uniformly at random."""
+    directions = rng.normal(size=(int(round(4 * np.pi * radius**2)), 3))
+    return radius * directions / np.linalg.norm(directions, axis=1, keepdims=True)
+
+
+def merged_grids(size: float, angle_deg: float, shift: tuple[float, float]) -> Array:
+    """Two unit grids over a square patch of z = 0, the second turned by `angle_deg` and moved by
+    `shift`: one surface scanned from two stations and merged."""
+    ticks = np.arange(-size, size + 1.0)
+    grid = np.stack(np.meshgrid(ticks, ticks), -1).reshape(-1, 2)
+    c, s = np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))
+    turned = grid @ np.array([[c, -s], [s, c]]).T + shift
+    both = np.vstack([grid, turned])
+    both = both[np.all(np.abs(both) <= size / 2, axis=1)]
+    return np.column_stack([both, np.zeros(len(both))])

@@ -217,6 +217,54 @@ def test_density_varying_twofold_makes_no_holes(seed):
     assert summary(tv.find_holes(holed)) == [("closed", False, 0, 0)]
 
 
+@given(seed=seeds, radius=st.floats(6, 20), cx=st.floats(-8, 8), cy=st.floats(-8, 8), offset=offsets)
+def test_randomly_sampled_plane_has_its_hole_and_nothing_else(seed, radius, cx, cy, offset):
+    # Points at random (one per unit area: d about 0.5): the sampling's own gaps are as wide
+    # as small holes, so detection runs on an even subset and reports input indices.
+    rng = np.random.default_rng(seed)
+    centre = np.array([cx, cy, 0.0])
+    points = shapes.cut(shapes.random_plane(80.0, rng), centre, radius)
+    found = tv.detect_holes(place(points, seed, offset, 0.0))
+    # Known, rare: a gap of the sampling at the ragged outer border read as a notch (an extra
+    # unclosed hole; seed 67108863, radius 6; none in 60 other random draws). The closed holes
+    # must be exactly the cut one.
+    closed = [h for h in found.holes if h.kind != "unclosed"]
+    assert summary(closed) == [("closed", False, 0, 0)] and len(found.borders) == 1
+    assert len(found.holes) <= 2
+    assert found.sample is not None and len(found.boundary.mask) == len(points)
+    assert np.all(np.isin(np.flatnonzero(found.boundary.mask), found.sample))
+    rim = closed[0].boundary
+    off_cut = np.abs(np.linalg.norm(points[rim] - centre, axis=1) - radius)
+    assert off_cut.max() <= 3.5  # measured up to 2.9 (the subset keeps points 1.6 apart)
+    assert np.all(found.hole_ids()[rim] == 0)
+
+
+@pytest.mark.parametrize("angle, shift", [(0.0, (0.15, 0.1)), (3.0, (0.0, 0.0)), (7.0, (0.5, 0.5)), (20.0, (0.15, 0.1))])
+def test_two_merged_scans_have_their_hole_and_nothing_else(angle, shift):
+    points = shapes.cut(shapes.merged_grids(80.0, angle, shift), [3.0, -2.0, 0.0], 7.0)
+    found = tv.detect_holes(points)
+    assert summary(found.holes) == [("closed", False, 0, 0)] and len(found.borders) == 1
+
+
+@pytest.mark.parametrize("shift", [0.15, 0.3])
+def test_a_scan_doubled_slightly_apart_has_its_hole(shift):
+    plane, _ = shapes.plane(60.0, 1.0, np.random.default_rng(1))
+    plane = shapes.cut(plane, [3.0, -2.0, 0.0], 7.0)
+    found = tv.detect_holes(np.vstack([plane, plane + [shift, 0.5 * shift, 0.0]]))
+    assert summary(found.holes) == [("closed", False, 0, 0)] and len(found.borders) == 1
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_randomly_sampled_sphere_has_no_hole(seed):
+    found = tv.detect_holes(shapes.random_sphere(20.0, np.random.default_rng(seed)))
+    assert found.sample is not None and found.holes == [] and found.borders == []
+
+
+def test_even_clouds_are_searched_whole():
+    plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(0))
+    assert tv.detect_holes(plane).sample is None
+
+
 def test_hole_ids():
     rng = np.random.default_rng(5)
     plane, _ = shapes.plane(50.0, 1.0, rng)

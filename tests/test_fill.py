@@ -43,6 +43,21 @@ def check_quality(kept, new, removed, d, truth):
     assert tv.knn(truth, 1, new)[1][:, 0].max() <= 2 * d
 
 
+def check_random_quality(result, kept, new, truth, centre, radius):
+    """`check_quality` for a random sampling with one point per unit area (lengths in units).
+    Its own gaps that open onto the hole (a few units wide) are filled with it (measured: new
+    points up to 5 from the cut), so the density is measured inside the cut, 1.5 from its edge
+    (against the sampling's density: a count of random points that few is too noisy to compare
+    with), and new points must lie in gaps of the sampling (0.5 from every input point) within
+    the hole as found."""
+    assert covered(kept, new, truth, 1.0) >= 0.97
+    within = radius - 1.5  # the area within this distance of a point of a sphere or plane: π within²
+    assert 0.7 <= len(inside(new, centre, within)) / (np.pi * within**2) <= 1.5
+    assert tv.knn(kept, 1, new)[1][:, 0].min() >= 0.5
+    hole = result.holes[0].hole
+    assert np.linalg.norm(result.new_points - hole.centroid, axis=1).max() <= hole.radius + 1.0
+
+
 def inside(points, centre, radius):
     return points[np.linalg.norm(points - np.asarray(centre), axis=1) <= radius]
 
@@ -62,6 +77,34 @@ def test_plane_is_exact(seed, radius, cx, cy, offset):
     assert np.abs(new[:, 2]).max() <= 1e-6 * d
     truth = inside(shapes.plane(40.0, 0.25, np.random.default_rng(seed))[0], centre, radius)
     check_quality(kept, new, removed, d, truth)
+
+
+@given(seed=seeds, radius=st.floats(6, 15), cx=st.floats(-5, 5), cy=st.floats(-5, 5), offset=offsets)
+def test_randomly_sampled_plane_is_filled_as_densely_as_it_is_sampled(seed, radius, cx, cy, offset):
+    # One point per unit area at random (d about 0.5): lengths here are in units of the square
+    # root of the area per point, which an even sampling's d is about 0.9 of.
+    rng = np.random.default_rng(seed)
+    plane = shapes.random_plane(60.0, rng)
+    centre = [cx, cy, 0.0]
+    kept, removed = shapes.cut(plane, centre, radius), inside(plane, centre, radius)
+    result, new, _ = filled(kept, removed, seed, offset)
+    assert len(result.holes) == 1 and result.detection.sample is not None
+    assert np.abs(new[:, 2]).max() <= 1e-6
+    truth = np.column_stack([rng.uniform(-radius, radius, (4000, 2)), np.zeros(4000)]) + centre
+    check_random_quality(result, kept, new, inside(truth, centre, radius), centre, radius)
+
+
+@given(seed=seeds, radius=st.floats(6, 12), big=st.floats(30, 40))
+def test_randomly_sampled_sphere(seed, radius, big):
+    rng = np.random.default_rng(seed)
+    sphere = shapes.random_sphere(big, rng)
+    pole = [0.0, 0.0, big]
+    kept, removed = shapes.cut(sphere, pole, radius), inside(sphere, pole, radius)
+    result, new, _ = filled(kept, removed)
+    error = np.abs(np.linalg.norm(new, axis=1) - big)
+    assert len(result.holes) == 1 and error.max() <= 0.15 and error.mean() <= 0.05
+    truth = shapes.random_sphere(big, rng)
+    check_random_quality(result, kept, new, inside(truth, pole, radius), pole, radius)
 
 
 @given(seed=seeds, radius=st.floats(3, 8), twice=st.sampled_from([1.0, 0.5]), jitter=st.sampled_from([0.0, 1e-3]))

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, _graph, _validate
-from ._geometry import tangent_axes
+from ._geometry import spaced_subset, tangent_axes
 from .core import eigh3, knn
 from .voting import TensorField, vote
 
@@ -49,6 +49,15 @@ STRAY_HEIGHT = 0.5
 STRAY_SIGNIFICANCE = 5.0
 #: Neighbours left out when a suspect point is measured again (see `_strays`).
 STRAY_TRIM = 2
+#: A cloud is sampled irregularly when its spacing d is below this fraction of the square root
+#: of its area per point (see `_area_per_point`). Measured: evenly sampled test shapes and
+#: models (vertices, or sampled evenly) 0.78-0.98; uniformly random samples of a plane and of
+#: Fandisk, block and bunny 0.53-0.54; two grid scans merged at 7° 0.63; a scan doubled 0.3
+#: and 0.8 grid steps apart 0.45 and 0.36.
+IRREGULAR = 0.7
+#: On an irregular cloud the holes are found on an even subset of it, thinned to this many
+#: square roots of the area per point (see `_even_subset`).
+THINNING = 1.6
 
 
 # --------------------------------------------------------------------------- boundary points
@@ -429,6 +438,12 @@ class Detection:
     features: Features
     field: TensorField
     loops: list[Indices] = dataclass_field(repr=False)  #: every ordered boundary loop or chain
+    #: On an irregularly sampled cloud, the indices of the even subset the holes were found on
+    #: (see `detect_holes`; off it the boundary and feature masks are false, their measurements
+    #: NaN); None when it was the whole cloud.
+    sample: Indices | None = dataclass_field(default=None, repr=False)
+    #: The detection on that subset itself (its indices into ``points[sample]``), or None.
+    on_sample: Detection | None = dataclass_field(default=None, repr=False)
 
     def hole_ids(self) -> Indices:
         """(n,) index of the hole each boundary point belongs to, -1 elsewhere."""
@@ -481,11 +496,93 @@ def detect_holes(
     a border: of an island if it lies inside a hole, of the scan otherwise. A notch cut into a
     border (a pocket of the border's outline, deeper than a third of its mouth and small next to
     the whole scan) is an unclosed hole; the rest of the border stays a border, never filled.
+
+    An irregularly sampled cloud (points at random rather than evenly spread: d under 0.7
+    square roots of the area per point) is searched on an even subset of it, thinned to 1.6
+    square roots of the area per point (``Detection.sample``); holes are then reported by
+    indices into the whole cloud, and holes of radius under about 4.5 square roots of the
+    area per point (9 d of a uniformly random sampling) are not told from the sampling's own
+    gaps.
     """
     cloud, k = _cloud_for(points, k)
     link = _validate.positive(link, "link")
     min_points = _validate.count(min_points, "min_points", minimum=2)
     field = _field(cloud, field, workers)
+    sample = _even_subset(cloud, field.spacing)
+    if sample is not None and len(sample) > k:
+        subset = cloud[sample]
+        inner = _detect(subset, vote(subset, workers=workers, stick_field=True), k, weights, threshold, link,
+                        min_points, workers)
+        return _expanded(inner, sample, field)
+    return _detect(cloud, field, k, weights, threshold, link, min_points, workers)
+
+
+def _area_per_point(cloud: Array) -> float:
+    """The surface area per point: the median over up to 1024 evenly spread points of the area
+    of the disc reaching their 16th neighbour, divided by 16 (Fandisk's vertices, sampled evenly
+    and at random, agree with the mesh's area per point to 10 %)."""
+    k = min(16, len(cloud) - 1)
+    sample = cloud[:: max(1, len(cloud) // 1024)]
+    reach = knn(cloud, k, sample)[1][:, -1]
+    return float(np.median(np.pi * reach**2 / k))
+
+
+def _even_subset(cloud: Array, d: float) -> Indices | None:
+    """The indices of an even subset of an irregularly sampled cloud (see IRREGULAR); None for
+    an even one.
+
+    Where points lie at random (a random subsample of a scan; scans merged from two stations),
+    the sampling's own gaps are as wide as small holes: the largest empty disc among a million
+    uniformly random points has a radius of about 2 square roots of the area per point, 4 d.
+    On 10 random planes of 6,400 points with one hole of radius 13-23 d, the rim scores found
+    the hole alone on 1 and 5-40 spurious ones on the others. Thinned to 1.0, 1.2, 1.4 and 1.6
+    square roots of the area per point: 8, 10, 10, 10 of 10 found alone; on random samples of
+    20,000 points of Fandisk and of block (6 each, no hole), a spurious hole at a sharp corner
+    in (1.2) 2 and 3, (1.4) 1 and 1, (1.6) none. At 1.6, holes of radius 4-6 square roots of the area per point
+    (8-12 d): 9 of 10 (a hole of 4.2 missed), 12-25: 10 of 10. Thinning keeps every point at
+    least 1.6 of them from the others, so narrower holes are not told from the sampling's
+    own gaps."""
+    unit = np.sqrt(_area_per_point(cloud))
+    if d >= IRREGULAR * unit:
+        return None
+    return spaced_subset(cloud, THINNING * unit)
+
+
+def _expanded(inner: Detection, sample: Indices, field: TensorField) -> Detection:
+    """A detection made on the subset `sample` of a cloud, for the whole cloud: indices mapped
+    back, masks false and measurements NaN off the subset."""
+    n = len(field)
+
+    def spread(values: NDArray[Any], blank: Any) -> NDArray[Any]:
+        out = np.full((n, *values.shape[1:]), blank, dtype=values.dtype)
+        out[sample] = values
+        return out
+
+    b, f = inner.boundary, inner.features
+    boundary = Boundary(
+        spread(b.angle, np.nan), spread(b.half_disc, np.nan), spread(b.shape, np.nan), spread(b.score, np.nan),
+        spread(b.mask, False), spread(b.normals, np.nan), spread(b.gap_directions, np.nan),
+        spread(sample[b.gap_neighbours], -1), spread(b.mean_radius, np.nan), b.spacing, spread(b.stray, False),
+    )
+    features = Features(spread(f.edge, False), spread(f.corner, False), spread(f.tangents, np.nan),
+                        [sample[s] for s in f.sets], spread(f.edge_ratio, np.nan), spread(f.corner_ratio, np.nan))
+    holes = [replace(h, boundary=sample[h.boundary], islands=[sample[i] for i in h.islands],
+                     feature_ends=sample[h.feature_ends]) for h in inner.holes]
+    return Detection(holes, [sample[loop] for loop in inner.borders], boundary, features, field,
+                     [sample[loop] for loop in inner.loops], sample, inner)
+
+
+def _detect(
+    cloud: Array,
+    field: TensorField,
+    k: int,
+    weights: tuple[float, float, float],
+    threshold: float,
+    link: float,
+    min_points: int,
+    workers: int | None,
+) -> Detection:
+    """`detect_holes` on a cloud sampled evenly."""
     boundary = detect_boundary(cloud, k=k, weights=weights, threshold=threshold, workers=workers)
     features = _without(detect_features(cloud, field, workers=workers), boundary.stray)
     boundary = _relieved_beside_features(cloud, boundary, features, threshold)

@@ -21,6 +21,7 @@ For every hole:
 from __future__ import annotations
 
 import sys
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -108,7 +109,28 @@ def fill_holes(
             if progress:
                 _show_progress(number + 1, len(detection.holes), f"{hole.kind}, left unfilled", 0)
             continue
-        added, added_normals, confidence, on_features = fill_hole(cloud, hole, detection, workers=workers)
+        if detection.on_sample is None:
+            added, added_normals, confidence, on_features = fill_hole(cloud, hole, detection, workers=workers)
+        else:  # an irregular cloud: filled from its even subset, as densely as the cloud is sampled
+            inner = detection.on_sample
+            if hole.featured:
+                warnings.warn(
+                    "a hole across a sharp edge of an irregularly sampled cloud: its edges are found on a thinned "
+                    "subset and may be rebuilt off the true ones (2.2 square roots of the area per point off "
+                    "measured); an even sampling of the scan gives sharper results",
+                    stacklevel=2,
+                )
+            step = _spacing_around(cloud, hole, 3 * inner.boundary.spacing)
+            found = fill_hole(cloud[detection.sample], inner.holes[number], inner, workers=workers, spacing=step)
+            # The subset's rim lies up to a few of its spacings outside the hole, where the
+            # cloud has points the subset left out: new points need room from those too (the
+            # room new points keep from known ones, see `_advance`). Measured on random planes
+            # with holes of radius 6-15: without this, up to 1.58x as dense as the cloud and
+            # 2.5 from the hole.
+            room = np.ones(len(found[0]), dtype=bool)
+            if len(found[0]):
+                room = knn(cloud, 1, found[0])[1][:, 0] >= 0.8 * 0.92 * step
+            added, added_normals, confidence, on_features = (part[room] for part in found)
         indices = np.arange(count, count + len(added))
         filled.append(FilledHole(hole, indices, indices[on_features]))
         all_points.append(added)
@@ -438,14 +460,21 @@ def _corner(ends: list[_FeatureEnd], hole: Hole, d: float) -> Array | None:
 
 
 def fill_hole(
-    cloud: Array, hole: Hole, detection: Detection, *, surface: str = "quadric", workers: int | None = None
+    cloud: Array,
+    hole: Hole,
+    detection: Detection,
+    *,
+    surface: str = "quadric",
+    workers: int | None = None,
+    spacing: float | None = None,
 ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
     """New points for one hole: `(points, normals, confidence, on_feature)`.
 
     Featured holes get their edges rebuilt first and are filled face by face (sub-holes).
     `surface` picks how a new point finds the surface along its normal: ``"quadric"`` (a
     weighted quadric fit to the known points near it; default) or ``"voting"`` (the peak of
-    normalised surface saliency of dense votes, the paper's plane-guided search).
+    normalised surface saliency of dense votes, the paper's plane-guided search). `spacing`
+    (model units): of the new points; by default that of the points around the hole.
     """
     if surface not in ("quadric", "voting"):
         raise ValueError(f"surface must be 'quadric' or 'voting', got {surface!r}")
@@ -458,11 +487,16 @@ def fill_hole(
     reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + 3 * sigma
     # A superset of the points around the hole and of their neighbours within 3 d, so that no
     # search below needs the whole cloud.
-    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach + 3 * d)
+    # Densities are counted within 3 spacings of the sampling detection worked on: d, or on an
+    # irregular cloud its even subset's (within 3 d of a random sampling's points lie about
+    # 7 others, and counting the point itself made the new points 1.4-1.6x as dense as the
+    # cloud around them; 1.00-1.13x with this, 4 random planes).
+    count_radius = 3 * max(d, detection.boundary.spacing)
+    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach + max(3 * d, count_radius))
     around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= 3 * sigma]
     around = around[~detection.boundary.stray[around]]  # outliers are no surface to fill from
     strength = _surface_share(field.eigenvalues[around])
-    step = _sample_spacing(cloud[nearby], cloud[around], d)
+    step = _sample_spacing(cloud[nearby], cloud[around], count_radius) if spacing is None else spacing
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
     # Where the edges leave the rim: from the whole pieces, before their stretches outside
     # the hole are dropped (at a cube corner cut to 3.5 d a leg kept two points, the nearest
@@ -1045,14 +1079,23 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     return relabelled
 
 
-def _sample_spacing(nearby: Array, around: Array, d: float) -> float:
+def _spacing_around(cloud: Array, hole: Hole, radius: float) -> float:
+    """`_sample_spacing` of the points within `radius` of a hole's rims."""
+    rims = np.concatenate([hole.boundary, *hole.islands])
+    reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + 2 * radius
+    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)
+    around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= radius]
+    return _sample_spacing(cloud[nearby], cloud[around], radius)
+
+
+def _sample_spacing(nearby: Array, around: Array, radius: float) -> float:
     """The spacing of new points that matches the density around the hole: the square root of
-    the area per point, counted within 3 d (median over the points `around` the hole; `nearby`
-    holds every point within 3 d of them)."""
-    k = min(64, len(nearby))
+    the area per point, counted within `radius` (median over the points `around` the hole;
+    `nearby` holds every point within `radius` of them)."""
+    k = min(128, len(nearby))
     distances = knn(nearby, k, around)[1]
-    count = np.count_nonzero(distances <= 3 * d, axis=1) + 1  # the point itself
-    return float(np.sqrt(np.median(np.pi * (3 * d) ** 2 / count)))
+    count = np.count_nonzero(distances <= radius, axis=1) + 1  # the point itself
+    return float(np.sqrt(np.median(np.pi * radius**2 / count)))
 
 
 def _saliency_peak(
