@@ -538,10 +538,10 @@ def _even_subset(cloud: Array, d: float) -> Indices | None:
     the hole alone on 1 and 5-40 spurious ones on the others. Thinned to 1.0, 1.2, 1.4 and 1.6
     square roots of the area per point: 8, 10, 10, 10 of 10 found alone; on random samples of
     20,000 points of Fandisk and of block (6 each, no hole), a spurious hole at a sharp corner
-    in (1.2) 2 and 3, (1.4) 1 and 1, (1.6) none. At 1.6, holes of radius 4-6 square roots of the area per point
-    (8-12 d): 9 of 10 (a hole of 4.2 missed), 12-25: 10 of 10. Thinning keeps every point at
-    least 1.6 of them from the others, so narrower holes are not told from the sampling's
-    own gaps."""
+    in (1.2) 2 and 3, (1.4) 1 and 1, (1.6) none. At 1.6, holes of radius 4-6 square roots of
+    the area per point (8-12 d): 9 of 10 (a hole of 4.2 missed), 12-25: 10 of 10. Thinning
+    keeps every point at least 1.6 of them from the others, so narrower holes are not told
+    from the sampling's own gaps."""
     unit = np.sqrt(_area_per_point(cloud))
     if d >= IRREGULAR * unit:
         return None

@@ -120,6 +120,9 @@ def fill_holes(
                     "measured); an even sampling of the scan gives sharper results",
                     stacklevel=2,
                 )
+            # The cloud's density counted within 3 of the subset's spacings: within 3 of its own
+            # d, a random sampling's points have about 7 others, and counting the point itself
+            # made the new points 1.4-1.6x as dense as the cloud; 1.00-1.13x so (4 random planes).
             step = _spacing_around(cloud, hole, 3 * inner.boundary.spacing)
             found = fill_hole(cloud[detection.sample], inner.holes[number], inner, workers=workers, spacing=step)
             # The subset's rim lies up to a few of its spacings outside the hole, where the
@@ -487,16 +490,11 @@ def fill_hole(
     reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + 3 * sigma
     # A superset of the points around the hole and of their neighbours within 3 d, so that no
     # search below needs the whole cloud.
-    # Densities are counted within 3 spacings of the sampling detection worked on: d, or on an
-    # irregular cloud its even subset's (within 3 d of a random sampling's points lie about
-    # 7 others, and counting the point itself made the new points 1.4-1.6x as dense as the
-    # cloud around them; 1.00-1.13x with this, 4 random planes).
-    count_radius = 3 * max(d, detection.boundary.spacing)
-    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach + max(3 * d, count_radius))
+    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach + 3 * d)
     around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= 3 * sigma]
     around = around[~detection.boundary.stray[around]]  # outliers are no surface to fill from
     strength = _surface_share(field.eigenvalues[around])
-    step = _sample_spacing(cloud[nearby], cloud[around], count_radius) if spacing is None else spacing
+    step = _sample_spacing(cloud[nearby], cloud[around], 3 * d) if spacing is None else spacing
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
     # Where the edges leave the rim: from the whole pieces, before their stretches outside
     # the hole are dropped (at a cube corner cut to 3.5 d a leg kept two points, the nearest
@@ -1091,7 +1089,7 @@ def _spacing_around(cloud: Array, hole: Hole, radius: float) -> float:
 def _sample_spacing(nearby: Array, around: Array, radius: float) -> float:
     """The spacing of new points that matches the density around the hole: the square root of
     the area per point, counted within `radius` (median over the points `around` the hole;
-    `nearby` holds every point within `radius` of them)."""
+    `nearby` holds every point within `radius` of them; up to 128 are counted)."""
     k = min(128, len(nearby))
     distances = knn(nearby, k, around)[1]
     count = np.count_nonzero(distances <= radius, axis=1) + 1  # the point itself
