@@ -196,3 +196,17 @@ def merged_grids(size: float, angle_deg: float, shift: tuple[float, float]) -> A
     both = np.vstack([grid, turned])
     both = both[np.all(np.abs(both) <= size / 2, axis=1)]
     return np.column_stack([both, np.zeros(len(both))])
+
+
+def random_cube_surface(size: float, rng: np.random.Generator) -> Array:
+    """The surface of the cube [0, size]^3 with one point per unit area, placed uniformly at
+    random (none on its edges)."""
+    count = int(round(6 * size * size))
+    face, uv = rng.integers(0, 6, count), rng.uniform(0, size, (count, 2))
+    points = np.empty((count, 3))
+    for axis in range(3):
+        on = face // 2 == axis
+        others = [a for a in range(3) if a != axis]
+        points[on, axis] = (face[on] % 2) * size
+        points[np.ix_(on, others)] = uv[on]
+    return points

@@ -107,6 +107,21 @@ def test_randomly_sampled_sphere(seed, radius, big):
     check_random_quality(result, kept, new, inside(truth, pole, radius), pole, radius)
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_randomly_sampled_cube_edge_hole(seed):
+    # The edge is found on the even subset (no point lies on it): measured 0.000 d off the faces
+    # on 3 such holes of radius 3.9-4.5 subset spacings.
+    rng = np.random.default_rng(seed)
+    size, centre = 60.0, np.array([30.0, 0.0, 0.0])
+    cube = shapes.random_cube_surface(size, rng)
+    result = tv.fill_holes(shapes.cut(cube, centre, rng.uniform(6, 9)))
+    d = result.detection.boundary.spacing
+    assert [(h.hole.kind, len(h.hole.feature_ends)) for h in result.holes] == [("closed", 2)]
+    new = result.new_points
+    off_faces = np.minimum(np.abs(new[:, 1]), np.abs(new[:, 2]))  # the faces y = 0 and z = 0
+    assert len(new) and off_faces.max() <= 0.2 * d and np.all(new[:, 1:] >= -0.2 * d)
+
+
 @given(seed=seeds, radius=st.floats(3, 8), twice=st.sampled_from([1.0, 0.5]), jitter=st.sampled_from([0.0, 1e-3]))
 def test_duplicated_points_change_nothing_but_the_density(seed, radius, twice, jitter):
     """Merged scans repeat points (all or some, exactly or nearly): still one hole, filled on

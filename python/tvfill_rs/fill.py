@@ -21,7 +21,6 @@ For every hole:
 from __future__ import annotations
 
 import sys
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -113,13 +112,6 @@ def fill_holes(
             added, added_normals, confidence, on_features = fill_hole(cloud, hole, detection, workers=workers)
         else:  # an irregular cloud: filled from its even subset, as densely as the cloud is sampled
             inner = detection.on_sample
-            if hole.featured:
-                warnings.warn(
-                    "a hole across a sharp edge of an irregularly sampled cloud: its edges are found on a thinned "
-                    "subset and may be rebuilt off the true ones (2.2 square roots of the area per point off "
-                    "measured); an even sampling of the scan gives sharper results",
-                    stacklevel=2,
-                )
             # The cloud's density counted within 3 of the subset's spacings: within 3 of its own
             # d, a random sampling's points have about 7 others, and counting the point itself
             # made the new points 1.4-1.6x as dense as the cloud; 1.00-1.13x so (4 random planes).
