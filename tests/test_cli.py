@@ -40,6 +40,20 @@ def test_detect_writes_cloud_and_report(holed_plane, tmp_path):
     assert sorted(round(h["radius"]) for h in holes) == [5, 7]
 
 
+def test_detect_on_an_irregular_scan_says_so(tmp_path):
+    points = shapes.cut(shapes.random_plane(60.0, np.random.default_rng(2)), [3.0, -2.0, 0.0], 9.0)
+    scan, out, report = tmp_path / "scan.ply", tmp_path / "out.ply", tmp_path / "holes.json"
+    tv.write(scan, points)
+    result = tvfill("detect", scan, "-o", out, "--json", report)
+    assert result.returncode == 0, result.stderr
+    assert "1 hole(s), 1 border(s)" in result.stdout and "sampled irregularly" in result.stdout
+    found = json.loads(report.read_text())
+    assert 0 < found["even_subset"] < len(points) and found["spacing"] > 1.5 * tv.spacing(points)
+    cloud = tv.read(out)
+    np.testing.assert_array_equal(cloud.points, points)
+    assert np.count_nonzero(cloud.attributes["hole_id"] == 0) == found["holes"][0]["boundary_points"]
+
+
 @pytest.mark.parametrize("command", ["detect", "fill"])
 @pytest.mark.parametrize("case", ["missing", "same", "directory", "empty", "nan", "text", "truncated", "huge"])
 def test_bad_input(holed_plane, tmp_path, case, command):

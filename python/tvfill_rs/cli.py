@@ -120,8 +120,11 @@ def hole_table(found: Detection) -> list[dict[str, Any]]:
     return rows
 
 
-def _print_table(rows: list[dict[str, Any]], borders: int, d: float) -> None:
-    print(f"{len(rows)} hole(s), {borders} border(s) of the scan; spacing d = {d:.6g}")
+def _print_table(rows: list[dict[str, Any]], found: Detection) -> None:
+    print(f"{len(rows)} hole(s), {len(found.borders)} border(s) of the scan; spacing d = {found.boundary.spacing:.6g}")
+    if found.sample is not None:
+        print(f"(sampled irregularly: searched on an even subset of {len(found.sample)} of its points, "
+              "whose spacing d is)")
     if not rows:
         return
     print(f"{'id':>3}  {'kind':<9} {'featured':<9} {'ends':>4} {'islands':>7} {'rim pts':>7} {'radius':>10} {'(d)':>6}")
@@ -153,9 +156,10 @@ def _detect(args: argparse.Namespace) -> None:
         rows = hole_table(found)
         if len(sources) > 1:
             print(f"{sources[i]} -> {outputs[i]}: ", end="")
-        _print_table(rows, len(found.borders), found.boundary.spacing)
+        _print_table(rows, found)
         return {"input": str(sources[i]), "output": str(outputs[i]), "points": len(cloud),
-                "spacing": found.boundary.spacing, "holes": rows, "borders": [len(b) for b in found.borders]}
+                "spacing": found.boundary.spacing, "even_subset": None if found.sample is None else len(found.sample),
+                "holes": rows, "borders": [len(b) for b in found.borders]}
 
     _each("detect", sources, detect_one, report_path)
 
@@ -199,7 +203,7 @@ def _fill(args: argparse.Namespace) -> None:
         for row, hole in zip(rows, result.holes):
             row["new_points"] = len(hole.new_points)
         if not args.quiet:
-            _print_table(rows, len(result.detection.borders), result.field.spacing)
+            _print_table(rows, result.detection)
             print(f"wrote {outputs[i]}: {len(cloud)} input points + {int(result.is_filled.sum())} new")
         if args.png:
             from .render import render_holes
