@@ -129,6 +129,17 @@ def test_default_sigma_follows_the_spacing():
     assert field.sigma == pytest.approx(tv.DEFAULT_SIGMA_PER_SPACING * tv.spacing(points))
 
 
+@given(seed=st.integers(0, 2**32 - 2), scale=st.floats(0.01, 100))
+def test_area_per_point_tells_an_even_sampling_from_a_random_one(seed, scale):
+    rng = np.random.default_rng(seed)
+    random = tv.vote(shapes.random_plane(60.0, rng) * scale)
+    assert 0.85 <= random.area_per_point / scale**2 <= 1.1  # one point per unit area
+    assert random.spacing / np.sqrt(random.area_per_point) < 0.6
+    even = tv.vote(shapes.plane(60.0, 1.0, rng)[0] * scale)
+    assert 0.7 <= even.area_per_point / scale**2 <= 1.0
+    assert even.spacing / np.sqrt(even.area_per_point) > 0.85
+
+
 def test_known_normals_vote_once_as_sticks():
     rng = np.random.default_rng(10)
     points, normals = shapes.sphere(10.0, 1.0)

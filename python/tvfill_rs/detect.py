@@ -50,11 +50,11 @@ STRAY_SIGNIFICANCE = 5.0
 #: Neighbours left out when a suspect point is measured again (see `_strays`).
 STRAY_TRIM = 2
 #: A cloud is sampled irregularly when its spacing d is below this fraction of the square root
-#: of its area per point (see `_area_per_point`). Measured: evenly sampled test shapes and
-#: models (vertices, or sampled evenly) 0.78-0.98; uniformly random samples of a plane and of
-#: Fandisk, block and bunny 0.53-0.54; two grid scans merged at 7° 0.63; a scan doubled 0.3
-#: and 0.8 grid steps apart 0.45 and 0.36.
-IRREGULAR = 0.7
+#: of its area per point (`TensorField.area_per_point`). Measured: evenly sampled test shapes
+#: and models (vertices, or sampled evenly) 0.77-1.01, a grid jittered by 0.3 of its step
+#: 0.73; uniformly random samples of a plane and of Fandisk, block and bunny 0.51-0.52; two
+#: grid scans merged at 7° 0.60; a scan doubled 0.3 and 0.8 grid steps apart 0.43 and 0.34.
+IRREGULAR = 0.66
 #: On an irregular cloud the holes are found on an even subset of it, thinned to this many
 #: square roots of the area per point (see `_even_subset`).
 THINNING = 1.6
@@ -497,7 +497,7 @@ def detect_holes(
     border (a pocket of the border's outline, deeper than a third of its mouth and small next to
     the whole scan) is an unclosed hole; the rest of the border stays a border, never filled.
 
-    An irregularly sampled cloud (points at random rather than evenly spread: d under 0.7
+    An irregularly sampled cloud (points at random rather than evenly spread: d under 0.66
     square roots of the area per point) is searched on an even subset of it, thinned to 1.6
     square roots of the area per point (``Detection.sample``); holes are then reported by
     indices into the whole cloud, and holes of radius under about 4.5 square roots of the
@@ -508,7 +508,7 @@ def detect_holes(
     link = _validate.positive(link, "link")
     min_points = _validate.count(min_points, "min_points", minimum=2)
     field = _field(cloud, field, workers)
-    sample = _even_subset(cloud, field.spacing)
+    sample = _even_subset(cloud, field)
     if sample is not None and len(sample) > k:
         subset = cloud[sample]
         inner = _detect(subset, vote(subset, workers=workers, stick_field=True), k, weights, threshold, link,
@@ -517,17 +517,7 @@ def detect_holes(
     return _detect(cloud, field, k, weights, threshold, link, min_points, workers)
 
 
-def _area_per_point(cloud: Array) -> float:
-    """The surface area per point: the median over up to 1024 evenly spread points of the area
-    of the disc reaching their 16th neighbour, divided by 16 (Fandisk's vertices, sampled evenly
-    and at random, agree with the mesh's area per point to 10 %)."""
-    k = min(16, len(cloud) - 1)
-    sample = cloud[:: max(1, len(cloud) // 1024)]
-    reach = knn(cloud, k, sample)[1][:, -1]
-    return float(np.median(np.pi * reach**2 / k))
-
-
-def _even_subset(cloud: Array, d: float) -> Indices | None:
+def _even_subset(cloud: Array, field: TensorField) -> Indices | None:
     """The indices of an even subset of an irregularly sampled cloud (see IRREGULAR); None for
     an even one.
 
@@ -542,8 +532,8 @@ def _even_subset(cloud: Array, d: float) -> Indices | None:
     the area per point (8-12 d): 9 of 10 (a hole of 4.2 missed), 12-25: 10 of 10. Thinning
     keeps every point at least 1.6 of them from the others, so narrower holes are not told
     from the sampling's own gaps."""
-    unit = np.sqrt(_area_per_point(cloud))
-    if d >= IRREGULAR * unit:
+    unit = np.sqrt(field.area_per_point)
+    if field.spacing >= IRREGULAR * unit:
         return None
     return spaced_subset(cloud, THINNING * unit)
 

@@ -35,6 +35,9 @@ class TensorField:
     eigenvectors: NDArray[np.float64]  #: (n, 3, 3), columns are eigenvectors
     sigma: float  #: the voting scale used
     spacing: float  #: the cloud's spacing d (mean nearest-neighbour distance)
+    #: the surface area per point (from the median distance to the 8th nearest neighbour; on an
+    #: even sampling about 0.8 of the true one, on a random one 0.96): d² against it tells them apart
+    area_per_point: float
     #: (n, 3, 3) when asked for (``vote(..., stick_field=True)``): the votes each point receives
     #: when every point votes as a unit stick along its first-pass normal. Its ``λ2/λ1`` is
     #: ≈ 0 on faces and ``tan²(φ/2)`` on an edge of angle φ (no plate parts, unlike ``tensors``);
@@ -112,12 +115,12 @@ def vote(
     cloud = _validate.points(points, min_count=2)
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
-    tensors, values, vectors, used_sigma, spacing, sticks = _core.tensor_field(
+    tensors, values, vectors, used_sigma, spacing, area, sticks = _core.tensor_field(
         cloud, chosen, given, _validate.workers(workers), bool(stick_field), bool(first_pass_only)
     )
     if stick_field and given is not None:
         sticks = tensors  # the tokens were unit sticks already
-    return TensorField(tensors, values, vectors, used_sigma, spacing, sticks)
+    return TensorField(tensors, values, vectors, used_sigma, spacing, area, sticks)
 
 
 def vote_at(

@@ -532,10 +532,28 @@ const SPACING_SAMPLES: usize = 1024;
 /// The squared distance within which two points count as duplicates: [`DUPLICATE_FRACTION`]
 /// of the median distance to the 8th nearest neighbour over points spread over the tree.
 pub(crate) fn duplicate_floor2(tree: &KdTree) -> f64 {
+    DUPLICATE_FRACTION * DUPLICATE_FRACTION * typical_reach2(tree).0
+}
+
+/// The surface area per point: the area of the disc reaching the 8th nearest neighbour,
+/// divided by 8 (median over points spread over the tree). On a surface sampled at random it
+/// is the true area per point (4 % under); on an even sampling about 0.8 of it.
+pub(crate) fn area_per_point(tree: &KdTree) -> f64 {
+    let (reach2, k) = typical_reach2(tree);
+    if k == 0 {
+        0.0
+    } else {
+        std::f64::consts::PI * reach2 / k as f64
+    }
+}
+
+/// The median squared distance to the k-th nearest neighbour (k = 8, or fewer in a smaller
+/// tree; -1 with no neighbour) over up to [`SPACING_SAMPLES`] points spread over the tree, and k.
+fn typical_reach2(tree: &KdTree) -> (f64, usize) {
     let n = tree.len();
     let k = 8.min(n.saturating_sub(1));
     if k == 0 {
-        return -1.0;
+        return (-1.0, 0);
     }
     let samples = n.min(SPACING_SAMPLES);
     let mut reach2: Vec<f64> = (0..samples)
@@ -547,7 +565,7 @@ pub(crate) fn duplicate_floor2(tree: &KdTree) -> f64 {
         })
         .collect();
     reach2.sort_by(f64::total_cmp);
-    DUPLICATE_FRACTION * DUPLICATE_FRACTION * reach2[samples / 2]
+    (reach2[samples / 2], k)
 }
 
 /// The distance from the tree's point at `position` to its nearest point beyond `floor2`

@@ -20,7 +20,7 @@ type Matrix<'py> = Bound<'py, PyArray2<f64>>;
 type Tensors<'py> = Bound<'py, PyArray3<f64>>;
 type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Matrix<'py>);
 type EigenArrays<'py> = (Matrix<'py>, Tensors<'py>);
-type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64, Option<Tensors<'py>>);
+type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64, f64, Option<Tensors<'py>>);
 
 /// Releases the GIL, runs `work` (about `cost` neighbour visits) on `workers` threads, or on
 /// this thread when it is small (`core::with_threads_for`), and maps a core error to
@@ -202,7 +202,8 @@ fn eigh3<'py>(
     decomposed(py, rows.len() / 9, workers, |values, vectors| core::eigh3_rows(rows, values, vectors))
 }
 
-/// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing, stick_field)`,
+/// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing, area_per_point,
+/// stick_field)`,
 /// the last `None` unless asked for and the points are unoriented.
 #[pyfunction]
 #[pyo3(signature = (points, sigma=None, normals=None, workers=None, stick_field=false, first_pass_only=false))]
@@ -229,6 +230,7 @@ fn tensor_field<'py>(
         vectors,
         field.sigma,
         field.spacing,
+        field.area_per_point,
         field.stick_field.map(|sticks| expand(py, &sticks, workers)).transpose()?,
     ))
 }
