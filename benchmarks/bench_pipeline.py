@@ -1,6 +1,9 @@
 """find_holes and fill_holes on a 1M-point scan with 20 holes, stage by stage (not a test).
 
-    python benchmarks/bench_pipeline.py [--points 1000000]
+    python benchmarks/bench_pipeline.py [--points 1000000] [--random]
+
+With --random the points lie at random (white noise, one per unit area; holes of radius 8-20
+units), which detection searches on an even subset (see `detect_holes`).
 """
 
 from __future__ import annotations
@@ -29,16 +32,18 @@ def timed(label, work):
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--points", type=int, default=1_000_000)
+    parser.add_argument("--random", action="store_true", help="points at random, not on a jittered grid")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     size = np.sqrt(args.points)
-    plane, _ = shapes.plane(size, 1.0, rng)
+    points = shapes.random_plane(size, rng) if args.random else shapes.plane(size, 1.0, rng)[0]
     centres = rng.uniform(-0.4 * size, 0.4 * size, (20, 2))
-    points = plane
-    for c in centres:
-        points = shapes.cut(points, [c[0], c[1], 0.0], rng.uniform(3, 12))
+    radii = rng.uniform(8, 20, 20) if args.random else rng.uniform(3, 12, 20)
+    for c, r in zip(centres, radii):
+        points = shapes.cut(points, [c[0], c[1], 0.0], r)
     points = points[rng.permutation(len(points))] + [500000.0, 4000000.0, 100.0]
-    print(f"{len(points)} points, 20 holes cut (some may overlap), random order, georeferenced offset")
+    kind = "at random" if args.random else "on a jittered grid"
+    print(f"{len(points)} points {kind}, 20 holes cut (some may overlap), random order, georeferenced offset")
     timed("tensor field (vote)", lambda: tv.vote(points))
     field = timed("field + stick field", lambda: tv.vote(points, stick_field=True))
     timed("features (from stick field)", lambda: tv.detect_features(points, field))

@@ -115,7 +115,7 @@ def fill_holes(
             # The cloud's density counted within 3 of the subset's spacings: within 3 of its own
             # d, a random sampling's points have about 7 others, and counting the point itself
             # made the new points 1.4-1.6x as dense as the cloud; 1.00-1.13x so (4 random planes).
-            step = _spacing_around(cloud, hole, 3 * inner.boundary.spacing)
+            step, nearby = _spacing_around(cloud, hole, 3 * inner.boundary.spacing)
             found = fill_hole(cloud[detection.sample], inner.holes[number], inner, workers=workers, spacing=step)
             # The subset's rim lies up to a few of its spacings outside the hole, where the
             # cloud has points the subset left out: new points need room from those too (the
@@ -124,7 +124,7 @@ def fill_holes(
             # 2.5 from the hole.
             room = np.ones(len(found[0]), dtype=bool)
             if len(found[0]):
-                room = knn(cloud, 1, found[0])[1][:, 0] >= 0.8 * 0.92 * step
+                room = knn(nearby, 1, found[0])[1][:, 0] >= 0.8 * 0.92 * step
             added, added_normals, confidence, on_features = (part[room] for part in found)
         indices = np.arange(count, count + len(added))
         filled.append(FilledHole(hole, indices, indices[on_features]))
@@ -1069,13 +1069,14 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     return relabelled
 
 
-def _spacing_around(cloud: Array, hole: Hole, radius: float) -> float:
-    """`_sample_spacing` of the points within `radius` of a hole's rims."""
+def _spacing_around(cloud: Array, hole: Hole, radius: float) -> tuple[float, Array]:
+    """`_sample_spacing` of the points within `radius` of a hole's rims, and the points that
+    holds (every point in the hole's reach, `radius` beyond its rims)."""
     rims = np.concatenate([hole.boundary, *hole.islands])
     reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + 2 * radius
-    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)
-    around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= radius]
-    return _sample_spacing(cloud[nearby], cloud[around], radius)
+    nearby = cloud[np.linalg.norm(cloud - hole.centroid, axis=1) <= reach]
+    around = nearby[knn(cloud[rims], 1, nearby)[1][:, 0] <= radius]
+    return _sample_spacing(nearby, around, radius), nearby
 
 
 def _sample_spacing(nearby: Array, around: Array, radius: float) -> float:
