@@ -207,6 +207,21 @@ def test_noise_makes_no_holes(seed, noise):
     assert found.holes == [] and len(found.borders) == 1
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_noise_of_a_sixth_of_the_spacing_keeps_the_hole_and_adds_none(seed):
+    # Beyond the 0.05 d asked for: 0.15 d rms along the normals (measured: hole and border
+    # right up to 0.5 d, the hole's featured flag right up to 0.15 d: see the README's limits).
+    rng = np.random.default_rng(seed)
+    plane, normals = shapes.plane(60.0, 1.0, rng)
+    keep = np.linalg.norm(plane - [3.0, -2.0, 0.0], axis=1) > 6.0
+    noisy = plane[keep] + normals[keep] * rng.normal(0, 0.15, (np.count_nonzero(keep), 1))
+    found = tv.detect_holes(noisy)
+    assert summary(found.holes) == [("closed", False, 0, 0)] and len(found.borders) == 1
+    assert not found.features.mask.any()
+    sphere, normals = shapes.sphere(20.0, 1.0)
+    assert tv.find_holes(sphere + normals * rng.normal(0, 0.15, (len(sphere), 1))) == []
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_density_varying_twofold_makes_no_holes(seed):
     rng = np.random.default_rng(seed)
