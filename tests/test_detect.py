@@ -7,6 +7,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
+from tvfill_rs import detect
 
 seeds = st.integers(0, 2**32 - 2)
 offsets = st.floats(-1e6, 1e6)
@@ -278,6 +279,18 @@ def test_randomly_sampled_sphere_has_no_hole(seed):
 def test_even_clouds_are_searched_whole():
     plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(0))
     assert tv.detect_holes(plane).sample is None
+
+
+def test_an_edge_broken_into_two_sets_enters_a_hole_once():
+    # Ends of an edge along x entering a hole centred at the origin (d = 1): two side-by-side
+    # fragments at the same crossing are one end; the crossing on the hole's far side, and a
+    # parallel edge 6 d away, are ends of their own.
+    along_x = np.array([1.0, 0.0, 0.0])
+    cloud = np.array([[-5.0, 0.0, 0.0], [-8.5, 1.0, 0.0], [5.0, 0.3, 0.0], [-5.0, 6.0, 0.0]])
+    tangents = np.tile(along_x, (4, 1))
+    tangents[1] = [np.cos(0.3), np.sin(0.3), 0.0]  # fragments are a little off the line
+    kept = detect._one_per_edge(cloud, [1, 0, 2, 3], np.zeros(3), tangents, 1.0)
+    assert sorted(kept) == [0, 2, 3]  # of the two fragments, the one nearer the centre
 
 
 def test_hole_ids():

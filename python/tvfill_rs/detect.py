@@ -1020,7 +1020,34 @@ def _feature_ends(
             if all(np.linalg.norm(cloud[end] - cloud[other]) > 3 * d for other in mine):
                 mine.append(end)
         ends.extend(mine)
-    return np.array(sorted(ends), dtype=np.int64)
+    return np.array(sorted(_one_per_edge(cloud, ends, centroid, features.tangents, d)), dtype=np.int64)
+
+
+def _one_per_edge(cloud: Array, ends: list[int], centroid: Array, tangents: Array, d: float) -> list[int]:
+    """`ends` without those of a second set along the same edge at the same crossing of the
+    rim: an edge broken into two side-by-side sets reaches the rim twice. Such ends lie on one
+    line (tangents within 30°, within 2 d of each other's line, at most 6 d apart along it)
+    and on the same side of the hole's centroid along it; an edge's two crossings lie on
+    opposite sides. The end nearer the centroid is kept. Measured on Fandisk (100k points,
+    hole V, with the unit sticks' curvature decay of the README): one edge gave two ends
+    3.8 d apart along it and 0.5-1.7 d across, five ends could not be matched, and the hole
+    was filled as one face, 5.5 d off."""
+    kept: list[int] = []
+    for end in sorted(ends, key=lambda e: float(np.linalg.norm(cloud[e] - centroid))):
+        if not any(_same_crossing(cloud[end], cloud[k], tangents[end], tangents[k], centroid, d) for k in kept):
+            kept.append(end)
+    return kept
+
+
+def _same_crossing(a: Array, b: Array, ta: Array, tb: Array, centroid: Array, d: float) -> bool:
+    """Whether edge ends `a` and `b` (tangents `ta`, `tb`) are one crossing (see `_one_per_edge`)."""
+    if abs(ta @ tb) < np.cos(np.radians(30.0)):
+        return False
+    offset = a - b
+    along = offset @ tb
+    lateral = np.linalg.norm(offset - along * tb)
+    same_side = ((a - centroid) @ tb) * ((b - centroid) @ tb) > 0
+    return bool(lateral <= 2 * d and abs(along) <= 6 * d and same_side)
 
 
 def _stretches(mask: NDArray[np.bool_], gap: int) -> list[Indices]:
