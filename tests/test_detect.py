@@ -63,6 +63,15 @@ def test_one_round_hole_in_a_plane(seed, radius, cx, cy, noise, offset):
     assert abs(hole.normal @ rotation[:, 2]) > 0.999
 
 
+@given(seed=seeds, radius=st.floats(8, 15), gap=st.floats(2.5, 6), cy=st.floats(-3, 3))
+def test_hole_near_the_border_is_one_closed_hole(seed, radius, gap, cy):
+    # A strip `gap` d wide between the hole and the scan's border, narrower than the link.
+    plane, _ = shapes.plane(50.0, 1.0, np.random.default_rng(seed))
+    points = shapes.cut(plane, [25.0 - gap - radius, cy, 0.0], radius)
+    found = tv.detect_holes(points)
+    assert summary(found.holes) == [("closed", False, 0, 0)] and len(found.borders) == 1
+
+
 def test_boundary_is_ordered_around_the_hole():
     rng = np.random.default_rng(3)
     plane, _ = shapes.plane(40.0, 1.0, rng)

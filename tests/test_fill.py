@@ -123,6 +123,7 @@ def test_randomly_sampled_cube_edge_hole(seed):
 
 
 @given(seed=seeds, radius=st.floats(3, 8), twice=st.sampled_from([1.0, 0.5]), jitter=st.sampled_from([0.0, 1e-3]))
+@example(seed=86, radius=5.0625, twice=1.0, jitter=0.0)  # the rim read as two open chains
 def test_duplicated_points_change_nothing_but_the_density(seed, radius, twice, jitter):
     """Merged scans repeat points (all or some, exactly or nearly): still one hole, filled on
     the plane, at the density around it."""

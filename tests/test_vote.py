@@ -130,7 +130,7 @@ def test_default_sigma_follows_the_spacing():
 
 
 @given(seed=st.integers(0, 2**32 - 2), scale=st.floats(0.01, 100))
-def test_area_per_point_tells_an_even_sampling_from_a_random_one(seed, scale):
+def test_area_per_point_and_duplicates_tell_samplings_apart(seed, scale):
     rng = np.random.default_rng(seed)
     random = tv.vote(shapes.random_plane(60.0, rng) * scale)
     assert 0.85 <= random.area_per_point / scale**2 <= 1.1  # one point per unit area
@@ -138,6 +138,10 @@ def test_area_per_point_tells_an_even_sampling_from_a_random_one(seed, scale):
     even = tv.vote(shapes.plane(60.0, 1.0, rng)[0] * scale)
     assert 0.7 <= even.area_per_point / scale**2 <= 1.0
     assert even.spacing / np.sqrt(even.area_per_point) > 0.85
+    assert even.duplicate_share == 0.0 and random.duplicate_share < 0.05
+    plane = shapes.plane(60.0, 1.0, rng)[0] * scale
+    doubled = tv.vote(np.vstack([plane, plane[::2]]))  # every other point twice: 2 in 3 duplicated
+    assert doubled.duplicate_share == pytest.approx(2 / 3, abs=0.05)
 
 
 def test_known_normals_vote_once_as_sticks():

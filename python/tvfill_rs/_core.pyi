@@ -31,7 +31,14 @@ def tensor_field(
     stick_field: bool = False,
     first_pass_only: bool = False,
 ) -> tuple[
-    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, float, float, NDArray[np.float64] | None
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    float,
+    float,
+    float,
+    float,
+    NDArray[np.float64] | None,
 ]: ...
 def vote_at(
     queries: NDArray[np.float64],

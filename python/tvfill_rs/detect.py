@@ -58,6 +58,12 @@ IRREGULAR = 0.66
 #: On an irregular cloud the holes are found on an even subset of it, thinned to this many
 #: square roots of the area per point (see `_even_subset`).
 THINNING = 1.6
+#: A cloud with at least this share of duplicated points (`TensorField.duplicate_share`; 1.8 %
+#: of uniformly random points have a neighbour that near, no point of the test shapes or
+#: models) is searched without its duplicates. With every point of a holed plane given twice,
+#: a point's 16 neighbours were 8 places: the rim scores, made for 16, broke one hole of
+#: radius 5 d into two open chains, taken for borders with notches (hypothesis, seed 86).
+DUPLICATED = 0.05
 
 
 # --------------------------------------------------------------------------- boundary points
@@ -518,8 +524,8 @@ def detect_holes(
 
 
 def _even_subset(cloud: Array, field: TensorField) -> Indices | None:
-    """The indices of an even subset of an irregularly sampled cloud (see IRREGULAR); None for
-    an even one.
+    """The indices of an even subset of an irregularly sampled cloud (see IRREGULAR), or of a
+    cloud with duplicated points without them (see DUPLICATED); None for an even one.
 
     Where points lie at random (a random subsample of a scan; scans merged from two stations),
     the sampling's own gaps are as wide as small holes: the largest empty disc among a million
@@ -533,9 +539,12 @@ def _even_subset(cloud: Array, field: TensorField) -> Indices | None:
     keeps every point at least 1.6 of them from the others, so narrower holes are not told
     from the sampling's own gaps."""
     unit = np.sqrt(field.area_per_point)
-    if field.spacing >= IRREGULAR * unit:
-        return None
-    return spaced_subset(cloud, THINNING * unit)
+    if field.spacing < IRREGULAR * unit:
+        return spaced_subset(cloud, THINNING * unit)
+    if field.duplicate_share >= DUPLICATED:
+        # Half the spacing: no two duplicates kept, every other point of an even sampling.
+        return spaced_subset(cloud, 0.5 * field.spacing)
+    return None
 
 
 def _expanded(inner: Detection, sample: Indices, field: TensorField) -> Detection:
@@ -578,7 +587,7 @@ def _detect(
     boundary = _relieved_beside_features(cloud, boundary, features, threshold)
     d = boundary.spacing
     members = np.flatnonzero(boundary.mask)
-    i, j = _near_pairs(cloud, members, link * d)
+    i, j = _linked_pairs(cloud, members, boundary.gap_directions, link * d)
     loops, fragments = [], []
     for group in _graph.groups(_graph.components(len(members), i, j), min_size=max(3, min_points // 2)):
         if len(group) >= min_points:
@@ -625,6 +634,19 @@ def _detect(
                                features, d, sample))
     all_loops = [loop for loop, _ in loops]
     return Detection(holes, [loop for loop, _ in borders], boundary, features, field, all_loops)
+
+
+def _linked_pairs(cloud: Array, members: Indices, gap_directions: Array, link: float) -> tuple[Indices, Indices]:
+    """Pairs of boundary points (positions in `members`) within `link` of each other that can
+    be neighbours on one loop: not facing away from each other, their gap directions more than
+    120° apart. Across a strip of surface narrower than the link (a hole 2.5-6 d from the
+    scan's border) the hole's rim and the border face away from each other; linked, they made
+    one component that walked into a tangle of notches: 12 of 30 such holes were not found
+    (0 of 30 with this). Neighbours along one rim turn by far less."""
+    i, j = _near_pairs(cloud, members, link)
+    g = gap_directions[members]
+    together = np.sum(g[i] * g[j], axis=1) >= -0.5
+    return i[together], j[together]
 
 
 def _without(features: Features, stray: NDArray[np.bool_]) -> Features:

@@ -38,6 +38,9 @@ class TensorField:
     #: the surface area per point (from the median distance to the 8th nearest neighbour; on an
     #: even sampling about 0.8 of the true one, on a random one 0.96): d² against it tells them apart
     area_per_point: float
+    #: the share of the points with a duplicate (a neighbour nearer than 5 % of the typical
+    #: distance to the 8th neighbour; from 1024 points spread over the cloud)
+    duplicate_share: float
     #: (n, 3, 3) when asked for (``vote(..., stick_field=True)``): the votes each point receives
     #: when every point votes as a unit stick along its first-pass normal. Its ``λ2/λ1`` is
     #: ≈ 0 on faces and ``tan²(φ/2)`` on an edge of angle φ (no plate parts, unlike ``tensors``);
@@ -115,12 +118,12 @@ def vote(
     cloud = _validate.points(points, min_count=2)
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
-    tensors, values, vectors, used_sigma, spacing, area, sticks = _core.tensor_field(
+    tensors, values, vectors, used_sigma, spacing, area, duplicated, sticks = _core.tensor_field(
         cloud, chosen, given, _validate.workers(workers), bool(stick_field), bool(first_pass_only)
     )
     if stick_field and given is not None:
         sticks = tensors  # the tokens were unit sticks already
-    return TensorField(tensors, values, vectors, used_sigma, spacing, area, sticks)
+    return TensorField(tensors, values, vectors, used_sigma, spacing, area, duplicated, sticks)
 
 
 def vote_at(

@@ -532,40 +532,49 @@ const SPACING_SAMPLES: usize = 1024;
 /// The squared distance within which two points count as duplicates: [`DUPLICATE_FRACTION`]
 /// of the median distance to the 8th nearest neighbour over points spread over the tree.
 pub(crate) fn duplicate_floor2(tree: &KdTree) -> f64 {
-    DUPLICATE_FRACTION * DUPLICATE_FRACTION * typical_reach2(tree).0
+    sampled(tree).duplicate_floor2
 }
 
-/// The surface area per point: the area of the disc reaching the 8th nearest neighbour,
-/// divided by 8 (median over points spread over the tree). On a surface sampled at random it
-/// is the true area per point (4 % under); on an even sampling about 0.8 of it.
-pub(crate) fn area_per_point(tree: &KdTree) -> f64 {
-    let (reach2, k) = typical_reach2(tree);
-    if k == 0 {
-        0.0
-    } else {
-        std::f64::consts::PI * reach2 / k as f64
-    }
+/// What points spread over a tree tell of its sampling.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Sampled {
+    /// See [`duplicate_floor2`] (-1 with no neighbours).
+    pub duplicate_floor2: f64,
+    /// The surface area per point: the area of the disc reaching the 8th nearest neighbour,
+    /// divided by 8 (median). On a surface sampled at random it is the true area per point
+    /// (4 % under); on an even sampling about 0.8 of it.
+    pub area_per_point: f64,
+    /// The share of the points with a duplicate (a neighbour within the floor).
+    pub duplicate_share: f64,
 }
 
-/// The median squared distance to the k-th nearest neighbour (k = 8, or fewer in a smaller
-/// tree; -1 with no neighbour) over up to [`SPACING_SAMPLES`] points spread over the tree, and k.
-fn typical_reach2(tree: &KdTree) -> (f64, usize) {
+/// [`Sampled`] from the 8 nearest neighbours (fewer in a smaller tree) of up to
+/// [`SPACING_SAMPLES`] points spread over the tree.
+pub(crate) fn sampled(tree: &KdTree) -> Sampled {
     let n = tree.len();
     let k = 8.min(n.saturating_sub(1));
     if k == 0 {
-        return (-1.0, 0);
+        return Sampled { duplicate_floor2: -1.0, area_per_point: 0.0, duplicate_share: 0.0 };
     }
     let samples = n.min(SPACING_SAMPLES);
-    let mut reach2: Vec<f64> = (0..samples)
+    let reach: Vec<(f64, f64)> = (0..samples)
         .map(|s| {
             let p = s * n / samples;
             let mut best = [(0.0f64, 0u32); 8];
             tree.nearest(tree.points()[p], Some(p), &mut best[..k]);
-            best[k - 1].0
+            (best[0].0, best[k - 1].0)
         })
         .collect();
+    let mut reach2: Vec<f64> = reach.iter().map(|&(_, far)| far).collect();
     reach2.sort_by(f64::total_cmp);
-    (reach2[samples / 2], k)
+    let median = reach2[samples / 2];
+    let duplicate_floor2 = DUPLICATE_FRACTION * DUPLICATE_FRACTION * median;
+    let duplicated = reach.iter().filter(|&&(near, _)| near <= duplicate_floor2).count();
+    Sampled {
+        duplicate_floor2,
+        area_per_point: std::f64::consts::PI * median / k as f64,
+        duplicate_share: duplicated as f64 / samples as f64,
+    }
 }
 
 /// The distance from the tree's point at `position` to its nearest point beyond `floor2`

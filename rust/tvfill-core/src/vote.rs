@@ -28,7 +28,7 @@ use rayon::prelude::*;
 
 use crate::eigen::{eigh3, eigh3_batch, Eigen3};
 use crate::kdtree::{
-    area_per_point, check_points, compute_in_order, spatial_order, to_input_order, tree_spacing, KdTree,
+    check_points, compute_in_order, sampled, spatial_order, to_input_order, tree_spacing, KdTree,
 };
 use crate::kernel::{Parts, VoterLanes};
 use crate::sym3::Sym3;
@@ -175,8 +175,10 @@ pub struct TensorField {
     /// The cloud's spacing `d`.
     pub spacing: f64,
     /// The surface area per point, from the distance to the 8th nearest neighbour (see
-    /// `kdtree::area_per_point`): against `d²` it tells an even sampling from a random one.
+    /// `kdtree::Sampled`): against `d²` it tells an even sampling from a random one.
     pub area_per_point: f64,
+    /// The share of the points with a duplicate (from points spread over the cloud).
+    pub duplicate_share: f64,
 }
 
 fn check_sigma(sigma: f64) -> Result<()> {
@@ -319,7 +321,7 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
     }
     let tree = KdTree::new(points)?;
     let spacing = tree_spacing(&tree);
-    let area_per_point = area_per_point(&tree);
+    let sampling = sampled(&tree);
     let sigma = match params.sigma {
         Some(s) => s,
         None if spacing > 0.0 => DEFAULT_SIGMA_PER_SPACING * spacing,
@@ -366,7 +368,14 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
     let tensors = to_input_order(tree.original(), 1, &by_position);
     drop(by_position);
     let stick_field = sticks_by_position.map(|sticks| to_input_order(tree.original(), 1, &sticks));
-    Ok(TensorField { tensors, stick_field, sigma, spacing, area_per_point })
+    Ok(TensorField {
+        tensors,
+        stick_field,
+        sigma,
+        spacing,
+        area_per_point: sampling.area_per_point,
+        duplicate_share: sampling.duplicate_share,
+    })
 }
 
 /// Dense voting: the tensor that `voters` (with their `tokens`) cast at each query location.

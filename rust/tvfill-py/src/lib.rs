@@ -20,7 +20,7 @@ type Matrix<'py> = Bound<'py, PyArray2<f64>>;
 type Tensors<'py> = Bound<'py, PyArray3<f64>>;
 type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Matrix<'py>);
 type EigenArrays<'py> = (Matrix<'py>, Tensors<'py>);
-type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64, f64, Option<Tensors<'py>>);
+type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64, f64, f64, Option<Tensors<'py>>);
 
 /// Releases the GIL, runs `work` (about `cost` neighbour visits) on `workers` threads, or on
 /// this thread when it is small (`core::with_threads_for`), and maps a core error to
@@ -203,7 +203,7 @@ fn eigh3<'py>(
 }
 
 /// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing, area_per_point,
-/// stick_field)`,
+/// duplicate_share, stick_field)`,
 /// the last `None` unless asked for and the points are unoriented.
 #[pyfunction]
 #[pyo3(signature = (points, sigma=None, normals=None, workers=None, stick_field=false, first_pass_only=false))]
@@ -231,6 +231,7 @@ fn tensor_field<'py>(
         field.sigma,
         field.spacing,
         field.area_per_point,
+        field.duplicate_share,
         field.stick_field.map(|sticks| expand(py, &sticks, workers)).transpose()?,
     ))
 }
