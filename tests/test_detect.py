@@ -251,8 +251,8 @@ def test_randomly_sampled_plane_has_its_hole_and_nothing_else(seed, radius, cx, 
     points = shapes.cut(shapes.random_plane(80.0, rng), centre, radius)
     found = tv.detect_holes(place(points, seed, offset, 0.0))
     # Known, rare: a gap of the sampling at the ragged outer border read as a notch (an extra
-    # unclosed hole; seed 67108863, radius 6; none in 60 other random draws). The closed holes
-    # must be exactly the cut one.
+    # unclosed hole; the plane of seed 67108863, with any hole; none in 140 other random
+    # draws). The closed holes must be exactly the cut one.
     closed = [h for h in found.holes if h.kind != "unclosed"]
     assert summary(closed) == [("closed", False, 0, 0)] and len(found.borders) == 1
     assert len(found.holes) <= 2
