@@ -123,8 +123,8 @@ def hole_table(found: Detection) -> list[dict[str, Any]]:
 def _print_table(rows: list[dict[str, Any]], found: Detection) -> None:
     print(f"{len(rows)} hole(s), {len(found.borders)} border(s) of the scan; spacing d = {found.boundary.spacing:.6g}")
     if found.sample is not None:
-        print(f"(sampled irregularly: searched on an even subset of {len(found.sample)} of its points, "
-              "whose spacing d is)")
+        print(f"(sampled irregularly or with duplicated points: searched on an even subset of {len(found.sample)} "
+              "of its points, whose spacing d is)")
     if not rows:
         return
     print(f"{'id':>3}  {'kind':<9} {'featured':<9} {'ends':>4} {'islands':>7} {'rim pts':>7} {'radius':>10} {'(d)':>6}")

@@ -444,9 +444,9 @@ class Detection:
     features: Features
     field: TensorField
     loops: list[Indices] = dataclass_field(repr=False)  #: every ordered boundary loop or chain
-    #: On an irregularly sampled cloud, the indices of the even subset the holes were found on
-    #: (see `detect_holes`; off it the boundary and feature masks are false, their measurements
-    #: NaN); None when it was the whole cloud.
+    #: On an irregularly sampled cloud or one with duplicated points, the indices of the even
+    #: subset the holes were found on (see `detect_holes`; off it the boundary and feature masks
+    #: are false, their measurements NaN); None when it was the whole cloud.
     sample: Indices | None = dataclass_field(default=None, repr=False)
     #: The detection on that subset itself (its indices into ``points[sample]``), or None.
     on_sample: Detection | None = dataclass_field(default=None, repr=False)
@@ -508,7 +508,7 @@ def detect_holes(
     square roots of the area per point (``Detection.sample``); holes are then reported by
     indices into the whole cloud, and holes of radius under about 4.5 square roots of the
     area per point (9 d of a uniformly random sampling) are not told from the sampling's own
-    gaps.
+    gaps. A cloud in which 5 % of the points or more have a duplicate is searched without them.
     """
     cloud, k = _cloud_for(points, k)
     link = _validate.positive(link, "link")
