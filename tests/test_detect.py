@@ -264,7 +264,9 @@ def test_randomly_sampled_plane_has_its_hole_and_nothing_else(seed, radius, cx, 
     assert np.all(found.hole_ids()[rim] == 0)
 
 
-@pytest.mark.parametrize("angle, shift", [(0.0, (0.15, 0.1)), (3.0, (0.0, 0.0)), (7.0, (0.5, 0.5)), (20.0, (0.15, 0.1))])
+@pytest.mark.parametrize(
+    "angle, shift", [(0.0, (0.15, 0.1)), (3.0, (0.0, 0.0)), (7.0, (0.5, 0.5)), (20.0, (0.15, 0.1))]
+)
 def test_two_merged_scans_have_their_hole_and_nothing_else(angle, shift):
     points = shapes.cut(shapes.merged_grids(80.0, angle, shift), [3.0, -2.0, 0.0], 7.0)
     found = tv.detect_holes(points)
