@@ -590,9 +590,9 @@ pub(crate) fn nearest_distinct(tree: &KdTree, position: usize, floor2: f64) -> f
 }
 
 /// The cloud's spacing: the mean distance from each point to its nearest point that is not
-/// a duplicate of it (see [`DUPLICATE_FRACTION`]), summed in a fixed order.
-pub(crate) fn tree_spacing(tree: &KdTree) -> f64 {
-    let floor2 = duplicate_floor2(tree);
+/// a duplicate of it (nearer than `sqrt(floor2)`: see [`duplicate_floor2`]), summed in a fixed
+/// order.
+pub(crate) fn tree_spacing(tree: &KdTree, floor2: f64) -> f64 {
     let nearest: Vec<f64> = (0..tree.len())
         .into_par_iter()
         .with_min_len(256)
@@ -608,7 +608,8 @@ pub fn spacing(points: &[DVec3]) -> Result<f64> {
     if points.len() < 2 {
         return Err(Error::invalid(format!("the spacing needs at least 2 points, got {}", points.len())));
     }
-    Ok(tree_spacing(&KdTree::new(points)?))
+    let tree = KdTree::new(points)?;
+    Ok(tree_spacing(&tree, duplicate_floor2(&tree)))
 }
 
 /// Greedy thinning in input order: the indices of the points kept when a point is kept unless

@@ -320,8 +320,8 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
         }
     }
     let tree = KdTree::new(points)?;
-    let spacing = tree_spacing(&tree);
     let sampling = sampled(&tree);
+    let spacing = tree_spacing(&tree, sampling.duplicate_floor2);
     let sigma = match params.sigma {
         Some(s) => s,
         None if spacing > 0.0 => DEFAULT_SIGMA_PER_SPACING * spacing,
