@@ -219,11 +219,11 @@ def _feature_end(
     # face (a corner hole).
     behind = (cloud[near] - approx) @ (approx - hole.centroid) >= 0
     near = near[behind & ~detection.features.mask[near] & ~detection.boundary.mask[near]]
-    line = _face_intersection(cloud[near], field.normals[near], approx) if len(near) >= 6 else None
+    line = _face_intersection(cloud[near], field.normals[near], approx, d) if len(near) >= 6 else None
     # Trust the faces' line only where it agrees with the edge points (on curved faces a plane
     # fit is poor): within 20° of their direction and 1.5 d of the end.
     if line is None or abs(line[1] @ fitted[1]) < np.cos(np.radians(20.0)) or _off_line(approx, line) > 1.5 * d:
-        line = fitted
+        line = _straight_run(cloud[closest], d)
     origin, tangent = line
     if tangent @ (hole.centroid - approx) < 0:
         tangent = -tangent
@@ -239,18 +239,48 @@ def _feature_end(
     return _FeatureEnd(position, tangent, approach)
 
 
+def _straight_run(points: Array, d: float) -> tuple[Array, Array]:
+    """The line (centre, direction) fitted to `points` (the edge points nearest the end,
+    nearest first). A thin edge (one point wide: each point within d/4 of the line through the
+    points before and after it, for most of them) is followed only as far as it runs straight:
+    from the first two, while each next point lies within 0.75 d of the line so far. On
+    Fandisk's vertex cloud the set of an edge into hole V follows the edge for two points beyond
+    the rim, then a row beside it 1.1 d off: a line through all eight was tilted 22°, and the
+    corner it met moved 2 d. A ragged band (an edge found on a random sampling's even subset
+    zig-zags by a spacing) is fitted as a whole."""
+
+    def line(run: Array) -> tuple[Array, Array]:
+        centre = run.mean(axis=0)
+        return centre, np.linalg.eigh(np.cov((run - centre).T))[1][:, 2]
+
+    if len(points) < 4 or np.median(_middle_offsets(points)) > 0.25 * d:
+        return line(points)
+    centre, direction = line(points[:2])
+    for count in range(3, len(points) + 1):
+        step = points[count - 1] - centre
+        if np.linalg.norm(step - (step @ direction) * direction) > 0.75 * d:
+            break
+        centre, direction = line(points[:count])
+    return centre, direction
+
+
+def _middle_offsets(chain: Array) -> Array:
+    """How far each inner point of `chain` lies off the line through its two neighbours."""
+    a, b, c = chain[:-2], chain[1:-1], chain[2:]
+    direction = c - a
+    length = np.linalg.norm(direction, axis=1, keepdims=True)
+    direction = direction / np.where(length > 0, length, 1.0)
+    offset = b - a
+    return np.linalg.norm(offset - np.sum(offset * direction, axis=1, keepdims=True) * direction, axis=1)
+
+
 def _without_kinks(chain: Array, d: float) -> Array:
     """`chain` without points that stand off the line through their two neighbours by more than
     d/2 (the thinned edge keeps the odd point of the next row; a straight or gently curved
     edge has none). The ends stay."""
     chain = chain.copy()
     while len(chain) >= 3:
-        a, b, c = chain[:-2], chain[1:-1], chain[2:]
-        direction = c - a
-        length = np.linalg.norm(direction, axis=1, keepdims=True)
-        direction = direction / np.where(length > 0, length, 1.0)
-        offset = b - a
-        off = np.linalg.norm(offset - np.sum(offset * direction, axis=1, keepdims=True) * direction, axis=1)
+        off = _middle_offsets(chain)
         worst = int(np.argmax(off))
         if off[worst] <= 0.5 * d:
             break
@@ -263,8 +293,13 @@ def _off_line(point: Array, line: tuple[Array, Array]) -> float:
     return float(np.linalg.norm(offset - (offset @ line[1]) * line[1]))
 
 
-def _face_intersection(points: Array, normals: Array, near: Array) -> tuple[Array, Array] | None:
-    """The line where the two faces of `points` meet (faces told apart by their normals)."""
+def _face_intersection(
+    points: Array, normals: Array, near: Array, spacing: float
+) -> tuple[Array, Array] | None:
+    """The line where the two faces of `points` meet (faces told apart by their normals), if
+    both are planes (rms off their plane within a quarter `spacing`). On Fandisk's vertex
+    cloud a face beside an edge into hole V is curved (0.69 d rms): its line was 10° off the
+    edge, the edge points' own line 3°."""
     outer = np.abs(normals @ normals.T)
     i, j = np.unravel_index(np.argmin(outer), outer.shape)
     centres = normals[[i, j]]
@@ -281,7 +316,10 @@ def _face_intersection(points: Array, normals: Array, near: Array) -> tuple[Arra
     for side in (0, 1):
         group = points[labels == side]
         centre = group.mean(axis=0)
-        planes.append((centre, np.linalg.eigh(np.cov((group - centre).T))[1][:, 0]))
+        variances, axes = np.linalg.eigh(np.cov((group - centre).T))
+        if variances[0] > (0.25 * spacing) ** 2:  # not a plane: its line would be guesswork
+            return None
+        planes.append((centre, axes[:, 0]))
     (c1, n1), (c2, n2) = planes
     direction = np.cross(n1, n2)
     if np.linalg.norm(direction) < np.sin(np.radians(15.0)):  # faces nearly parallel: no edge
