@@ -602,12 +602,17 @@ def _refine_curve(curve: FeatureCurve, sub_holes: _SubHoles, faces: list, step: 
         # 0.01 d noise came out 0.107 d off with quadrics, 0.026 d with the choice (see
         # QUADRIC_F for the worst of 150 such edges: 0.043 d, was 0.086 d); Fandisk
         # hole III, noise-free, stays at 0.001 d, where planes alone gave 0.034 d).
+        start = points
         for _ in range(8):
             for side in sides:
                 _, seeds, normals, strength = faces[side]
                 direction = normals[knn(seeds, 1, points)[0][:, 0]]
                 points = _quadric_height(points, direction, seeds, strength, step, select=True, workers=workers)
-        return points
+        # A projection that went far did not converge (faces told apart wrongly): the points
+        # stay where they were rebuilt. Measured on Fandisk (vertex cloud and 20k sample,
+        # sigma 0.15-0.9): points and corners moved up to 1.2 spacings, except on two
+        # holes at sigma 0.5 and 0.7, 5.6 and 16.9 spacings (out of the hole).
+        return start if np.linalg.norm(points - start, axis=1).max() > 2 * step else points
 
     corners = []
     for number, corner in enumerate(curve.corners):
