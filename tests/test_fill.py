@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import tvfill_rs as tv
 from tvfill_rs._geometry import tangent_axes
-from tvfill_rs.fill import _quadric_height
+from tvfill_rs.fill import _face_intersection, _quadric_height, _straight_run
 
 seeds = st.integers(0, 2**32 - 2)
 offsets = st.floats(-1e6, 1e6)
@@ -405,3 +405,28 @@ def test_quadric_fit_in_rust_equals_numpy(seed, curvature, noise, offset):
     ours = _quadric_height(guess, search, voters, strength, 1.0)
     np.testing.assert_allclose(ours - guess, numpy_quadric_height(guess, search, voters, strength, 1.0) - guess,
                                atol=1e-9)
+
+
+def test_an_edge_end_line_follows_the_edge_before_it_steps_aside():
+    # A thin edge along x for two points, then a row beside it 1.1 spacings off (Fandisk's
+    # vertex cloud at hole V): the line is the edge's, not one tilted through both rows.
+    edge = np.array([[0.0, 0, 0], [1.1, 0, 0], [2.2, 1.1, 0], [3.3, 1.1, 0], [4.4, 1.1, 0], [5.5, 1.1, 0]])
+    centre, direction = _straight_run(edge, 1.0)
+    assert abs(direction[0]) > 1 - 1e-12 and abs(centre[1]) < 1e-12
+    # A ragged band (zig-zag of a spacing, as an edge on a random sampling's subset is) is
+    # fitted as a whole: the first two points alone would give 42°.
+    band = np.array([[0.0, 0, 0], [1.1, 1.0, 0], [2.2, 0, 0], [3.3, 1.0, 0], [4.4, 0, 0], [5.5, 1.0, 0]])
+    assert abs(_straight_run(band, 1.0)[1][0]) > np.cos(np.radians(10.0))
+
+
+def test_faces_that_are_no_planes_give_no_edge_line():
+    rng = np.random.default_rng(0)
+    u, v = rng.uniform(-4, 4, 200), rng.uniform(0, 4, 200)
+    lower = np.arange(200) < 100
+    points = np.column_stack([u, v, np.where(lower, 0.0, v)])  # z = 0 and z = y: they meet along x
+    normals = np.where(lower[:, None], [0.0, 0, 1], [0.0, -1 / np.sqrt(2), 1 / np.sqrt(2)])
+    origin, direction = _face_intersection(points, normals, np.zeros(3), 1.0)
+    assert abs(direction[0]) > 1 - 1e-9 and np.linalg.norm(origin) < 1e-9
+    # One face bent into a cylinder of radius 8 spacings, 0.31 of a spacing rms off its plane.
+    points[lower, 2] = 8 - np.sqrt(64 - u[lower] ** 2)
+    assert _face_intersection(points, normals, np.zeros(3), 1.0) is None

@@ -11,6 +11,7 @@ from meshes import (BLOCK, BUNNY, FANDISK, FANDISK_HOLES, boundary_loops, distan
                     sample_evenly, sharp_edges)
 
 import tvfill_rs as tv
+from tvfill_rs.evaluate import distance_to_mesh
 
 pytestmark = pytest.mark.skipif(not FANDISK.exists(), reason="../shared/data/models is absent")
 
@@ -48,6 +49,27 @@ def test_fandisk_holes_of_the_paper():
     assert {k: v for k, v in ends.items() if k != "V"} == {"I": 0, "II": 0, "III": 2, "IV": 2}
     assert ends["V"] in (3, 4)
     assert all(h.radius == pytest.approx(0.35, abs=2 * d) for h in holes)
+
+
+@pytest.mark.parametrize("sampling", ["vertices", "even 20k"])
+def test_fandisk_holes_of_the_paper_filled_on_the_surface(sampling):
+    """The paper's Table 3 holes (`benchmarks/table3.py`): every new point on the uncut mesh
+    within 0.3 d and within 2 d of its hole. Measured: on the mesh's own vertices (uneven) at
+    most 0.235 d (hole V, two corners 3.5 d apart; 1.05 d before its edges' ends were taken from
+    the edge points where the faces beside them are curved), on the 20k sample 0.096 d."""
+    vertices, faces = read_mesh(FANDISK)
+    points = vertices if sampling == "vertices" else sample_evenly(vertices, faces, 20000, np.random.default_rng(0))
+    for centre, _ in FANDISK_HOLES.values():
+        points = shapes.cut(points, centre, 0.35)
+    result = tv.fill_holes(points)
+    d = result.field.spacing
+    assert len(result.holes) == 5
+    for name, (centre, _) in FANDISK_HOLES.items():
+        filled = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre))
+        new = result.points[filled.new_points]
+        assert len(new), name
+        assert distance_to_mesh(new, vertices, faces).max() <= 0.3 * d, name
+        assert np.linalg.norm(new - centre, axis=1).max() <= 0.35 + 2 * d, name
 
 
 def test_block_holes_on_faces_and_edges():

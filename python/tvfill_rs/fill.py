@@ -205,7 +205,8 @@ def _feature_end(
     one-sided), so the line is rebuilt from the faces: the non-feature, non-boundary points
     within 3σ of the end are split in two by their normals (2-means on unoriented normals),
     a plane is fitted to each, and the planes are intersected. Where that is ill posed (faces
-    nearly parallel, one face missing) the line is fitted to the edge points instead.
+    nearly parallel, one face missing or no plane) or disagrees with the edge points, the line
+    is the edge points' own (see `_straight_run`).
     """
     field, d = detection.field, detection.boundary.spacing
     approx = cloud[end]
