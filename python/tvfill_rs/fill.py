@@ -548,7 +548,11 @@ def fill_hole(
     curve_points = np.empty((0, 3))
     if curve is None or sub_holes is None:  # no edges rebuilt, or none that cut the rim consistently
         curve = sub_holes = None
-        faces = faces_of(np.zeros(len(around), dtype=np.int64), 1)
+        # A featured hole whose edges could not be rebuilt: each face is filled across the
+        # whole hole and trimmed where it passes another (see `_trimmed`).
+        sides = (_faces_apart(cloud, field.normals, around, on_rim & ~is_feature, d) if hole.featured
+                 else np.zeros(len(around), dtype=np.int64))
+        faces = faces_of(sides, max(int(sides.max()) + 1, 1))
     else:
         sides = sub_holes.labels(cloud, around)
         clean = ~is_feature
@@ -577,6 +581,14 @@ def fill_hole(
             # 0.06 d).
         known = _KnownSurface(np.vstack([cloud[around], curve_points]), seeds, seed_normals, seed_strength)
         results.append(_advance(front, front_normals, known, region, side, step, sigma, surface, workers))
+    if curve is None and len(results) > 1:
+        # A face filled across the whole hole can curl out of it (a fillet's quadric, carried
+        # 7 d, rose 7 d off): only new points level with the rim, within a spacing, are kept.
+        heights = (cloud[rims] - hole.centroid) @ hole.normal
+        level = [((part[0] - hole.centroid) @ hole.normal >= heights.min() - step)
+                 & ((part[0] - hole.centroid) @ hole.normal <= heights.max() + step) for part in results]
+        results = [tuple(values[keep] for values in part) for part, keep in zip(results, level)]
+        results = _trimmed(results, [(seeds, normals) for _, seeds, normals, _ in faces if len(seeds) >= 3], step)
     if curve is not None:
         feature_normals = np.tile(hole.normal, (len(curve_points), 1))
         results.append((curve_points, feature_normals, np.ones(len(curve_points)), np.ones(len(curve_points), bool)))
@@ -1111,6 +1123,59 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
         if votes.max() >= 0.5 * np.count_nonzero(voters) and np.count_nonzero(votes == votes.max()) == 1:
             relabelled[mine] = np.argmax(votes)
     return relabelled
+
+
+def _faces_apart(cloud: Array, normals: Array, members: Indices, on_rim: NDArray[np.bool_], d: float) -> Indices:
+    """Labels 0, 1, ... of the faces among `members` (-1: none), for a featured hole whose
+    edges were not rebuilt: sets of points linked by neighbours within 2 d whose normals agree
+    within 20° (as in `_by_face`), each with at least 3 points on the rim (`on_rim`) and 10 in
+    all; the largest first."""
+    labels = np.full(len(members), -1, dtype=np.int64)
+    if len(members) < 2:
+        return labels
+    sources, targets = _near_pairs(cloud, members, 2 * d, k=12)
+    agree = np.abs(np.sum(normals[members][sources] * normals[members][targets], axis=1))
+    linked = agree >= np.cos(np.radians(20.0))
+    component = _graph.components(len(members), sources[linked], targets[linked])
+    groups, sizes = np.unique(component, return_counts=True)
+    faces = [g for g, size in zip(groups, sizes) if size >= 10 and np.count_nonzero(on_rim[component == g]) >= 3]
+    for label, group in enumerate(sorted(faces, key=lambda g: -np.count_nonzero(component == g))):
+        labels[component == group] = label
+    return labels
+
+
+def _trimmed(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], faces: list[tuple[Array, Array]],
+             step: float) -> list[tuple[Array, Array, Array, NDArray[np.bool_]]]:
+    """The new points of faces filled each across a whole hole, cut back to where they belong:
+    a face's new point is dropped where it lies on the other side of another face's surface
+    (that face's points, old and new, nearest it: their plane) than the face's own points
+    near there, by more than 0.3 `step`. That is where the face runs on past the edge they
+    share, convex or concave: past a convex edge a face's extension lies outside the other
+    face, past a concave one inside it, and in both cases across it from the face itself.
+    Points within 0.74 `step` of a point an earlier face kept are dropped (the faces overlap
+    along the edge)."""
+    surfaces = [(np.vstack([seeds, points]), np.vstack([normals, new_normals]))
+                for (seeds, normals), (points, new_normals, _, _) in zip(faces, results)]
+    kept_points: list[Array] = []
+    trimmed = []
+    for a, ((own, _), part) in enumerate(zip(faces, results)):
+        points = part[0]
+        keep = np.ones(len(points), dtype=bool)
+        for b, (surface, surface_normals) in enumerate(surfaces):
+            if b == a or not len(points):
+                continue
+            nearest = knn(surface, 1, points)[0][:, 0]
+            q, n = surface[nearest], surface_normals[nearest]
+            beyond = np.sum(n * (points - q), axis=1)
+            mine = own[knn(own, min(8, len(own)), q)[0]]  # the face's own points nearest there
+            side = np.einsum("ij,ikj->i", n, mine - q[:, None, :])
+            keep &= ~((np.sign(beyond) != np.sign(side)) & (np.abs(beyond) > 0.3 * step))
+        if kept_points and np.any(keep):
+            earlier = np.vstack(kept_points)
+            keep[keep] = knn(earlier, 1, points[keep])[1][:, 0] >= 0.8 * 0.92 * step
+        kept_points.append(points[keep])
+        trimmed.append(tuple(values[keep] for values in part))
+    return trimmed
 
 
 def _spacing_around(cloud: Array, hole: Hole, radius: float) -> tuple[float, Array]:
