@@ -387,9 +387,11 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
         _feature_end(cloud, next(s for s in detection.features.sets if end in s), int(end), hole, detection)
         for end in hole.feature_ends
     ]
-    # Two ends only: they can only be each other's; allow 60° and any lateral offset, so that
-    # a curved edge matches (its end tangents are 20-50° off the chord).
-    limit = np.cos(np.radians(60.0 if len(ends) == 2 else 30.0))
+    # Two ends only: they can only be each other's; allow 75° each (120° together: the edge
+    # turns by their sum) and any lateral offset, so that a curved edge matches (its end
+    # tangents are 20-50° off the chord; on Fandisk an edge turning 96° through a hole of 7 d
+    # had them 36° and 60° off, and with 60° each the hole was filled as two faces, 2.2 d off).
+    limit = np.cos(np.radians(75.0 if len(ends) == 2 else 30.0))
     pairs = []
     for i, a in enumerate(ends):
         for j in range(i + 1, len(ends)):
@@ -398,6 +400,9 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
             length = float(np.linalg.norm(offset))
             u = offset / length
             if a.tangent @ u < limit or -b.tangent @ u < limit:
+                continue
+            if len(ends) == 2 and np.degrees(np.arccos(np.clip(a.tangent @ u, -1, 1))
+                                             + np.arccos(np.clip(-b.tangent @ u, -1, 1))) > 120.0:
                 continue
             lateral = max(np.linalg.norm(offset - (offset @ a.tangent) * a.tangent),
                           np.linalg.norm(offset - (offset @ b.tangent) * b.tangent))
