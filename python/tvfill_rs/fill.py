@@ -555,8 +555,17 @@ def fill_hole(
         curve = sub_holes = None
         # A featured hole whose edges could not be rebuilt: each face is filled across the
         # whole hole and trimmed where it passes another (see `_trimmed`).
-        sides = (_faces_apart(cloud, field.normals, around, on_rim & ~is_feature, d) if hole.featured
-                 else np.zeros(len(around), dtype=np.int64))
+        sides = np.zeros(len(around), dtype=np.int64)
+        if hole.featured:
+            # Points within 2 d of a sharp feature link no faces: across Fandisk's edges the
+            # voted normals turn a little from point to point, and most such holes came out
+            # as one face.
+            edges = cloud[detection.features.mask]
+            apart = knn(edges, 1, cloud[around])[1][:, 0] > 2 * d if len(edges) else np.ones(len(around), bool)
+            faces_apart = np.full(len(around), -1, dtype=np.int64)
+            faces_apart[apart] = _faces_apart(cloud, field.normals, around[apart], (on_rim & ~is_feature)[apart], d)
+            if faces_apart.max() >= 1:  # two faces or more; else one face of every point
+                sides = faces_apart
         faces = faces_of(sides, max(int(sides.max()) + 1, 1))
     else:
         sides = sub_holes.labels(cloud, around)
@@ -585,14 +594,19 @@ def fill_hole(
             # a plane face filled up to 1.9 d off, 5 d from its edge; grown from its rim only,
             # 0.06 d).
         known = _KnownSurface(np.vstack([cloud[around], curve_points]), seeds, seed_normals, seed_strength)
-        results.append(_advance(front, front_normals, known, region, side, step, sigma, surface, workers))
+        grown = _advance(front, front_normals, known, region, side, step, sigma, surface, workers)
+        if curve is None and len(faces) > 1 and len(grown[0]):
+            # A face filled across the whole hole can run out of it: only new points level
+            # with the rim (a fillet's quadric, carried 7 d, rose 7 d off) and within the
+            # hole's radius of the face's own rim (a face with no neighbour to trim it ran on
+            # 6 d into the air) are kept.
+            heights = (cloud[rims] - hole.centroid) @ hole.normal
+            height = (grown[0] - hole.centroid) @ hole.normal
+            keep = (height >= heights.min() - step) & (height <= heights.max() + step)
+            keep &= knn(front, 1, grown[0])[1][:, 0] <= 1.3 * hole.radius if len(front) else False
+            grown = tuple(values[keep] for values in grown)
+        results.append(grown)
     if curve is None and len(results) > 1:
-        # A face filled across the whole hole can curl out of it (a fillet's quadric, carried
-        # 7 d, rose 7 d off): only new points level with the rim, within a spacing, are kept.
-        heights = (cloud[rims] - hole.centroid) @ hole.normal
-        level = [((part[0] - hole.centroid) @ hole.normal >= heights.min() - step)
-                 & ((part[0] - hole.centroid) @ hole.normal <= heights.max() + step) for part in results]
-        results = [tuple(values[keep] for values in part) for part, keep in zip(results, level)]
         results = _trimmed(results, [(seeds, normals) for _, seeds, normals, _ in faces if len(seeds) >= 3], step)
     if curve is not None:
         feature_normals = np.tile(hole.normal, (len(curve_points), 1))
