@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import tvfill_rs as tv
 from tvfill_rs._geometry import tangent_axes
-from tvfill_rs.fill import _face_intersection, _quadric_height, _straight_run
+from tvfill_rs.fill import _face_intersection, _quadric_height, _straight_run, _trimmed
 
 seeds = st.integers(0, 2**32 - 2)
 offsets = st.floats(-1e6, 1e6)
@@ -430,3 +430,26 @@ def test_faces_that_are_no_planes_give_no_edge_line():
     # One face bent into a cylinder of radius 8 spacings, 0.31 of a spacing rms off its plane.
     points[lower, 2] = 8 - np.sqrt(64 - u[lower] ** 2)
     assert _face_intersection(points, normals, np.zeros(3), 1.0) is None
+
+
+@pytest.mark.parametrize("convex", [True, False])
+def test_faces_filled_across_a_hole_are_trimmed_where_they_meet(convex):
+    # The fallback for edges that cannot be rebuilt: the plane z = 0 (its points on one side
+    # of the edge along y) and the plane x = 0, each "filled" across the whole hole; each keeps
+    # its own side of the other, whether the edge is convex or concave.
+    side = -1.0 if convex else 1.0
+    a, b = np.mgrid[-4:4.1:1.0, -4:4.1:1.0].reshape(2, -1)
+    far = np.abs(a) >= 4  # the rows at ±4 stand for the faces' points outside the hole
+    top = np.column_stack([a, b, 0 * a])  # z = 0
+    wall = np.column_stack([0 * a, b, a])  # x = 0
+    top_seeds, wall_seeds = top[far & (a * side > 0)], wall[far & (a * side > 0)]
+    faces = [(top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1))), (wall_seeds, np.tile([1.0, 0, 0], (len(wall_seeds), 1)))]
+    fills = [(top, np.tile([0.0, 0, 1], (len(top), 1))), (wall, np.tile([1.0, 0, 0], (len(wall), 1)))]
+    results = [(points, normals, np.ones(len(points)), np.zeros(len(points), bool)) for points, normals in fills]
+    (top_kept, *_), (wall_kept, *_) = _trimmed(results, faces, 1.0)
+    # Each keeps what lies on its own side of the other (to 0.3 of a step), and all of it.
+    assert np.all(top_kept[:, 0] * side >= -0.3) and np.all(wall_kept[:, 2] * side >= -0.3)
+    assert np.count_nonzero(top_kept[:, 0] * side > 0) == np.count_nonzero(top[:, 0] * side > 0)
+    assert np.count_nonzero(wall_kept[:, 2] * side > 0.5) == np.count_nonzero(wall[:, 2] * side > 0.5)
+    # Along the edge (x = z = 0) the wall's points give way to the top's.
+    assert not np.any(np.all(wall_kept[:, [0, 2]] == 0, axis=1))
