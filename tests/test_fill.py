@@ -54,7 +54,7 @@ def check_random_quality(result, kept, new, truth, centre, radius):
     within = radius - 1.5  # the area within this distance of a point of a sphere or plane: π within²
     assert 0.7 <= len(inside(new, centre, within)) / (np.pi * within**2) <= 1.5
     assert tv.knn(kept, 1, new)[1][:, 0].min() >= 0.5
-    hole = result.holes[0].hole
+    hole = next(h.hole for h in result.holes if h.hole.kind != "unclosed")
     assert np.linalg.norm(result.new_points - hole.centroid, axis=1).max() <= hole.radius + 1.0
 
 
@@ -88,7 +88,11 @@ def test_randomly_sampled_plane_is_filled_as_densely_as_it_is_sampled(seed, radi
     centre = [cx, cy, 0.0]
     kept, removed = shapes.cut(plane, centre, radius), inside(plane, centre, radius)
     result, new, _ = filled(kept, removed, seed, offset)
-    assert len(result.holes) == 1 and result.detection.sample is not None
+    # About one random plane in 140 has a gap in its ragged border read as a notch (hypothesis
+    # found seeds 67108863 and 1651; README, Limits): an unclosed hole, left unfilled.
+    assert [h.hole.kind for h in result.holes if h.hole.kind != "unclosed"] == ["closed"]
+    assert all(len(h.new_points) == 0 for h in result.holes if h.hole.kind == "unclosed")
+    assert result.detection.sample is not None
     assert np.abs(new[:, 2]).max() <= 1e-6
     truth = np.column_stack([rng.uniform(-radius, radius, (4000, 2)), np.zeros(4000)]) + centre
     check_random_quality(result, kept, new, inside(truth, centre, radius), centre, radius)

@@ -597,9 +597,9 @@ def fill_hole(
         grown = _advance(front, front_normals, known, region, side, step, sigma, surface, workers)
         if curve is None and len(faces) > 1 and len(grown[0]):
             # A face filled across the whole hole can run out of it: only new points level
-            # with the rim (a fillet's quadric, carried 7 d, rose 7 d off) and within the
-            # hole's radius of the face's own rim (a face with no neighbour to trim it ran on
-            # 6 d into the air) are kept.
+            # with the rim (a fillet's quadric, carried 7 d, rose 7 d off) and within 1.3
+            # hole radii of the face's own rim (a face with no neighbour to trim it ran on
+            # into the air; 1.0 cost a small hole's coverage) are kept.
             heights = (cloud[rims] - hole.centroid) @ hole.normal
             height = (grown[0] - hole.centroid) @ hole.normal
             keep = (height >= heights.min() - step) & (height <= heights.max() + step)
@@ -1128,10 +1128,7 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     the next face, and that face's fitted surface pulled the rebuilt edge 5 d off.)"""
     if len(members) < 2:
         return labels
-    sources, targets = _near_pairs(cloud, members, 2 * d, k=12)
-    agree = np.abs(np.sum(normals[members][sources] * normals[members][targets], axis=1))
-    linked = agree >= np.cos(np.radians(20.0))
-    component = _graph.components(len(members), sources[linked], targets[linked])
+    component = _face_sets(cloud, normals, members, d)
     relabelled = labels.copy()
     groups, sizes = np.unique(component, return_counts=True)
     relabelled[np.isin(component, groups[sizes == 1])] = -1
@@ -1144,18 +1141,23 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     return relabelled
 
 
-def _faces_apart(cloud: Array, normals: Array, members: Indices, on_rim: NDArray[np.bool_], d: float) -> Indices:
-    """Labels 0, 1, ... of the faces among `members` (-1: none), for a featured hole whose
-    edges were not rebuilt: sets of points linked by neighbours within 2 d whose normals agree
-    within 20° (as in `_by_face`), each with at least 3 points on the rim (`on_rim`) and 10 in
-    all; the largest first."""
-    labels = np.full(len(members), -1, dtype=np.int64)
-    if len(members) < 2:
-        return labels
+def _face_sets(cloud: Array, normals: Array, members: Indices, d: float) -> Indices:
+    """The component of each of `members` when neighbours within 2 d whose normals agree
+    within 20° are linked: one per face, a sharp edge between them breaking the links."""
     sources, targets = _near_pairs(cloud, members, 2 * d, k=12)
     agree = np.abs(np.sum(normals[members][sources] * normals[members][targets], axis=1))
     linked = agree >= np.cos(np.radians(20.0))
-    component = _graph.components(len(members), sources[linked], targets[linked])
+    return _graph.components(len(members), sources[linked], targets[linked])
+
+
+def _faces_apart(cloud: Array, normals: Array, members: Indices, on_rim: NDArray[np.bool_], d: float) -> Indices:
+    """Labels 0, 1, ... of the faces among `members` (-1: none), for a featured hole whose
+    edges were not rebuilt: the `_face_sets` with at least 3 points on the rim (`on_rim`) and
+    10 in all; the largest first."""
+    labels = np.full(len(members), -1, dtype=np.int64)
+    if len(members) < 2:
+        return labels
+    component = _face_sets(cloud, normals, members, d)
     groups, sizes = np.unique(component, return_counts=True)
     faces = [g for g, size in zip(groups, sizes) if size >= 10 and np.count_nonzero(on_rim[component == g]) >= 3]
     for label, group in enumerate(sorted(faces, key=lambda g: -np.count_nonzero(component == g))):
