@@ -457,3 +457,20 @@ def test_faces_filled_across_a_hole_are_trimmed_where_they_meet(convex):
     assert np.count_nonzero(wall_kept[:, 2] * side > 0.5) == np.count_nonzero(wall[:, 2] * side > 0.5)
     # Along the edge (x = z = 0) the wall's points give way to the top's.
     assert not np.any(np.all(wall_kept[:, [0, 2]] == 0, axis=1))
+
+
+def test_the_demo_part_is_filled_on_its_surface():
+    # `tvfill demo`: planes, a fillet, a curved edge between a plane and the fillet, a corner.
+    # Measured: at most 0.15 d (the curved edge; 1.5 d while a stray point beside it tilted its
+    # end's line), every removed point covered.
+    from tvfill_rs import demo
+
+    kept, removed = demo.cut(demo.sample_part())
+    result = tv.fill_holes(kept)
+    d = result.field.spacing
+    assert len(result.holes) == len(demo.HOLES)
+    for (name, _, centre, _), gone in zip(demo.HOLES, removed):
+        filled = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - np.asarray(centre)))
+        new = result.points[filled.new_points]
+        assert len(new) and demo.surface_distance(new).max() <= 0.2 * d, name
+        assert covered(kept, new, gone, d) >= 0.97, name

@@ -236,7 +236,7 @@ def _feature_end(
     position = origin + along.max() * tangent
     # The edge as found, towards the end (raw points: on a curved edge the line is only a
     # tangent), finished by the end itself.
-    approach = _without_kinks(np.vstack([cloud[local][np.argsort(along)][:-1], position[None]]), d)
+    approach = _without_kinks(np.vstack([cloud[local][np.argsort(along)][:-1], position[None]]), 0.5 * d)
     return _FeatureEnd(position, tangent, approach)
 
 
@@ -244,7 +244,8 @@ def _straight_run(points: Array, d: float) -> tuple[Array, Array]:
     """The line (centre, direction) fitted to `points` (the edge points nearest the end,
     nearest first). A thin edge (one point wide: each point within d/4 of the line through the
     points before and after it, for most of them) is followed only as far as it runs straight:
-    from the first two, while each next point lies within 0.75 d of the line so far. On
+    from the first two, while each next point lies within 0.75 d of the line so far, once lone
+    points more than 0.75 d off it are dropped. On
     Fandisk's vertex cloud the set of an edge into hole V follows the edge for two points beyond
     the rim, then a row beside it 1.1 d off: a line through all eight was tilted 22°, and the
     corner it met moved 2 d. A ragged band (an edge found on a random sampling's even subset
@@ -256,6 +257,9 @@ def _straight_run(points: Array, d: float) -> tuple[Array, Array]:
 
     if len(points) < 4 or np.median(_middle_offsets(points)) > 0.25 * d:
         return line(points)
+    # A lone point off the edge (1.1 d beside the demo's curved edge, second nearest its end)
+    # would tilt the first two's line 37°: such points go first.
+    points = _without_kinks(points, 0.75 * d)
     centre, direction = line(points[:2])
     for count in range(3, len(points) + 1):
         step = points[count - 1] - centre
@@ -275,15 +279,15 @@ def _middle_offsets(chain: Array) -> Array:
     return np.linalg.norm(offset - np.sum(offset * direction, axis=1, keepdims=True) * direction, axis=1)
 
 
-def _without_kinks(chain: Array, d: float) -> Array:
+def _without_kinks(chain: Array, limit: float) -> Array:
     """`chain` without points that stand off the line through their two neighbours by more than
-    d/2 (the thinned edge keeps the odd point of the next row; a straight or gently curved
-    edge has none). The ends stay."""
+    `limit` (the thinned edge keeps the odd point of the next row; a straight or gently curved
+    edge has none), the worst first. The ends stay."""
     chain = chain.copy()
     while len(chain) >= 3:
         off = _middle_offsets(chain)
         worst = int(np.argmax(off))
-        if off[worst] <= 0.5 * d:
+        if off[worst] <= limit:
             break
         chain = np.delete(chain, worst + 1, axis=0)
     return chain
