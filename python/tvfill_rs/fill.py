@@ -224,7 +224,12 @@ def _feature_end(
     # Trust the faces' line only where it agrees with the edge points (on curved faces a plane
     # fit is poor): within 20° of their direction and 1.5 d of the end.
     if line is None or abs(line[1] @ fitted[1]) < np.cos(np.radians(20.0)) or _off_line(approx, line) > 1.5 * d:
-        line = _straight_run(cloud[closest], d)
+        # The straight run where it stays within 30° of the set's line: on Fandisk's vertex
+        # cloud (hole V) the run was right and the set's line 22° off, where the set stepped
+        # aside; on a slab, where the set drifted off the edge towards the rim, the run through
+        # its nearest points turned 43° and the set's line was within 5°.
+        run = _straight_run(cloud[closest], d)
+        line = run if abs(run[1] @ fitted[1]) >= np.cos(np.radians(30.0)) else fitted
     origin, tangent = line
     if tangent @ (hole.centroid - approx) < 0:
         tangent = -tangent
