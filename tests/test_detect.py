@@ -244,6 +244,7 @@ def test_density_varying_twofold_makes_no_holes(seed):
 
 @given(seed=seeds, radius=st.floats(6, 20), cx=st.floats(-8, 8), cy=st.floats(-8, 8), offset=offsets)
 @example(seed=3007, radius=11.75, cx=8.0, cy=0.0, offset=0.0)  # a rim point 3.63 from the cut
+@example(seed=23638242, radius=14.0, cx=0.0, cy=0.0, offset=0.0)  # a spike 7.16 out, now dropped
 def test_randomly_sampled_plane_has_its_hole_and_nothing_else(seed, radius, cx, cy, offset):
     # Points at random (one per unit area: d about 0.5): the sampling's own gaps are as wide
     # as small holes, so detection runs on an even subset and reports input indices.

@@ -853,7 +853,28 @@ def _order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float)
             break
         retry, closed = from_start(start)
         path = retry if closed else path
-    return members[_along_path(positions, path)], closed
+    order = _along_path(positions, path)
+    if closed:
+        order = order[_off_spikes(positions[order], link)]
+    return members[order], closed
+
+
+def _off_spikes(loop: Array, link: float) -> NDArray[np.bool_]:
+    """Which points of the closed `loop` are not spikes: a point both of whose steps are at
+    least half a link and twice as long as the step between its neighbours (the loop goes
+    out to it and back). On a random plane's even subset a walk took a point of the subset's
+    own gap, 7 units behind the cut (5.5 each way, its neighbours 1.75 apart), into the rim."""
+    keep = np.ones(len(loop), dtype=bool)
+    while np.count_nonzero(keep) > 3:
+        points = loop[keep]
+        before, after = np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)
+        out, back = np.linalg.norm(points - before, axis=1), np.linalg.norm(after - points, axis=1)
+        across = np.linalg.norm(after - before, axis=1)
+        spike = (np.minimum(out, back) >= np.maximum(0.5 * link, 2 * across))
+        if not spike.any():
+            break
+        keep[np.flatnonzero(keep)[int(np.argmax(np.where(spike, out + back, -1.0)))]] = False
+    return keep
 
 
 def _winds_round(path: Array) -> bool:
