@@ -213,8 +213,7 @@ def _feature_end(
     clean = members[~detection.boundary.mask[members]]
     clean = clean if len(clean) >= 3 else members
     closest = clean[np.argsort(np.linalg.norm(cloud[clean] - approx, axis=1), kind="stable")[:8]]
-    centre = cloud[closest].mean(axis=0)
-    fitted = (centre, np.linalg.eigh(np.cov((cloud[closest] - centre).T))[1][:, 2])
+    fitted = _line_through(cloud[closest])
     near = np.flatnonzero(np.linalg.norm(cloud - approx, axis=1) <= 2 * field.sigma)
     # Only the faces behind the end, seen from the hole: across the hole there may be a third
     # face (a corner hole).
@@ -250,28 +249,27 @@ def _straight_run(points: Array, d: float) -> tuple[Array, Array]:
     nearest first). A thin edge (one point wide: each point within d/4 of the line through the
     points before and after it, for most of them) is followed only as far as it runs straight:
     from the first two, while each next point lies within 0.75 d of the line so far, once lone
-    points more than 0.75 d off it are dropped. On
-    Fandisk's vertex cloud the set of an edge into hole V follows the edge for two points beyond
-    the rim, then a row beside it 1.1 d off: a line through all eight was tilted 22°, and the
-    corner it met moved 2 d. A ragged band (an edge found on a random sampling's even subset
+    points more than 0.75 d off it are dropped. On Fandisk's vertex cloud the set of an edge
+    into hole V follows the edge for two points beyond the rim, then a row beside it 1.1 d off:
+    a line through all eight was tilted 22°, and the corner it met moved 2 d. A ragged band (an edge found on a random sampling's even subset
     zig-zags by a spacing) is fitted as a whole."""
-
-    def line(run: Array) -> tuple[Array, Array]:
-        centre = run.mean(axis=0)
-        return centre, np.linalg.eigh(np.cov((run - centre).T))[1][:, 2]
-
     if len(points) < 4 or np.median(_middle_offsets(points)) > 0.25 * d:
-        return line(points)
+        return _line_through(points)
     # A lone point off the edge (1.1 d beside the demo's curved edge, second nearest its end)
     # would tilt the first two's line 37°: such points go first.
     points = _without_kinks(points, 0.75 * d)
-    centre, direction = line(points[:2])
+    line = _line_through(points[:2])
     for count in range(3, len(points) + 1):
-        step = points[count - 1] - centre
-        if np.linalg.norm(step - (step @ direction) * direction) > 0.75 * d:
+        if _off_line(points[count - 1], line) > 0.75 * d:
             break
-        centre, direction = line(points[:count])
-    return centre, direction
+        line = _line_through(points[:count])
+    return line
+
+
+def _line_through(points: Array) -> tuple[Array, Array]:
+    """The least-squares line (centre, direction) through `points`."""
+    centre = points.mean(axis=0)
+    return centre, np.linalg.eigh(np.cov((points - centre).T))[1][:, 2]
 
 
 def _middle_offsets(chain: Array) -> Array:
@@ -531,12 +529,9 @@ def fill_hole(
     frame = _Frame(hole.centroid, hole.normal, *tangent_axes(hole.normal))
     # The surface around the hole: points within 3σ of its rim (not of its centroid, which on
     # a deep hole would also take in the far side of the object).
-    rims = np.concatenate([hole.boundary, *hole.islands])
-    reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + 3 * sigma
-    # A superset of the points around the hole and of their neighbours within 3 d, so that no
+    # `nearby`: a superset of those points and of their neighbours within 3 d, so that no
     # search below needs the whole cloud.
-    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach + 3 * d)
-    around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= 3 * sigma]
+    rims, nearby, around = _around_rims(cloud, hole, 3 * sigma, 3 * d)
     around = around[~detection.boundary.stray[around]]  # outliers are no surface to fill from
     strength = _surface_share(field.eigenvalues[around])
     step = _sample_spacing(cloud[nearby], cloud[around], 3 * d) if spacing is None else spacing
@@ -587,6 +582,7 @@ def fill_hole(
     region = _Region(frame, frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands],
                      hole.centroid, hole.radius, sub_holes)
 
+    heights = (cloud[rims] - hole.centroid) @ hole.normal  # the rim's, along the hole's normal
     results = []
     for side, (own, seeds, seed_normals, seed_strength) in enumerate(faces):
         if len(seeds) < 3:
@@ -609,7 +605,6 @@ def fill_hole(
             # with the rim (a fillet's quadric, carried 7 d, rose 7 d off) and within 1.3
             # hole radii of the face's own rim (a face with no neighbour to trim it ran on
             # into the air; 1.0 cost a small hole's coverage) are kept.
-            heights = (cloud[rims] - hole.centroid) @ hole.normal
             height = (grown[0] - hole.centroid) @ hole.normal
             keep = (height >= heights.min() - step) & (height <= heights.max() + step)
             keep &= knn(front, 1, grown[0])[1][:, 0] <= 1.3 * hole.radius if len(front) else False
@@ -1208,14 +1203,22 @@ def _trimmed(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], faces
     return trimmed
 
 
+def _around_rims(cloud: Array, hole: Hole, radius: float, margin: float) -> tuple[Indices, Indices, Indices]:
+    """The indices of a hole's rim points (its islands' too), of every point within `radius`
+    plus `margin` of its centroid's farthest rim point (`nearby`), and of those of them within
+    `radius` of a rim point (`around`)."""
+    rims = np.concatenate([hole.boundary, *hole.islands])
+    reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + radius + margin
+    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)
+    around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= radius]
+    return rims, nearby, around
+
+
 def _spacing_around(cloud: Array, hole: Hole, radius: float) -> tuple[float, Array]:
     """`_sample_spacing` of the points within `radius` of a hole's rims, and the points that
     holds (every point in the hole's reach, `radius` beyond its rims)."""
-    rims = np.concatenate([hole.boundary, *hole.islands])
-    reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + 2 * radius
-    nearby = cloud[np.linalg.norm(cloud - hole.centroid, axis=1) <= reach]
-    around = nearby[knn(cloud[rims], 1, nearby)[1][:, 0] <= radius]
-    return _sample_spacing(nearby, around, radius), nearby
+    _, nearby, around = _around_rims(cloud, hole, radius, radius)
+    return _sample_spacing(cloud[nearby], cloud[around], radius), cloud[nearby]
 
 
 def _sample_spacing(nearby: Array, around: Array, radius: float) -> float:
