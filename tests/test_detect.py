@@ -175,6 +175,26 @@ def test_find_holes_votes_less_and_finds_the_same():
         np.testing.assert_array_equal(a.feature_ends, b.feature_ends)
 
 
+def test_find_holes_votes_only_near_the_rims():
+    """Without a field, find_holes votes the unit sticks only near the points that could be on a
+    rim: there the whole field's to the last bit, and the same holes as detect_holes."""
+    rng = np.random.default_rng(4)
+    points = shapes.wedge(160.0, 1.0, rng)[0]
+    points = shapes.cut(shapes.cut(points, [0, 0, 0], 5.0), [30, 40, 0], 4.0)
+    quick, full = tv.find_holes(points), tv.detect_holes(points).holes
+    assert summary(quick) == summary(full) == [("closed", False, 0, 0), ("closed", True, 2, 0)]
+    for a, b in zip(quick, full):
+        np.testing.assert_array_equal(a.boundary, b.boundary)
+        np.testing.assert_array_equal(a.feature_ends, b.feature_ends)
+    boundary = tv.detect_boundary(points)
+    near = detect._field_near_rims(tv._core.Cloud(points), boundary, 0.5, None).stick_field
+    whole = tv.vote(points, stick_field=True, first_pass_only=True).stick_field
+    voted = np.flatnonzero(np.any(near != 0, axis=(1, 2)))
+    np.testing.assert_array_equal(near[voted], whole[voted])
+    # The holes' surroundings and the scan's border (12 d wide): not the whole cloud.
+    assert 0.2 < len(voted) / len(points) < 0.6
+
+
 def test_cube_features():
     rng = np.random.default_rng(1)
     cube = shapes.cube(30.0, 1.0, rng)

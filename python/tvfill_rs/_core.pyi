@@ -8,7 +8,7 @@ VOTE_REACH: float
 
 def knn(
     points: NDArray[np.float64], k: int, queries: NDArray[np.float64] | None = None, workers: int | None = None
-) -> tuple[NDArray[np.int64], NDArray[np.float64]]: ...
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
 def spacing(points: NDArray[np.float64], workers: int | None = None) -> float: ...
 def eigh3(
     tensors: NDArray[np.float64], workers: int | None = None
@@ -47,17 +47,24 @@ def vote_at(
     sigma: float,
     workers: int | None = None,
 ) -> NDArray[np.float64]: ...
-def boundary_criteria(
-    points: NDArray[np.float64], k: int, workers: int | None = None
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.int64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    float,
-]: ...
+class Cloud:
+    def __init__(self, points: NDArray[np.float64], workers: int | None = None) -> None: ...
+    def boundary_criteria(
+        self, k: int, workers: int | None = None
+    ) -> tuple[
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.int64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        float,
+        float,
+        float,
+    ]: ...
+    def stick_field_near(
+        self, around: NDArray[np.int64], reach: float, sigma: float, workers: int | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from . import _core, _graph, _validate
 from ._geometry import spaced_subset, tangent_axes
 from .core import eigh3, knn
-from .voting import TensorField, vote
+from .voting import DEFAULT_SIGMA_PER_SPACING, TensorField, _unit_sticks_near, vote
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -86,6 +86,10 @@ class Boundary:
     #: (n,) stray points (outliers): off the plane of their own neighbours by at least STRAY_HEIGHT d
     #: and STRAY_SIGNIFICANCE times the neighbours' rms distance from it; never boundary points
     stray: NDArray[np.bool_]
+    #: the surface area per point and the share of points with a duplicate, as the cloud's
+    #: :class:`TensorField` has them (see there)
+    area_per_point: float
+    duplicate_share: float
 
 
 def detect_boundary(
@@ -111,12 +115,19 @@ def detect_boundary(
     projecting onto one face makes edge points look like boundary points (SPEC §3.1).
     """
     cloud, k = _cloud_for(points, k)
+    return _boundary_of(_core.Cloud(cloud, _validate.workers(workers)), cloud, k, weights, threshold, workers)
+
+
+def _boundary_of(
+    searched: _core.Cloud, cloud: Array, k: int, weights: Any, threshold: Any, workers: int | None
+) -> Boundary:
+    """`detect_boundary` of `cloud`, whose kd-tree `searched` holds."""
     w = _weights(weights)
     threshold = float(threshold)
     if not 0.0 < threshold <= 1.0:
         raise ValueError(f"threshold must be in (0, 1], got {threshold}")
-    angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb, height, roughness, d = _core.boundary_criteria(
-        cloud, k, _validate.workers(workers)
+    angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb, height, roughness, d, area, duplicated = (
+        searched.boundary_criteria(k, _validate.workers(workers))
     )
     stray = _strays(cloud, height, roughness, k, d)
     score = w[0] * angle + w[1] * half_disc + w[2] * shape
@@ -125,7 +136,8 @@ def detect_boundary(
     # corner hole V: 24 rim points with it, 28 without; a cube-corner hole of radius 4.4 d was
     # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
     mask = _front_row(cloud, (score >= threshold) & ~stray, gap_dir, d)
-    return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d, stray)
+    return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d, stray, area,
+                    duplicated)
 
 
 def _cloud_for(points: Any, k: Any) -> tuple[Array, int]:
@@ -262,7 +274,9 @@ def detect_features(
     # first-pass normals (voted in the field's own second pass) did as well as a third pass
     # along the refined normals: Fandisk edge precision 0.952 vs 0.953, recall 0.994 vs 0.991;
     # block 0.944 vs 0.937, 0.961 vs 0.959.
-    if field.stick_field is not None:
+    if field.stick_field is field.tensors:  # voted with normals: decomposed already
+        stick_values, stick_vectors = field.eigenvalues, field.eigenvectors
+    elif field.stick_field is not None:
         stick_values, stick_vectors = eigh3(field.stick_field, workers=workers)
     else:
         sticks = vote(cloud, sigma=field.sigma, normals=field.normals, workers=workers)
@@ -463,11 +477,13 @@ class Detection:
 
 def find_holes(points: Any, field: TensorField | None = None, **params: Any) -> list[Hole]:
     """The holes of a cloud; see :func:`detect_holes` for the parameters. Without a field,
-    only what detection reads is voted (``vote(..., first_pass_only=True)``): the same holes
-    as :func:`detect_holes`, in less time."""
-    if field is None:
-        points, field = detection_field(points, k=params.get("k", 16), workers=params.get("workers"))
-    return detect_holes(points, field, **params).holes
+    only what detection reads is voted: the first pass and the unit sticks
+    (:func:`detection_field`), and those only within NEAR_RIMS spacings of the points that
+    could be on a rim. The same holes as :func:`detect_holes`, in less time."""
+    if field is not None:
+        return detect_holes(points, field, **params).holes
+    detection, sample = _detection(points, None, near_rims=True, **params)
+    return detection.holes if sample is None else _holes_on_whole(detection.holes, sample)
 
 
 def detection_field(points: Any, *, k: int = 16, workers: int | None = None) -> tuple[Array, TensorField]:
@@ -510,20 +526,68 @@ def detect_holes(
     area per point (9 d of a uniformly random sampling) are not told from the sampling's own
     gaps. A cloud in which 5 % of the points or more have a duplicate is searched without them.
     """
+    detection, sample = _detection(points, field, near_rims=False, k=k, weights=weights, threshold=threshold,
+                                   link=link, min_points=min_points, workers=workers)
+    if sample is None:
+        return detection
+    return _expanded(detection, sample, _field(_validate.points(points), field, workers))
+
+
+#: Without a field, `find_holes` votes the features only within this many spacings of the
+#: points that could be on a rim (boundary score at least the weak points' threshold, see
+#: `_closed_with_weak_points`). It reads them within 7.5 d of a rim (`_feature_ends`: 3.5 d, or
+#: 4 d of a corner within 3.5 d). Measured against the whole field on 17 clouds (Fandisk's
+#: Table 3 holes on three samplings, 8 clouds of Fandisk and block with random holes across
+#: edges, both models uncut on two samplings each, the demo, a random plane): every hole, rim
+#: and feature end the same at 8, 12 and 20; at 4, different on 4 of the 17.
+NEAR_RIMS = 12.0
+
+
+def _detection(
+    points: Any,
+    field: TensorField | None,
+    *,
+    near_rims: bool,
+    k: int = 16,
+    weights: tuple[float, float, float] = DEFAULT_WEIGHTS,
+    threshold: float = 0.5,
+    link: float = 3.5,
+    min_points: int = 8,
+    workers: int | None = None,
+) -> tuple[Detection, Indices | None]:
+    """`detect_holes` on the cloud or, if it is irregular (`_even_subset`), on its even
+    subset; with it that subset's indices (else None). `near_rims`: without a field, vote only
+    near the candidate rims (`find_holes`)."""
     cloud, k = _cloud_for(points, k)
     link = _validate.positive(link, "link")
     min_points = _validate.count(min_points, "min_points", minimum=2)
-    field = _field(cloud, field, workers)
-    sample = _even_subset(cloud, field)
+    if field is not None:
+        _field(cloud, field, workers)  # checked before the work
+    searched = _core.Cloud(cloud, _validate.workers(workers))  # one kd-tree for the criteria and the votes
+    boundary = _boundary_of(searched, cloud, k, weights, threshold, workers)
+    sample = _even_subset(cloud, boundary)
     if sample is not None and len(sample) > k:
-        subset = cloud[sample]
-        inner = _detect(subset, vote(subset, workers=workers, stick_field=True), k, weights, threshold, link,
-                        min_points, workers)
-        return _expanded(inner, sample, field)
-    return _detect(cloud, field, k, weights, threshold, link, min_points, workers)
+        cloud = cloud[sample]
+        searched = _core.Cloud(cloud, _validate.workers(workers))
+        boundary = _boundary_of(searched, cloud, k, weights, threshold, workers)
+        field = None  # the whole cloud's field is not the subset's
+    else:
+        sample = None
+    if field is None and near_rims:
+        field = _field_near_rims(searched, boundary, threshold, workers)
+    return _detect(cloud, _field(cloud, field, workers), boundary, threshold, link, min_points, workers), sample
 
 
-def _even_subset(cloud: Array, field: TensorField) -> Indices | None:
+def _field_near_rims(searched: _core.Cloud, boundary: Boundary, threshold: float, workers: int | None) -> TensorField:
+    """The detection field's unit sticks voted only within NEAR_RIMS spacings of the points
+    that could be on a rim, at the default scale; zero elsewhere."""
+    could_be = np.flatnonzero((boundary.score >= threshold - 2 * FEATURE_RELIEF) & ~boundary.stray)
+    d = boundary.spacing
+    return _unit_sticks_near(searched, could_be, NEAR_RIMS * d, DEFAULT_SIGMA_PER_SPACING * d, d,
+                             boundary.area_per_point, boundary.duplicate_share, workers)
+
+
+def _even_subset(cloud: Array, boundary: Boundary) -> Indices | None:
     """The indices of an even subset of an irregularly sampled cloud (see IRREGULAR), or of a
     cloud with duplicated points without them (see DUPLICATED); None for an even one.
 
@@ -538,12 +602,12 @@ def _even_subset(cloud: Array, field: TensorField) -> Indices | None:
     the area per point (8-12 d): 9 of 10 (a hole of 4.2 missed), 12-25: 10 of 10. Thinning
     keeps every point at least 1.6 of them from the others, so narrower holes are not told
     from the sampling's own gaps."""
-    unit = np.sqrt(field.area_per_point)
-    if field.spacing < IRREGULAR * unit:
+    unit = np.sqrt(boundary.area_per_point)
+    if boundary.spacing < IRREGULAR * unit:
         return spaced_subset(cloud, THINNING * unit)
-    if field.duplicate_share >= DUPLICATED:
+    if boundary.duplicate_share >= DUPLICATED:
         # Half the spacing: no two duplicates kept, every other point of an even sampling.
-        return spaced_subset(cloud, 0.5 * field.spacing)
+        return spaced_subset(cloud, 0.5 * boundary.spacing)
     return None
 
 
@@ -562,27 +626,30 @@ def _expanded(inner: Detection, sample: Indices, field: TensorField) -> Detectio
         spread(b.angle, np.nan), spread(b.half_disc, np.nan), spread(b.shape, np.nan), spread(b.score, np.nan),
         spread(b.mask, False), spread(b.normals, np.nan), spread(b.gap_directions, np.nan),
         spread(sample[b.gap_neighbours], -1), spread(b.mean_radius, np.nan), b.spacing, spread(b.stray, False),
+        b.area_per_point, b.duplicate_share,
     )
     features = Features(spread(f.edge, False), spread(f.corner, False), spread(f.tangents, np.nan),
                         [sample[s] for s in f.sets], spread(f.edge_ratio, np.nan), spread(f.corner_ratio, np.nan))
-    holes = [replace(h, boundary=sample[h.boundary], islands=[sample[i] for i in h.islands],
-                     feature_ends=sample[h.feature_ends]) for h in inner.holes]
-    return Detection(holes, [sample[loop] for loop in inner.borders], boundary, features, field,
+    return Detection(_holes_on_whole(inner.holes, sample), [sample[loop] for loop in inner.borders], boundary, features, field,
                      [sample[loop] for loop in inner.loops], sample, inner)
+
+
+def _holes_on_whole(holes: list[Hole], sample: Indices) -> list[Hole]:
+    """Holes found on the subset `sample` of a cloud, with indices into the whole cloud."""
+    return [replace(h, boundary=sample[h.boundary], islands=[sample[i] for i in h.islands],
+                    feature_ends=sample[h.feature_ends]) for h in holes]
 
 
 def _detect(
     cloud: Array,
     field: TensorField,
-    k: int,
-    weights: tuple[float, float, float],
+    boundary: Boundary,
     threshold: float,
     link: float,
     min_points: int,
     workers: int | None,
 ) -> Detection:
-    """`detect_holes` on a cloud sampled evenly."""
-    boundary = detect_boundary(cloud, k=k, weights=weights, threshold=threshold, workers=workers)
+    """`detect_holes` on a cloud sampled evenly, its boundary criteria given."""
     features = _without(detect_features(cloud, field, workers=workers), boundary.stray)
     boundary = _relieved_beside_features(cloud, boundary, features, threshold)
     d = boundary.spacing

@@ -126,6 +126,21 @@ def vote(
     return TensorField(tensors, values, vectors, used_sigma, spacing, area, duplicated, sticks)
 
 
+def _unit_sticks_near(
+    searched: _core.Cloud, around: Any, reach: float, sigma: float, spacing: float, area_per_point: float,
+    duplicate_share: float, workers: int | None = None,
+) -> TensorField:
+    """The field of unit sticks along the first-pass normals (``vote(points, stick_field=True,
+    first_pass_only=True).stick_field``) of the cloud `searched` holds, voted only near the
+    points within `reach` of one of the points `around` (indices): there the same tensors to
+    the last bit, zero elsewhere. Given as the tensors of a field (as `vote` with normals gives
+    them, its own stick field). For hole detection, which reads the features only beside
+    candidate rims; `spacing` and the sampling statistics are the cloud's, known to the caller."""
+    indices = np.ascontiguousarray(around, dtype=np.int64)
+    tensors, values, vectors = searched.stick_field_near(indices, float(reach), float(sigma), _validate.workers(workers))
+    return TensorField(tensors, values, vectors, sigma, spacing, area_per_point, duplicate_share, tensors)
+
+
 def vote_at(
     queries: Any, points: Any, tensors: Any, *, sigma: float, workers: int | None = None
 ) -> NDArray[np.float64]:

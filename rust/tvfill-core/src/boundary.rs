@@ -12,7 +12,7 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use glam::DVec3;
 
 use crate::eigen::{any_orthogonal, eigh3_batch, Eigen3};
-use crate::kdtree::{check_points, compute_in_order, duplicate_floor2, nearest_distinct, KdTree};
+use crate::kdtree::{check_points, compute_in_order, nearest_distinct, sampled, KdTree};
 use crate::sym3::Sym3;
 use crate::{Error, Result};
 
@@ -48,6 +48,10 @@ pub struct BoundaryCriteria {
     /// The cloud's spacing `d` (mean nearest-neighbour distance, duplicates aside: see
     /// [`crate::kdtree::DUPLICATE_FRACTION`]), computed on the way.
     pub spacing: f64,
+    /// The surface area per point and the share of points with a duplicate, as
+    /// [`crate::TensorField`] has them (from the same points spread over the cloud).
+    pub area_per_point: f64,
+    pub duplicate_share: f64,
 }
 
 /// Everything computed for one point (one row of [`BoundaryCriteria`]).
@@ -225,9 +229,7 @@ fn criteria(
     }
 }
 
-/// The boundary criteria of every point of `points` over its `k` nearest neighbours.
-pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria> {
-    check_points(points, "points")?;
+fn check_k(points: &[DVec3], k: usize) -> Result<()> {
     if k < 3 {
         return Err(Error::invalid(format!("k must be at least 3, got {k}")));
     }
@@ -237,10 +239,26 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
             points.len()
         )));
     }
-    let tree = KdTree::new(points)?;
+    Ok(())
+}
+
+/// The boundary criteria of every point of `points` over its `k` nearest neighbours.
+pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria> {
+    check_points(points, "points")?;
+    check_k(points, k)?;
+    boundary_criteria_in(&KdTree::new(points)?, points, k)
+}
+
+/// [`boundary_criteria`] with the kd-tree of `points` built already.
+pub fn boundary_criteria_in(tree: &KdTree, points: &[DVec3], k: usize) -> Result<BoundaryCriteria> {
+    if tree.len() != points.len() {
+        return Err(Error::invalid(format!("a tree of {} points for {} points", tree.len(), points.len())));
+    }
+    check_k(points, k)?;
     // First the neighbours and covariances of a block of points, then all their
     // decompositions four at a time, then the angles; the spacing comes from the same search.
-    let floor2 = duplicate_floor2(&tree);
+    let sampling = sampled(tree);
+    let floor2 = sampling.duplicate_floor2;
     let rows = compute_in_order(tree.original(), 1, 64, (0.0, Row::default()), |first, out| {
         let mut best = vec![(0.0f64, 0u32); k];
         let mut offsets = Vec::with_capacity(k * out.len());
@@ -254,7 +272,7 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
             // The spacing's distance, as `tree_spacing` finds it: to the nearest non-duplicate.
             *nearest = match best.iter().find(|&&(d2, _)| d2 > floor2) {
                 Some(&(d2, _)) => d2.sqrt(),
-                None => nearest_distinct(&tree, p, floor2),
+                None => nearest_distinct(tree, p, floor2),
             };
             // Offsets relative to the point keep full precision far from the origin.
             offsets.extend(best.iter().map(|&(_, j)| points[j as usize] - centre));
@@ -283,6 +301,8 @@ pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria>
         height: rows.iter().map(|r| r.height).collect(),
         roughness: rows.iter().map(|r| r.roughness).collect(),
         spacing,
+        area_per_point: sampling.area_per_point,
+        duplicate_share: sampling.duplicate_share,
     })
 }
 

@@ -22,6 +22,7 @@
 //! casts nothing: the direction `r` is undefined.
 
 use std::cell::RefCell;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -216,6 +217,19 @@ fn check_workload(voters: &KdTree, receivers: &[DVec3], radius: f64) -> Result<(
 /// Receivers handled together share one neighbour search.
 const RECEIVER_BLOCK: usize = 16;
 
+/// The sphere one search covers for a block of `receivers` whose votes reach `radius`: the
+/// centre of their bounding box, and `radius` plus half its diagonal.
+fn block_search(receivers: &[DVec3], radius: f64) -> (DVec3, f64) {
+    let (lo, hi) =
+        receivers.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    (0.5 * (lo + hi), radius + 0.5 * (hi - lo).length())
+}
+
+/// Whether the leaf spanning tree positions `range` is to be voted: always without a mask.
+fn wanted_leaf(wanted: Option<&[bool]>, range: &std::ops::Range<usize>) -> bool {
+    wanted.is_none_or(|w| w[range.clone()].contains(&true))
+}
+
 /// The votes that the tree's points with `tokens` (in tree order) cast at each of the
 /// `receivers` within `REACH · σ`, given to `emit(i, votes, unit_stick_votes)`; the second is
 /// zero unless `unit_sticks` (see [`VoterLanes::vote`]).
@@ -233,10 +247,8 @@ fn vote_block(
     receivers: &[DVec3],
     mut emit: impl FnMut(usize, Sym3, Sym3),
 ) {
-    let (lo, hi) =
-        receivers.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
-    let centre = 0.5 * (lo + hi);
     let radius = REACH * sigma;
+    let (centre, search) = block_search(receivers, radius);
     // Buffers kept per thread: allocating them per block was 9 % of a pass. Nothing inside
     // the borrow hands work to rayon, so a thread cannot re-enter it.
     thread_local! {
@@ -244,7 +256,7 @@ fn vote_block(
     }
     BUFFERS.with_borrow_mut(|(candidates, voters)| {
         candidates.clear();
-        tree.for_each_within(centre, radius + 0.5 * (hi - lo).length(), |j, _| candidates.push(j as u32));
+        tree.for_each_within(centre, search, |j, _| candidates.push(j as u32));
         voters.gather(tree.points(), tokens, candidates);
         for (i, &receiver) in receivers.iter().enumerate() {
             let (votes, units) = voters.vote(parts, unit_sticks, receiver, radius, sigma);
@@ -253,12 +265,15 @@ fn vote_block(
     });
 }
 
-/// Sparse votes among the tree's points: the tensor at each tree position.
-fn sparse_pass(tree: &KdTree, tokens: &[Token], sigma: f64) -> Vec<Sym3> {
+/// Sparse votes among the tree's points: the tensor at each tree position; with `wanted`
+/// (per tree position), only in the leaves holding a wanted point, zero elsewhere.
+fn sparse_pass(tree: &KdTree, tokens: &[Token], sigma: f64, wanted: Option<&[bool]>) -> Vec<Sym3> {
     let parts = Parts::of(tokens);
     let mut sums = vec![Sym3::ZERO; tree.len()];
     tree.for_each_leaf(&mut sums, &|range, out| {
-        vote_block(tree, tokens, parts, false, sigma, &tree.points()[range], |i, votes, _| out[i] = votes)
+        if wanted_leaf(wanted, &range) {
+            vote_block(tree, tokens, parts, false, sigma, &tree.points()[range], |i, votes, _| out[i] = votes)
+        }
     });
     sums
 }
@@ -276,14 +291,30 @@ fn sparse_pass_with_unit_sticks(tree: &KdTree, tokens: &[Token], sigma: f64) -> 
 }
 
 /// The votes of the tokens cast as unit sticks along their normals only (their strengths,
-/// plates and balls ignored).
-fn unit_stick_pass(tree: &KdTree, tokens: &[Token], sigma: f64) -> Vec<Sym3> {
+/// plates and balls ignored); `wanted` as in [`sparse_pass`].
+fn unit_stick_pass(tree: &KdTree, tokens: &[Token], sigma: f64, wanted: Option<&[bool]>) -> Vec<Sym3> {
     let none = Parts { stick: false, plate: false, ball: false };
     let mut sums = vec![Sym3::ZERO; tree.len()];
     tree.for_each_leaf(&mut sums, &|range, out| {
-        vote_block(tree, tokens, none, true, sigma, &tree.points()[range], |i, _, units| out[i] = units)
+        if wanted_leaf(wanted, &range) {
+            vote_block(tree, tokens, none, true, sigma, &tree.points()[range], |i, _, units| out[i] = units)
+        }
     });
     sums
+}
+
+/// Every tree position that some wanted leaf's search gathers as a voter (see [`vote_block`]):
+/// the points whose tokens a pass restricted to `wanted` reads.
+fn voters_of(tree: &KdTree, wanted: &[bool], sigma: f64) -> Vec<bool> {
+    let gathered: Vec<AtomicBool> = (0..tree.len()).map(|_| AtomicBool::new(false)).collect();
+    let mut unused = vec![(); tree.len()];
+    tree.for_each_leaf(&mut unused, &|range, _| {
+        if wanted_leaf(Some(wanted), &range) {
+            let (centre, search) = block_search(&tree.points()[range], REACH * sigma);
+            tree.for_each_within(centre, search, |j, _| gathered[j].store(true, Ordering::Relaxed));
+        }
+    });
+    gathered.into_iter().map(AtomicBool::into_inner).collect()
 }
 
 /// Pass-2 token of a pass-1 tensor: its stick and plate parts normalised by `λ1`, so that
@@ -336,11 +367,11 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
         Some(normals) => {
             let tokens: Vec<Token> =
                 tree.original().iter().map(|&i| Token::stick(normals[i as usize].normalize(), 1.0)).collect();
-            (sparse_pass(&tree, &tokens, sigma), None)
+            (sparse_pass(&tree, &tokens, sigma, None), None)
         }
         None => {
             let balls = vec![Token::ball(1.0); tree.len()];
-            let first = sparse_pass(&tree, &balls, sigma);
+            let first = sparse_pass(&tree, &balls, sigma, None);
             // Decomposed in chunks, so that no full-size list of decompositions is ever held.
             let refined = |first: &[Sym3]| -> Vec<Token> {
                 first
@@ -350,7 +381,8 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
             };
             if params.first_pass_only {
                 // The refined tokens only for the unit sticks, when those are asked for.
-                let sticks = params.stick_field.then(|| unit_stick_pass(&tree, &refined(&first), sigma));
+                let sticks =
+                    params.stick_field.then(|| unit_stick_pass(&tree, &refined(&first), sigma, None));
                 (first, sticks)
             } else if params.stick_field {
                 let tokens = refined(&first);
@@ -361,7 +393,7 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
             } else {
                 let tokens = refined(&first);
                 drop(first);
-                (sparse_pass(&tree, &tokens, sigma), None)
+                (sparse_pass(&tree, &tokens, sigma, None), None)
             }
         }
     };
@@ -376,6 +408,55 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
         area_per_point: sampling.area_per_point,
         duplicate_share: sampling.duplicate_share,
     })
+}
+
+/// The stick field that [`tensor_field`] gives (with `first_pass_only` and `stick_field`),
+/// voted only in the kd-tree leaves holding a point within `reach` of one of the points
+/// `around` (input indices): there the same tensors to the last bit (each leaf's sums do not
+/// depend on which other leaves are voted), zero elsewhere; in input order. Hole detection
+/// reads the features only beside its candidate rims: on a 1M-point scan with 20 holes, a
+/// tenth of the cloud.
+pub fn stick_field_near(points: &[DVec3], around: &[u32], reach: f64, sigma: f64) -> Result<Vec<Sym3>> {
+    stick_field_near_in(&KdTree::new(points)?, points, around, reach, sigma)
+}
+
+/// [`stick_field_near`] with the kd-tree of `points` built already.
+pub fn stick_field_near_in(
+    tree: &KdTree,
+    points: &[DVec3],
+    around: &[u32],
+    reach: f64,
+    sigma: f64,
+) -> Result<Vec<Sym3>> {
+    if tree.len() != points.len() {
+        return Err(Error::invalid(format!("a tree of {} points for {} points", tree.len(), points.len())));
+    }
+    if points.len() < 2 {
+        return Err(Error::invalid(format!("tensor voting needs at least 2 points, got {}", points.len())));
+    }
+    if let Some(&i) = around.iter().find(|&&i| i as usize >= points.len()) {
+        return Err(Error::invalid(format!("index {i} is out of range for {} points", points.len())));
+    }
+    if !(reach.is_finite() && reach >= 0.0) {
+        return Err(Error::invalid(format!("reach must be a finite number >= 0, got {reach}")));
+    }
+    check_sigma(sigma)?;
+    check_workload(tree, tree.points(), REACH * sigma)?;
+    let marks: Vec<AtomicBool> = (0..tree.len()).map(|_| AtomicBool::new(false)).collect();
+    around.par_iter().with_min_len(64).for_each(|&i| {
+        tree.for_each_within(points[i as usize], reach, |p, _| marks[p].store(true, Ordering::Relaxed))
+    });
+    let wanted: Vec<bool> = marks.into_iter().map(AtomicBool::into_inner).collect();
+    // The unit sticks at the wanted leaves read the first-pass tensors of every voter their
+    // searches gather, so the first pass is voted in the leaves holding those.
+    let voters = voters_of(tree, &wanted, sigma);
+    let first = sparse_pass(tree, &vec![Token::ball(1.0); tree.len()], sigma, Some(&voters));
+    let tokens: Vec<Token> = (first.par_iter().zip(&voters).with_min_len(1024))
+        .map(|(tensor, &voter)| if voter { refined_token(&eigh3(tensor)) } else { Token::default() })
+        .collect();
+    drop(first);
+    let sticks = unit_stick_pass(tree, &tokens, sigma, Some(&wanted));
+    Ok(to_input_order(tree.original(), 1, &sticks))
 }
 
 /// Dense voting: the tensor that `voters` (with their `tokens`) cast at each query location.

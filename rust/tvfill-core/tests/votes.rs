@@ -5,7 +5,7 @@ mod common;
 use common::Rng;
 use glam::DVec3;
 use tvfill_core::vote::REACH;
-use tvfill_core::{eigh3, tensor_field, vote_at, with_threads, Sym3, Token, VoteParams};
+use tvfill_core::{eigh3, stick_field_near, tensor_field, vote_at, with_threads, Sym3, Token, VoteParams};
 
 const SIGMA: f64 = 1.3;
 
@@ -251,6 +251,29 @@ fn stick_field_is_the_unit_stick_vote_along_first_pass_normals() {
     let detection = tensor_field(&points, None, VoteParams { first_pass_only: true, ..params }).unwrap();
     assert_eq!(detection.stick_field, field.stick_field);
     assert!(relative_diff(&detection.tensors, &first) < 1e-12);
+}
+
+#[test]
+fn the_stick_field_near_chosen_points_is_the_whole_fields_there_to_the_last_bit() {
+    let mut rng = Rng::new(35);
+    let points = noisy_plane(&mut rng, 120);
+    let params = VoteParams { sigma: Some(2.0), stick_field: true, first_pass_only: true };
+    let whole = tensor_field(&points, None, params).unwrap().stick_field.unwrap();
+    // Around a point in the middle of the plane and one at its edge.
+    let around = [60 * 120 + 60, 7];
+    let sticks = stick_field_near(&points, &around, 6.0, 2.0).unwrap();
+    let near = |i: usize| around.iter().any(|&a| points[i].distance(points[a as usize]) <= 6.0);
+    assert!((0..points.len()).filter(|&i| near(i)).all(|i| sticks[i] == whole[i]));
+    // Voted in a part of the cloud only (the leaves holding those points): zero elsewhere.
+    let voted: Vec<usize> = (0..points.len()).filter(|&i| sticks[i] != Sym3::ZERO).collect();
+    assert!(
+        voted.iter().all(|&i| sticks[i] == whole[i]) && voted.len() < points.len() / 10,
+        "{}",
+        voted.len()
+    );
+    assert!(stick_field_near(&points, &[points.len() as u32], 6.0, 2.0).is_err());
+    assert!(stick_field_near(&points, &around, f64::NAN, 2.0).is_err());
+    assert!(stick_field_near(&points, &around, 6.0, 0.0).is_err());
 }
 
 #[test]

@@ -268,42 +268,95 @@ type BoundaryArrays<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     f64,
+    f64,
+    f64,
 );
 
-/// Hole-boundary criteria over the `k` nearest neighbours: `(angle, half_disc, shape,
-/// mean_radius, gap_direction, normal, gap_neighbours, height, roughness, spacing)`.
-#[pyfunction]
-#[pyo3(signature = (points, k, workers=None))]
-fn boundary_criteria<'py>(
-    py: Python<'py>,
-    points: PyReadonlyArray2<'py, f64>,
-    k: usize,
-    workers: Option<usize>,
-) -> PyResult<BoundaryArrays<'py>> {
-    let cloud = as_points(&points, "points")?;
-    let found = run(py, workers, cloud.len() * k, || core::boundary_criteria(cloud, k))?;
-    let (gaps, ()) = filled(
-        py,
-        [found.gap_neighbours.len(), 2],
-        workers,
-        found.gap_neighbours.len() / 4,
-        |out: &mut [i64]| {
-            out.iter_mut().zip(found.gap_neighbours.iter().flatten()).for_each(|(o, &i)| *o = i64::from(i));
-            Ok(())
-        },
-    )?;
-    Ok((
-        found.angle.into_pyarray(py),
-        found.half_disc.into_pyarray(py),
-        found.shape.into_pyarray(py),
-        found.mean_radius.into_pyarray(py),
-        vectors(py, &found.gap_direction, workers)?,
-        vectors(py, &found.normal, workers)?,
-        gaps,
-        found.height.into_pyarray(py),
-        found.roughness.into_pyarray(py),
-        found.spacing,
-    ))
+/// A cloud with its kd-tree, built once for the stages that search it (hole detection: the
+/// boundary criteria, then the stick field near the candidate rims).
+#[pyclass(frozen)]
+struct Cloud {
+    points: Vec<DVec3>,
+    tree: core::KdTree,
+}
+
+#[pymethods]
+impl Cloud {
+    #[new]
+    #[pyo3(signature = (points, workers=None))]
+    fn new(py: Python<'_>, points: PyReadonlyArray2<'_, f64>, workers: Option<usize>) -> PyResult<Cloud> {
+        let cloud = as_points(&points, "points")?;
+        let tree = run(py, workers, 16 * cloud.len(), || core::KdTree::new(cloud))?;
+        Ok(Cloud { points: cloud.to_vec(), tree })
+    }
+
+    /// Hole-boundary criteria over the `k` nearest neighbours: `(angle, half_disc, shape,
+    /// mean_radius, gap_direction, normal, gap_neighbours, height, roughness, spacing,
+    /// area_per_point, duplicate_share)`.
+    #[pyo3(signature = (k, workers=None))]
+    fn boundary_criteria<'py>(
+        &self,
+        py: Python<'py>,
+        k: usize,
+        workers: Option<usize>,
+    ) -> PyResult<BoundaryArrays<'py>> {
+        let found = run(py, workers, self.points.len() * k, || {
+            core::boundary_criteria_in(&self.tree, &self.points, k)
+        })?;
+        let (gaps, ()) = filled(
+            py,
+            [found.gap_neighbours.len(), 2],
+            workers,
+            found.gap_neighbours.len() / 4,
+            |out: &mut [i64]| {
+                out.iter_mut()
+                    .zip(found.gap_neighbours.iter().flatten())
+                    .for_each(|(o, &i)| *o = i64::from(i));
+                Ok(())
+            },
+        )?;
+        Ok((
+            found.angle.into_pyarray(py),
+            found.half_disc.into_pyarray(py),
+            found.shape.into_pyarray(py),
+            found.mean_radius.into_pyarray(py),
+            vectors(py, &found.gap_direction, workers)?,
+            vectors(py, &found.normal, workers)?,
+            gaps,
+            found.height.into_pyarray(py),
+            found.roughness.into_pyarray(py),
+            found.spacing,
+            found.area_per_point,
+            found.duplicate_share,
+        ))
+    }
+
+    /// The detection field's unit sticks voted near the points `around` (see
+    /// `core::stick_field_near`): `(tensors, eigenvalues, eigenvectors)`, zero where not voted.
+    #[pyo3(signature = (around, reach, sigma, workers=None))]
+    fn stick_field_near<'py>(
+        &self,
+        py: Python<'py>,
+        around: PyReadonlyArray1<'py, i64>,
+        reach: f64,
+        sigma: f64,
+        workers: Option<usize>,
+    ) -> PyResult<(Tensors<'py>, Matrix<'py>, Tensors<'py>)> {
+        let around = around.as_slice().map_err(|_| not_contiguous("around"))?;
+        let around: Vec<u32> = around
+            .iter()
+            .map(|&i| {
+                u32::try_from(i).map_err(|_| PyValueError::new_err(format!("index {i} is out of range")))
+            })
+            .collect::<PyResult<_>>()?;
+        let sticks = run(py, workers, 300 * self.points.len(), || {
+            core::stick_field_near_in(&self.tree, &self.points, &around, reach, sigma)
+        })?;
+        let (values, vectors) = decomposed(py, sticks.len(), workers, |values, vectors| {
+            core::eigh3_columns(&sticks, values, vectors)
+        })?;
+        Ok((expand(py, &sticks, workers)?, values, vectors))
+    }
 }
 
 #[pymodule]
@@ -315,7 +368,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(eigh3, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_field, m)?)?;
     m.add_function(wrap_pyfunction!(vote_at, m)?)?;
-    m.add_function(wrap_pyfunction!(boundary_criteria, m)?)?;
+    m.add_class::<Cloud>()?;
     m.add("DEFAULT_SIGMA_PER_SPACING", core::vote::DEFAULT_SIGMA_PER_SPACING)?;
     m.add("VOTE_REACH", core::vote::REACH)?;
     Ok(())
