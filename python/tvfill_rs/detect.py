@@ -691,7 +691,7 @@ def _detect(
             islands[host].append(loop)
 
     holes = []
-    sample = cloud[:: max(1, len(cloud) // 50_000)]  # enough to tell which side is outside
+    sample = _Sample.of(cloud[:: max(1, len(cloud) // 50_000)])  # enough to tell which side is outside
     for (loop, frame), inner in zip(holes_loops, islands):
         holes.append(_hole(cloud, loop, "island" if inner else "closed", inner, frame, features, d, sample))
     scan_area = _outline_area(cloud, border_loops)
@@ -1019,7 +1019,11 @@ def _enclosing_hole(cloud: Array, loop: Indices, holes: list[tuple[Indices, _Fra
         radius = np.max(np.linalg.norm(frame.project(cloud[rim]), axis=1))
         if np.max(offsets) > radius:
             continue
-        if np.mean(_inside(frame.project(cloud[rim]), frame.project(cloud[loop]))) >= 0.9:
+        projected = frame.project(cloud[loop])
+        # Inside the outline means within its radius: most loops are far from most holes.
+        if np.mean(np.linalg.norm(projected, axis=1) <= radius * (1 + 1e-9)) < 0.9:
+            continue
+        if np.mean(_inside(frame.project(cloud[rim]), projected)) >= 0.9:
             return h
     return None
 
@@ -1084,7 +1088,7 @@ def _notches(cloud: Array, loop: Indices, frame: _Frame, d: float, scan_area: fl
 
 def _hole(
     cloud: Array, loop: Indices, kind: HoleKind, islands: list[Indices], frame: _Frame, features: Features,
-    d: float, sample: Array,
+    d: float, sample: _Sample,
 ) -> Hole:
     rim = cloud[loop]
     centroid = rim.mean(axis=0)
@@ -1169,17 +1173,38 @@ def _stretches(mask: NDArray[np.bool_], gap: int) -> list[Indices]:
     return np.split(positions, breaks)
 
 
-def _oriented(sample: Array, normal: Array, centroid: Array, radius: float) -> Array:
+@dataclass(frozen=True)
+class _Sample:
+    """The cloud, or an even subsample of it, with its points in order along x: the points near
+    a place are a slice of that order (a scan with 300 holes spent 0.9 s of its detection
+    measuring every sample point's distance from every hole)."""
+
+    points: Array
+    by_x: Indices  #: the points' indices in increasing x
+    xs: Array  #: their x, in that order
+    centre: Array
+
+    @staticmethod
+    def of(points: Array) -> _Sample:
+        by_x = np.argsort(points[:, 0], kind="stable")
+        return _Sample(points, by_x, points[by_x, 0], points.mean(axis=0))
+
+    def centre_near(self, place: Array, reach: float) -> Array:
+        """The mean of the points within `reach` of `place` (`place` itself if none), summed in
+        their own order."""
+        margin = reach * (1 + 1e-9)  # the slice holds every point the distance test keeps
+        lo, hi = np.searchsorted(self.xs, [place[0] - margin, place[0] + margin], side="left")
+        candidates = np.sort(self.by_x[lo:hi])
+        near = candidates[np.linalg.norm(self.points[candidates] - place, axis=1) <= reach]
+        return self.points[near].mean(axis=0) if len(near) else place
+
+
+def _oriented(sample: _Sample, normal: Array, centroid: Array, radius: float) -> Array:
     """`normal` signed to point away from the centre of the surface around the hole (outwards
     on a closed object); on a flat neighbourhood, away from the cloud's centre; else +largest
-    axis. `sample`: the cloud, or an even subsample of it."""
-    for centre in (_local_centre(sample, centroid, 3 * radius), sample.mean(axis=0)):
+    axis."""
+    for centre in (sample.centre_near(centroid, 3 * radius), sample.centre):
         side = float(normal @ (centroid - centre))
         if abs(side) > 1e-6 * max(radius, 1e-300):
             return normal if side > 0 else -normal
     return normal if normal[np.argmax(np.abs(normal))] > 0 else -normal
-
-
-def _local_centre(cloud: Array, centroid: Array, reach: float) -> Array:
-    near = np.linalg.norm(cloud - centroid, axis=1) <= reach
-    return cloud[near].mean(axis=0) if np.any(near) else centroid
