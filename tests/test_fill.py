@@ -67,6 +67,24 @@ def noisy(points, normals, seed, noise):
     return points + normals * rng.uniform(-noise, noise, (len(points), 1))
 
 
+@given(seed=seeds, radius=st.floats(3, 8), gap=st.floats(5, 8), offset=offsets)
+def test_a_hole_under_another_sheet_is_filled_from_its_own(seed, radius, gap, offset):
+    """A second sheet within the fill's reach across the air (a thin part's far side, an
+    overhang): the fill takes its surface from the points linked to the rim, not from both.
+    Measured without that: a hole of radius 6 d under a sheet 4-5 d away got no point, 6 d
+    away 3.4 d off (5.4 d with the lower sheet curved). (At 4 d, a corner of the upper sheet,
+    whose 16 neighbours reach the lower one, can be taken for a 4-point notch: seed 0.)"""
+    rng = np.random.default_rng(seed)
+    plane, _ = shapes.plane(48.0, 1.0, rng)
+    kept, removed = shapes.cut(plane, [0, 0, 0], radius), plane[np.linalg.norm(plane, axis=1) <= radius]
+    upper = shapes.plane(32.0, 1.0, rng)[0] + [0, 0, gap]  # its border well inside the other's
+    result, new, d = filled(np.vstack([kept, upper]), removed, seed, offset)
+    assert len(result.holes) == 1
+    assert np.abs(new[:, 2]).max() <= 1e-6 * d
+    truth = inside(shapes.plane(40.0, 0.25, rng)[0], [0, 0, 0], radius)
+    check_quality(kept, new, removed, d, truth)
+
+
 @given(seed=seeds, radius=st.floats(3, 8), cx=st.floats(-5, 5), cy=st.floats(-5, 5), offset=offsets)
 def test_plane_is_exact(seed, radius, cx, cy, offset):
     plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(seed))
