@@ -277,6 +277,7 @@ def box_face_error(points, sizes):
 # corner 2 d off); 2.85-3.3: 0 of 40. The limit.
 @given(seed=seeds, radius=st.floats(2.85, 8), offset=offsets)
 @example(seed=11264, radius=2.875, offset=0.0)  # a rim point off the edge where it left: 0.86 d off a face
+@example(seed=1305, radius=2.85, offset=0.0)  # a face's void guess stuck short of its void: 95.8 % covered
 def test_hole_at_a_cube_corner(seed, radius, offset):
     cube = shapes.cube(30.0, 1.0, np.random.default_rng(seed))
     centre = np.array([30.0, 30, 30])

@@ -794,7 +794,9 @@ def _void_guesses(points: Array, normals: Array, known: Array, spacing: float) -
     """Guesses in the voids among `points`: a point whose eight nearest known points leave a
     gap wider than 90° around it (60° in a hexagonal pattern) proposes one spacing into the
     gap's middle, and the proposal is pushed away from its three nearest known points, in its
-    tangent plane, toward the void's middle (a few relaxation steps)."""
+    tangent plane, toward the void's middle (a few relaxation steps; pushed by the points
+    within 1.5 spacings: with 1, at a cube corner cut to 3.1 d, a face's one void guess stayed
+    0.92 spacings from its nearest points, one spacing needed, and the face got no point)."""
     index = knn(known, min(9, len(known)), points)[0][:, 1:]  # the point itself first
     a, b = tangent_axes(normals)
     offsets = known[index] - points[:, None, :]
@@ -810,7 +812,7 @@ def _void_guesses(points: Array, normals: Array, known: Array, spacing: float) -
     for _ in range(6):
         nearest, distance = knn(known, 3, guess)
         away = (guess[:, None, :] - known[nearest]) / np.maximum(distance, 1e-12)[..., None]
-        push = np.sum(away * np.maximum(spacing - distance, 0.0)[..., None], axis=1)
+        push = np.sum(away * np.maximum(1.5 * spacing - distance, 0.0)[..., None], axis=1)
         push -= np.sum(push * search, axis=1, keepdims=True) * search
         guess = guess + 0.5 * push
     return guess, search
