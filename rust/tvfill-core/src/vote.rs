@@ -451,10 +451,13 @@ pub fn stick_field_near_in(
     // searches gather, so the first pass is voted in the leaves holding those.
     let voters = voters_of(tree, &wanted, sigma);
     let first = sparse_pass(tree, &vec![Token::ball(1.0); tree.len()], sigma, Some(&voters));
-    let tokens: Vec<Token> = (first.par_iter().zip(&voters).with_min_len(1024))
-        .map(|(tensor, &voter)| if voter { refined_token(&eigh3(tensor)) } else { Token::default() })
-        .collect();
+    let voted: Vec<usize> = (0..tree.len()).filter(|&p| voters[p]).collect();
+    let decomposed = eigh3_batch(&voted.iter().map(|&p| first[p]).collect::<Vec<_>>());
     drop(first);
+    let mut tokens = vec![Token::default(); tree.len()];
+    for (&p, eigen) in voted.iter().zip(&decomposed) {
+        tokens[p] = refined_token(eigen);
+    }
     let sticks = unit_stick_pass(tree, &tokens, sigma, Some(&wanted));
     Ok(to_input_order(tree.original(), 1, &sticks))
 }
