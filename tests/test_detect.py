@@ -183,9 +183,11 @@ def test_find_holes_votes_only_near_the_rims():
     points = shapes.cut(shapes.cut(points, [0, 0, 0], 5.0), [30, 40, 0], 4.0)
     quick, full = tv.find_holes(points), tv.detect_holes(points).holes
     assert summary(quick) == summary(full) == [("closed", False, 0, 0), ("closed", True, 2, 0)]
-    for a, b in zip(quick, full):
+    for a, b, one in zip(quick, full, tv.find_holes(points, workers=1)):
         np.testing.assert_array_equal(a.boundary, b.boundary)
         np.testing.assert_array_equal(a.feature_ends, b.feature_ends)
+        np.testing.assert_array_equal(a.boundary, one.boundary)  # on one thread as on two
+        np.testing.assert_array_equal(a.normal, one.normal)
     boundary = tv.detect_boundary(points)
     near = detect._field_near_rims(tv._core.Cloud(points), boundary, 0.5, None).stick_field
     whole = tv.vote(points, stick_field=True, first_pass_only=True).stick_field
