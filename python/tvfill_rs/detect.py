@@ -630,8 +630,8 @@ def _expanded(inner: Detection, sample: Indices, field: TensorField) -> Detectio
     )
     features = Features(spread(f.edge, False), spread(f.corner, False), spread(f.tangents, np.nan),
                         [sample[s] for s in f.sets], spread(f.edge_ratio, np.nan), spread(f.corner_ratio, np.nan))
-    return Detection(_holes_on_whole(inner.holes, sample), [sample[loop] for loop in inner.borders], boundary, features, field,
-                     [sample[loop] for loop in inner.loops], sample, inner)
+    return Detection(_holes_on_whole(inner.holes, sample), [sample[loop] for loop in inner.borders], boundary,
+                     features, field, [sample[loop] for loop in inner.loops], sample, inner)
 
 
 def _holes_on_whole(holes: list[Hole], sample: Indices) -> list[Hole]:

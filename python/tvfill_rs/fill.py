@@ -1212,9 +1212,12 @@ def _linked_to_rims(cloud: Array, around: Indices, rims: Indices, d: float) -> N
     that lies within reach across the air (a part's far side, an overhang). Measured: a hole
     of radius 6 d in a plane 4-5 d under another got no point, 6 d under it 3.4 d off; one
     of 40 random holes in Fandisk (a sheet 6-8 d over it) 0.91 d off, now 0.03 d."""
+    on_rim = np.isin(around, rims)
+    if not np.any(on_rim):  # every rim point stray: nothing to tell the sheets by
+        return np.ones(len(around), dtype=bool)
     i, j = _near_pairs(cloud, around, 3 * d, k=12)
     component = _graph.components(len(around), i, j)
-    return np.isin(component, component[np.isin(around, rims)])
+    return np.isin(component, component[on_rim])
 
 
 def _around_rims(cloud: Array, hole: Hole, radius: float, margin: float) -> tuple[Indices, Indices, Indices]:
