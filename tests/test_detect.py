@@ -316,6 +316,18 @@ def test_randomly_sampled_sphere_has_no_hole(seed):
 def test_even_clouds_are_searched_whole():
     plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(0))
     assert tv.detect_holes(plane).sample is None
+    assert detect._clearly_irregular_subset(plane, tv._core.Cloud(plane)) is None
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_clearly_irregular_cloud_gets_the_subset_the_criteria_would_choose(seed):
+    """Told irregular from 1024 of its points, before the boundary criteria run on it all."""
+    rng = np.random.default_rng(seed)
+    for cloud in (shapes.random_plane(80.0, rng), shapes.random_sphere(20.0, rng)):
+        cloud = np.ascontiguousarray(cloud)
+        quick = detect._clearly_irregular_subset(cloud, tv._core.Cloud(cloud))
+        assert quick is not None
+        np.testing.assert_array_equal(quick, detect._even_subset(cloud, tv.detect_boundary(cloud)))
 
 
 def test_an_edge_broken_into_two_sets_enters_a_hole_once():

@@ -564,8 +564,11 @@ def _detection(
     if field is not None:
         _field(cloud, field, workers)  # checked before the work
     searched = _core.Cloud(cloud, _validate.workers(workers))  # one kd-tree for the criteria and the votes
-    boundary = _boundary_of(searched, cloud, k, weights, threshold, workers)
-    sample = _even_subset(cloud, boundary)
+    boundary = None
+    sample = _clearly_irregular_subset(cloud, searched)
+    if sample is None:
+        boundary = _boundary_of(searched, cloud, k, weights, threshold, workers)
+        sample = _even_subset(cloud, boundary)
     if sample is not None and len(sample) > k:
         cloud = cloud[sample]
         searched = _core.Cloud(cloud, _validate.workers(workers))
@@ -573,6 +576,8 @@ def _detection(
         field = None  # the whole cloud's field is not the subset's
     else:
         sample = None
+    if boundary is None:
+        boundary = _boundary_of(searched, cloud, k, weights, threshold, workers)
     if field is None and near_rims:
         field = _field_near_rims(searched, boundary, threshold, workers)
     return _detect(cloud, _field(cloud, field, workers), boundary, threshold, link, min_points, workers), sample
@@ -585,6 +590,21 @@ def _field_near_rims(searched: _core.Cloud, boundary: Boundary, threshold: float
     d = boundary.spacing
     return _unit_sticks_near(searched, could_be, NEAR_RIMS * d, DEFAULT_SIGMA_PER_SPACING * d, d,
                              boundary.area_per_point, boundary.duplicate_share, workers)
+
+
+#: A cloud whose spacing estimated from 1024 of its points is under this many square roots of
+#: its area per point is irregular (IRREGULAR) beyond doubt: the estimate was within 1.6 % of
+#: the spacing on 8 clouds (random and even, 2,000 to 1M points; 0.50-1.01 of that root). Its
+#: even subset is taken before the boundary criteria, which would run on the whole cloud only
+#: to tell it is irregular (1.5 s on 1M random points).
+CLEARLY_IRREGULAR = 0.6
+
+
+def _clearly_irregular_subset(cloud: Array, searched: _core.Cloud) -> Indices | None:
+    """`_even_subset` of a cloud that is irregular beyond doubt (CLEARLY_IRREGULAR), else None."""
+    area, _, estimate = searched.sampling()
+    unit = np.sqrt(area)
+    return spaced_subset(cloud, THINNING * unit) if estimate < CLEARLY_IRREGULAR * unit else None
 
 
 def _even_subset(cloud: Array, boundary: Boundary) -> Indices | None:

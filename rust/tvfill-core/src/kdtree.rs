@@ -165,6 +165,11 @@ impl KdTree {
         Ok(KdTree { points: tree_points, original, splits, height })
     }
 
+    /// What points spread over the tree tell of its sampling ([`Sampled`]).
+    pub fn sampled(&self) -> Sampled {
+        sampled(self)
+    }
+
     /// Number of points.
     pub fn len(&self) -> usize {
         self.points.len()
@@ -537,7 +542,7 @@ pub(crate) fn duplicate_floor2(tree: &KdTree) -> f64 {
 
 /// What points spread over a tree tell of its sampling.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Sampled {
+pub struct Sampled {
     /// See [`duplicate_floor2`] (-1 with no neighbours).
     pub duplicate_floor2: f64,
     /// The surface area per point: the area of the disc reaching the 8th nearest neighbour,
@@ -546,6 +551,10 @@ pub(crate) struct Sampled {
     pub area_per_point: f64,
     /// The share of the points with a duplicate (a neighbour within the floor).
     pub duplicate_share: f64,
+    /// The mean distance from these points to their nearest non-duplicate: the spacing `d`
+    /// estimated from them (on uniformly random points the mean of 1024 is within 2 % of the
+    /// whole cloud's, one standard deviation).
+    pub spacing_estimate: f64,
 }
 
 /// [`Sampled`] from the 8 nearest neighbours (fewer in a smaller tree) of up to
@@ -554,7 +563,12 @@ pub(crate) fn sampled(tree: &KdTree) -> Sampled {
     let n = tree.len();
     let k = 8.min(n.saturating_sub(1));
     if k == 0 {
-        return Sampled { duplicate_floor2: -1.0, area_per_point: 0.0, duplicate_share: 0.0 };
+        return Sampled {
+            duplicate_floor2: -1.0,
+            area_per_point: 0.0,
+            duplicate_share: 0.0,
+            spacing_estimate: 0.0,
+        };
     }
     let samples = n.min(SPACING_SAMPLES);
     let reach: Vec<(f64, f64)> = (0..samples)
@@ -574,7 +588,22 @@ pub(crate) fn sampled(tree: &KdTree) -> Sampled {
         duplicate_floor2,
         area_per_point: std::f64::consts::PI * median / k as f64,
         duplicate_share: duplicated as f64 / samples as f64,
+        spacing_estimate: spacing_estimate(tree, samples, duplicate_floor2),
     }
+}
+
+/// The mean distance from `samples` of the tree's points to their nearest points beyond
+/// `floor2` ([`tree_spacing`] from a sample). The points are taken at scattered tree positions:
+/// taken every `n / samples` positions, as [`sampled`] takes them, they sit where the tree's
+/// cells begin, and on 200,000 uniformly random points their mean came out 10 % over.
+fn spacing_estimate(tree: &KdTree, samples: usize, floor2: f64) -> f64 {
+    let n = tree.len();
+    if samples == n {
+        return tree_spacing(tree, floor2);
+    }
+    // A multiplicative hash of the sample's number: spread over the positions, fixed.
+    let positions = (0..samples as u64).map(|s| (s.wrapping_mul(0x9E37_79B9_7F4A_7C15) % n as u64) as usize);
+    positions.map(|p| nearest_distinct(tree, p, floor2)).sum::<f64>() / samples as f64
 }
 
 /// The distance from the tree's point at `position` to its nearest point beyond `floor2`

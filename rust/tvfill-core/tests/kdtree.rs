@@ -114,6 +114,19 @@ fn spacing_of_a_grid() {
 }
 
 #[test]
+fn spacing_estimated_from_spread_points() {
+    // Up to 1024 points it is every point: the spacing itself.
+    let mut rng = Rng::new(41);
+    let small: Vec<DVec3> = (0..700).map(|_| rng.point() * DVec3::new(10.0, 10.0, 0.0)).collect();
+    assert_eq!(KdTree::new(&small).unwrap().sampled().spacing_estimate, spacing(&small).unwrap());
+    // From 1024 of 200,000 uniformly random points: within 5 %.
+    let large: Vec<DVec3> = (0..200_000).map(|_| rng.point() * DVec3::new(100.0, 100.0, 0.0)).collect();
+    let (estimate, exact) =
+        (KdTree::new(&large).unwrap().sampled().spacing_estimate, spacing(&large).unwrap());
+    assert!((estimate / exact - 1.0).abs() < 0.05, "{estimate} against {exact}");
+}
+
+#[test]
 fn nearest_beyond_a_floor_matches_brute_force() {
     for points in clouds() {
         let tree = KdTree::new(&points).unwrap();

@@ -290,6 +290,13 @@ impl Cloud {
         Ok(Cloud { points: cloud.to_vec(), tree })
     }
 
+    /// What up to 1024 points spread over the cloud tell of its sampling: `(area_per_point,
+    /// duplicate_share, spacing_estimate)` (see `kdtree::Sampled`).
+    fn sampling(&self) -> (f64, f64, f64) {
+        let sampled = self.tree.sampled();
+        (sampled.area_per_point, sampled.duplicate_share, sampled.spacing_estimate)
+    }
+
     /// Hole-boundary criteria over the `k` nearest neighbours: `(angle, half_disc, shape,
     /// mean_radius, gap_direction, normal, gap_neighbours, height, roughness, spacing,
     /// area_per_point, duplicate_share)`.
