@@ -48,6 +48,23 @@ def ours(points, vertices, faces, sigma=None):
     return rows, result
 
 
+def worst_coverage(result, vertices, faces):
+    """The least share, over the five holes, of the removed surface (an even sample of the mesh
+    with 20 points per d², inside the cut) that lies within 1 d of an output point."""
+    d = result.field.spacing
+    truth = sample_evenly(vertices, faces, int(20 * _mesh_area(vertices, faces) / d**2), np.random.default_rng(3))
+    shares = []
+    for centre, _ in FANDISK_HOLES.values():
+        removed = truth[np.linalg.norm(truth - centre, axis=1) <= RADIUS]
+        shares.append(np.mean(tv.knn(result.points, 1, removed)[1][:, 0] <= d))
+    return min(shares)
+
+
+def _mesh_area(vertices, faces):
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum()
+
+
 def poisson(points, vertices, faces, depth=9):
     import open3d as o3d
 
@@ -99,14 +116,16 @@ def main() -> None:
     dense = cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0)))
     table("Fandisk sampled evenly (about 100k points)", dense, vertices, faces)
     print("σ sweep on the vertex cloud (paper Fig. 16): max and mean error over the new points of the five holes")
-    print("| σ | σ/d | max | mean | max (d) | holes with new points |")
-    print("|---|---|---|---|---|---|")
+    print("| σ | σ/d | max | mean | max (d) | holes with new points | worst coverage |")
+    print("|---|---|---|---|---|---|---|")
     for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
-        rows, _ = ours(points, vertices, faces, sigma=sigma)
+        rows, result = ours(points, vertices, faces, sigma=sigma)
         filled = [r for r in rows.values() if r[2] > 0]  # a hole left unfilled has no error
         worst = max(r[0] for r in filled)
         mean = np.mean([r[1] for r in filled])
-        print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 |")
+        covered = worst_coverage(result, vertices, faces)
+        print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 "
+              f"| {100 * covered:.0f} % |")
 
     print()
     time_only(dense, args.repeat)
