@@ -15,6 +15,7 @@ Lengths are in model units; thresholds that are lengths are given in spacings ``
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field as dataclass_field, replace
 from typing import Any, Literal
 
@@ -482,7 +483,10 @@ def find_holes(points: Any, field: TensorField | None = None, **params: Any) -> 
     could be on a rim. The same holes as :func:`detect_holes`, in less time."""
     if field is not None:
         return detect_holes(points, field, **params).holes
-    detection, sample = _detection(points, None, near_rims=True, **params)
+    # detect_holes' parameters and defaults, in one place.
+    options = inspect.signature(detect_holes).bind(points, None, **params)
+    options.apply_defaults()
+    detection, sample = _detection(**options.arguments, near_rims=True)
     return detection.holes if sample is None else _holes_on_whole(detection.holes, sample)
 
 
@@ -548,16 +552,16 @@ def _detection(
     field: TensorField | None,
     *,
     near_rims: bool,
-    k: int = 16,
-    weights: tuple[float, float, float] = DEFAULT_WEIGHTS,
-    threshold: float = 0.5,
-    link: float = 3.5,
-    min_points: int = 8,
-    workers: int | None = None,
+    k: int,
+    weights: tuple[float, float, float],
+    threshold: float,
+    link: float,
+    min_points: int,
+    workers: int | None,
 ) -> tuple[Detection, Indices | None]:
-    """`detect_holes` on the cloud or, if it is irregular (`_even_subset`), on its even
-    subset; with it that subset's indices (else None). `near_rims`: without a field, vote only
-    near the candidate rims (`find_holes`)."""
+    """`detect_holes` (its parameters) on the cloud or, if it is irregular (`_even_subset`),
+    on its even subset; with it that subset's indices (else None). `near_rims`: without a
+    field, vote only near the candidate rims (`find_holes`)."""
     cloud, k = _cloud_for(points, k)
     link = _validate.positive(link, "link")
     min_points = _validate.count(min_points, "min_points", minimum=2)

@@ -251,8 +251,9 @@ def _straight_run(points: Array, d: float) -> tuple[Array, Array]:
     from the first two, while each next point lies within 0.75 d of the line so far, once lone
     points more than 0.75 d off it are dropped. On Fandisk's vertex cloud the set of an edge
     into hole V follows the edge for two points beyond the rim, then a row beside it 1.1 d off:
-    a line through all eight was tilted 22°, and the corner it met moved 2 d. A ragged band (an edge found on a random sampling's even subset
-    zig-zags by a spacing) is fitted as a whole."""
+    a line through all eight was tilted 22°, and the corner it met moved 2 d. A ragged band
+    (an edge found on a random sampling's even subset zig-zags by a spacing) is fitted as a
+    whole."""
     if len(points) < 4 or np.median(_middle_offsets(points)) > 0.25 * d:
         return _line_through(points)
     # A lone point off the edge (1.1 d beside the demo's curved edge, second nearest its end)
