@@ -44,6 +44,10 @@ SEARCH_OFFSETS = np.arange(-3, 4, dtype=np.float64)
 #: and 0.10 d (20k), 4 and 10 give 1.23 and 2.19 d on the vertex cloud; a noisy straight edge
 #: through an 8 d hole, 0.04 d off the line at 2, 0.03 d at 4 and more.
 QUADRIC_F = 2.0
+#: New points are grown this many `step`s apart (the hexagon spacing of `_advance`) and keep
+#: `ROOM` of that spacing from every known point (measured there).
+FRONT_SPACING = 0.92
+ROOM = 0.8
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,7 +128,7 @@ def fill_holes(
             # 2.5 from the hole.
             room = np.ones(len(found[0]), dtype=bool)
             if len(found[0]):
-                room = knn(nearby, 1, found[0])[1][:, 0] >= 0.8 * 0.92 * step
+                room = knn(nearby, 1, found[0])[1][:, 0] >= ROOM * FRONT_SPACING * step
             added, added_normals, confidence, on_features = (part[room] for part in found)
         indices = np.arange(count, count + len(added))
         filled.append(FilledHole(hole, indices, indices[on_features]))
@@ -759,12 +763,12 @@ def _advance(
     # 0.8 spacings from every known point (0.75 among themselves): on 40 holes of radius 3-4 d
     # in spheres, new/removed points 1.19 on average and up to 1.51-1.57 (hypothesis) at 0.75,
     # 1.14 on average at 0.8.
-    spacing = 0.92 * step
+    spacing = FRONT_SPACING * step
     rim, rim_normals = front, front_normals
     placed: list[tuple[Array, Array, Array]] = []  # (points, normals, confidence) of each step
     for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
         grown = _grow(*_hexagon_guesses(front, front_normals, spacing), known, region, side, spacing,
-                      0.8 * spacing, sigma, surface, workers)
+                      ROOM * spacing, sigma, surface, workers)
         if grown is None:
             break
         placed.append(grown)
@@ -1181,8 +1185,8 @@ def _trimmed(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], faces
     near there, by more than 0.3 `step`. That is where the face runs on past the edge they
     share, convex or concave: past a convex edge a face's extension lies outside the other
     face, past a concave one inside it, and in both cases across it from the face itself.
-    Points within 0.74 `step` of a point an earlier face kept are dropped (the faces overlap
-    along the edge)."""
+    Points with less room (`ROOM` front spacings) from a point an earlier face kept are
+    dropped (the faces overlap along the edge)."""
     surfaces = [(np.vstack([seeds, points]), np.vstack([normals, new_normals]))
                 for (seeds, normals), (points, new_normals, _, _) in zip(faces, results)]
     kept_points: list[Array] = []
@@ -1201,7 +1205,7 @@ def _trimmed(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], faces
             keep &= ~((np.sign(beyond) != np.sign(side)) & (np.abs(beyond) > 0.3 * step))
         if kept_points and np.any(keep):
             earlier = np.vstack(kept_points)
-            keep[keep] = knn(earlier, 1, points[keep])[1][:, 0] >= 0.8 * 0.92 * step
+            keep[keep] = knn(earlier, 1, points[keep])[1][:, 0] >= ROOM * FRONT_SPACING * step
         kept_points.append(points[keep])
         trimmed.append(tuple(values[keep] for values in part))
     return trimmed
