@@ -289,6 +289,23 @@ def test_hole_at_a_cube_corner(seed, radius, offset):
     check_quality(kept, new, removed, d, inside(shapes.cube(30.0, 0.25, np.random.default_rng(seed)), centre, radius))
 
 
+@given(seed=seeds, radius=st.floats(4, 7), gap=st.floats(1.5, 6), offset=offsets)
+@example(seed=3, radius=5.89, gap=5.0, offset=0.0)  # the short edge to the corner misled an end's line
+def test_hole_across_an_edge_beside_a_corner(seed, radius, gap, offset):
+    """A hole across a cube's edge whose rim passes `gap` from a corner: the third face there
+    lies within the voting reach of the rim but borders no part of the hole, and must not
+    shape a face's fill. Measured before: on 6 seeds at gaps 1.5, 3 and 5, five holes 0.04-0.43
+    d off (the third face's points voted for the face their nearest rim point was on) and one
+    1.03 d off (an end taken from the three edge points between the corner and the rim)."""
+    cube = shapes.cube(30.0, 1.0, np.random.default_rng(seed))
+    centre = np.array([radius + gap, 0.0, 30.0])  # on the edge y = 0, z = 30, beside the corner at x = 0
+    kept, removed = shapes.cut(cube, centre, radius), cube[np.linalg.norm(cube - centre, axis=1) <= radius]
+    result, new, d = filled(kept, removed, seed, offset)
+    assert len(result.holes) == 1 and result.holes[0].hole.featured
+    assert box_face_error(new, (30.0, 30.0, 30.0)).max() <= 0.2 * d
+    check_quality(kept, new, removed, d, inside(shapes.cube(30.0, 0.25, np.random.default_rng(seed)), centre, radius))
+
+
 # Slabs from 8 d (measured: 30 of 30 random cases at 8-10 d pass; at 5-8 d one of 20 failed,
 # at 5.2 d, where the two edges of the narrow face, under 2σ apart, blur into one set).
 @given(seed=seeds, width=st.floats(8, 10), shift=st.floats(0, 0.5), extra=st.floats(1.5, 4), offset=offsets)

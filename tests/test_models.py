@@ -54,9 +54,10 @@ def test_fandisk_holes_of_the_paper():
 @pytest.mark.parametrize("sampling", ["vertices", "even 20k"])
 def test_fandisk_holes_of_the_paper_filled_on_the_surface(sampling):
     """The paper's Table 3 holes (`benchmarks/table3.py`): every new point on the uncut mesh
-    within 0.3 d and within 2 d of its hole. Measured: on the mesh's own vertices (uneven) at
-    most 0.235 d (hole V, two corners 3.5 d apart; 1.05 d before its edges' ends were taken from
-    the edge points where the faces beside them are curved), on the 20k sample 0.096 d."""
+    within 0.15 d and within 2 d of its hole. Measured: on the mesh's own vertices (uneven) at
+    most 0.046 d (hole IV; 0.213 d there and 0.235 d at hole V, two corners 3.5 d apart, while
+    points of faces that border no part of the hole voted for the face their nearest rim
+    point was on), on the 20k sample 0.096 d (hole V)."""
     vertices, faces = read_mesh(FANDISK)
     points = vertices if sampling == "vertices" else sample_evenly(vertices, faces, 20000, np.random.default_rng(0))
     for centre, _ in FANDISK_HOLES.values():
@@ -68,7 +69,7 @@ def test_fandisk_holes_of_the_paper_filled_on_the_surface(sampling):
         filled = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre))
         new = result.points[filled.new_points]
         assert len(new), name
-        assert distance_to_mesh(new, vertices, faces).max() <= 0.3 * d, name
+        assert distance_to_mesh(new, vertices, faces).max() <= 0.15 * d, name
         assert np.linalg.norm(new - centre, axis=1).max() <= 0.35 + 2 * d, name
 
 

@@ -225,8 +225,11 @@ def _feature_end(
     near = near[behind & ~detection.features.mask[near] & ~detection.boundary.mask[near]]
     line = _face_intersection(cloud[near], field.normals[near], approx, d) if len(near) >= 6 else None
     # Trust the faces' line only where it agrees with the edge points (on curved faces a plane
-    # fit is poor): within 20° of their direction and 1.5 d of the end.
-    if line is None or abs(line[1] @ fitted[1]) < np.cos(np.radians(20.0)) or _off_line(approx, line) > 1.5 * d:
+    # fit is poor): within 20° of their direction, if they run 3 d or more to tell it (between
+    # a corner and a rim, 3-4 points 1 d apart ran 50° off the edge), and 1.5 d of the end.
+    span = np.ptp((cloud[closest] - fitted[0]) @ fitted[1])
+    if line is None or _off_line(approx, line) > 1.5 * d or (
+            span >= 3 * d and abs(line[1] @ fitted[1]) < np.cos(np.radians(20.0))):
         # The straight run where it stays within 30° of the set's line: on Fandisk's vertex
         # cloud (hole V) the run was right and the set's line 22° off, where the set stepped
         # aside; on a slab, where the set drifted off the edge towards the rim, the run through
@@ -309,31 +312,29 @@ def _off_line(point: Array, line: tuple[Array, Array]) -> float:
 def _face_intersection(
     points: Array, normals: Array, near: Array, spacing: float
 ) -> tuple[Array, Array] | None:
-    """The line where the two faces of `points` meet (faces told apart by their normals), if
-    both are planes (rms off their plane within a quarter `spacing`). On Fandisk's vertex
-    cloud a face beside an edge into hole V is curved (0.69 d rms): its line was 10° off the
-    edge, the edge points' own line 3°."""
-    outer = np.abs(normals @ normals.T)
-    i, j = np.unravel_index(np.argmin(outer), outer.shape)
-    centres = normals[[i, j]]
-    for _ in range(10):
-        labels = np.argmax(np.abs(normals @ centres.T), axis=1)
-        if np.bincount(labels, minlength=2).min() < 3:
+    """The line where the two faces of `points` nearest `near` meet (faces told apart by their
+    normals), if both are planes (rms off their plane within a quarter `spacing`). On
+    Fandisk's vertex cloud a face beside an edge into hole V is curved (0.69 d rms): its line
+    was 10° off the edge, the edge points' own line 3°. Where two groups of normals are not
+    two planes, three are tried (a corner's third face 4 d behind an end: 2-means put it with
+    one of the others)."""
+    for count in (2, 3):
+        labels = _normal_groups(normals, count)
+        if labels is None:
             return None
-        updated = []
-        for side in (0, 1):
-            group = normals[labels == side]
-            updated.append(np.linalg.eigh(group.T @ group)[1][:, 2])
-        centres = np.array(updated)
-    planes = []
-    for side in (0, 1):
-        group = points[labels == side]
-        centre = group.mean(axis=0)
-        variances, axes = np.linalg.eigh(np.cov((group - centre).T))
-        if variances[0] > (0.25 * spacing) ** 2:  # not a plane: its line would be guesswork
-            return None
-        planes.append((centre, axes[:, 0]))
-    (c1, n1), (c2, n2) = planes
+        planes = []
+        for side in range(count):
+            group = points[labels == side]
+            centre = group.mean(axis=0)
+            variances, axes = np.linalg.eigh(np.cov((group - centre).T))
+            reach = np.linalg.norm(group - near, axis=1).min()
+            planes.append((reach, variances[0] <= (0.25 * spacing) ** 2, centre, axes[:, 0]))
+        planes = sorted(planes, key=lambda plane: plane[0])[:2]
+        if all(flat for _, flat, _, _ in planes):
+            break
+    else:
+        return None  # not planes: their line would be guesswork
+    (_, _, c1, n1), (_, _, c2, n2) = planes
     direction = np.cross(n1, n2)
     if np.linalg.norm(direction) < np.sin(np.radians(15.0)):  # faces nearly parallel: no edge
         return None
@@ -342,6 +343,24 @@ def _face_intersection(
     system = np.array([n1, n2, direction])
     origin = np.linalg.solve(system, [n1 @ c1, n2 @ c2, direction @ near])
     return origin, direction
+
+
+def _normal_groups(normals: Array, count: int) -> Indices | None:
+    """`count` groups of unoriented `normals` (k-means on their directions, from the most
+    different ones), or None if one has fewer than 3."""
+    outer = np.abs(normals @ normals.T)
+    i, j = np.unravel_index(np.argmin(outer), outer.shape)
+    seeds = [i, j]
+    while len(seeds) < count:  # the normal least like every seed
+        seeds.append(int(np.argmin(np.max(outer[:, seeds], axis=1))))
+    centres = normals[seeds]
+    for _ in range(10):
+        labels = np.argmax(np.abs(normals @ centres.T), axis=1)
+        if np.bincount(labels, minlength=count).min() < 3:
+            return None
+        centres = np.array([np.linalg.eigh(normals[labels == k].T @ normals[labels == k])[1][:, 2]
+                            for k in range(count)])
+    return labels
 
 
 def _edge_between(a: _FeatureEnd, b: _FeatureEnd, spacing: float) -> Array:
@@ -1125,9 +1144,13 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
              d: float) -> Indices:
     """`labels` made one per face: each set of points linked by neighbours within 2 d whose
     normals agree within 20° (one face: a sharp edge between them breaks the links) takes the
-    label most of its rim points have (most of its points, if it has none on the rim), where
-    at least half of them, and more than any other label, have it (with 60 %, at a cube corner
-    cut to 3.5 d, a face whose 4 rim points had labels 2:1:1 kept three labels). A point whose
+    label most of its rim points have, where at least half of them, and more than any other
+    label, have it (with 60 %, at a cube corner cut to 3.5 d, a face whose 4 rim points had
+    labels 2:1:1 kept three labels). A set with no point on the rim borders no part of the
+    hole and belongs to no face (label -1): given the labels of their nearest rim points, as
+    they were, a block's rounded vertical edge 3-5 d below a hole's rim voted for the top
+    face, its fill 0.7 d off, and Fandisk's hole IV (vertex cloud) was 0.21 d off, now 0.05 d;
+    on 40 random holes in the block 30 are right, 28 before, none worse. A point whose
     normal agrees with none of its neighbours' (beside an edge, its normal a blend of both
     faces') belongs to no face (label -1): on a box slab one such point, 1 d off its face and
     labelled with the next one, moved that face's fit at a corner 5 d.
@@ -1146,7 +1169,10 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     relabelled[np.isin(component, groups[sizes == 1])] = -1
     for group in groups[sizes > 1]:
         mine = component == group
-        voters = mine & on_rim if np.any(mine & on_rim) else mine
+        if not np.any(mine & on_rim):
+            relabelled[mine] = -1
+            continue
+        voters = mine & on_rim
         votes = np.bincount(labels[voters])
         if votes.max() >= 0.5 * np.count_nonzero(voters) and np.count_nonzero(votes == votes.max()) == 1:
             relabelled[mine] = np.argmax(votes)
