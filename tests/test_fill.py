@@ -496,6 +496,25 @@ def test_faces_filled_across_a_hole_are_trimmed_where_they_meet(convex):
     assert not np.any(np.all(wall_kept[:, [0, 2]] == 0, axis=1))
 
 
+def test_a_surface_that_is_no_face_still_trims_and_an_empty_face_is_no_error():
+    """A convex edge (top z = 0 for x < 0, wall x = 0 below it) where only the top is filled
+    across the hole: the wall's points, a surface that grows no fill (no rim of its own),
+    trim the top back to x <= 0; and a face that kept no point before it does not fail."""
+    a, b = np.mgrid[-4:4.1:1.0, -4:4.1:1.0].reshape(2, -1)
+    top = np.column_stack([a, b, 0 * a])
+    wall = np.column_stack([0 * a, b, a])[a == -4]  # the wall's row below the hole
+    top_seeds = top[a == -4]
+    wall_surface = (wall, np.tile([1.0, 0, 0], (len(wall), 1)))
+    fill = (top, np.tile([0.0, 0, 1], (len(top), 1)), np.ones(len(top)), np.zeros(len(top), bool))
+    (kept, *_), = _trimmed([fill], [(top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))], 1.0,
+                           [wall_surface])
+    assert np.all(kept[:, 0] <= 0.3) and np.count_nonzero(kept[:, 0] <= 0) == np.count_nonzero(top[:, 0] <= 0)
+    empty = (np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool))
+    faces = [wall_surface, (top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))]
+    (nothing, *_), (kept, *_) = _trimmed([empty, fill], faces, 1.0)
+    assert len(nothing) == 0 and np.all(kept[:, 0] <= 0.3)
+
+
 def test_the_demo_part_is_filled_on_its_surface():
     # `tvfill demo`: planes, a fillet, a curved edge between a plane and the fillet, a corner.
     # Measured: at most 0.15 d (the curved edge; 1.5 d while a stray point beside it tilted its

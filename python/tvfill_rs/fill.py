@@ -21,6 +21,7 @@ For every hole:
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -585,16 +586,20 @@ def fill_hole(
         # A featured hole whose edges could not be rebuilt: each face is filled across the
         # whole hole and trimmed where it passes another (see `_trimmed`).
         sides = np.zeros(len(around), dtype=np.int64)
+        bystanders: list[tuple[Array, Array]] = []
         if hole.featured:
             # Points within 2 d of a sharp feature link no faces: across Fandisk's edges the
             # voted normals turn a little from point to point, and most such holes came out
             # as one face.
             edges = cloud[detection.features.mask]
             apart = knn(edges, 1, cloud[around])[1][:, 0] > 2 * d if len(edges) else np.ones(len(around), bool)
-            faces_apart = np.full(len(around), -1, dtype=np.int64)
-            faces_apart[apart] = _faces_apart(cloud, field.normals, around[apart], (on_rim & ~is_feature)[apart], d)
-            if faces_apart.max() >= 1:  # two faces or more; else one face of every point
-                sides = faces_apart
+            clean = np.flatnonzero(~is_feature)
+            labels, others = _faces_apart(cloud, field.normals, around[clean], apart[clean], on_rim[clean], d)
+            if labels.max() >= 0:  # one face or more; else one face of every point
+                sides = np.full(len(around), -1, dtype=np.int64)
+                sides[clean] = labels
+                # Surfaces that are no face (no rim to grow from) still trim the faces.
+                bystanders = [(cloud[around[clean[o]]], field.normals[around[clean[o]]]) for o in others]
         faces = faces_of(sides, max(int(sides.max()) + 1, 1))
     else:
         sides = sub_holes.labels(cloud, around)
@@ -635,8 +640,9 @@ def fill_hole(
             keep &= knn(front, 1, grown[0])[1][:, 0] <= 1.3 * hole.radius if len(front) else False
             grown = tuple(values[keep] for values in grown)
         results.append(grown)
-    if curve is None and len(results) > 1:
-        results = _trimmed(results, [(seeds, normals) for _, seeds, normals, _ in faces if len(seeds) >= 3], step)
+    if curve is None and (len(results) > 1 or bystanders):
+        results = _trimmed(results, [(seeds, normals) for _, seeds, normals, _ in faces if len(seeds) >= 3], step,
+                           bystanders)
     if curve is not None:
         feature_normals = np.tile(hole.normal, (len(curve_points), 1))
         results.append((curve_points, feature_normals, np.ones(len(curve_points)), np.ones(len(curve_points), bool)))
@@ -1188,23 +1194,35 @@ def _face_sets(cloud: Array, normals: Array, members: Indices, d: float) -> Indi
     return _graph.components(len(members), sources[linked], targets[linked])
 
 
-def _faces_apart(cloud: Array, normals: Array, members: Indices, on_rim: NDArray[np.bool_], d: float) -> Indices:
-    """Labels 0, 1, ... of the faces among `members` (-1: none), for a featured hole whose
-    edges were not rebuilt: the `_face_sets` with at least 3 points on the rim (`on_rim`) and
-    10 in all; the largest first."""
+def _faces_apart(cloud: Array, normals: Array, members: Indices, apart: NDArray[np.bool_],
+                 on_rim: NDArray[np.bool_], d: float) -> tuple[Indices, list[Indices]]:
+    """The faces among `members`, for a featured hole whose edges were not rebuilt: labels 0,
+    1, ... (-1: none), the largest first, and the other surfaces there (positions into
+    `members`). The `_face_sets` of the members `apart` from the features, each other member
+    joining the set of its nearest such point where their normals agree within 20°: a narrow
+    face between two edges has every rim point within 2 d of one. Faces: the sets with at
+    least 3 points on the rim (`on_rim`) and 10 in all; other sets of 10 are surfaces."""
     labels = np.full(len(members), -1, dtype=np.int64)
-    if len(members) < 2:
-        return labels
-    component = _face_sets(cloud, normals, members, d)
-    groups, sizes = np.unique(component, return_counts=True)
-    faces = [g for g, size in zip(groups, sizes) if size >= 10 and np.count_nonzero(on_rim[component == g]) >= 3]
+    if np.count_nonzero(apart) < 2:
+        return labels, []
+    component = np.full(len(members), -1, dtype=np.int64)
+    component[apart] = _face_sets(cloud, normals, members[apart], d)
+    near = np.flatnonzero(~apart)
+    if len(near):
+        nearest = np.flatnonzero(apart)[knn(cloud[members[apart]], 1, cloud[members[near]])[0][:, 0]]
+        agree = np.abs(np.sum(normals[members[near]] * normals[members[nearest]], axis=1)) >= np.cos(np.radians(20.0))
+        component[near[agree]] = component[nearest[agree]]
+    groups, sizes = np.unique(component[component >= 0], return_counts=True)
+    sets = [g for g, size in zip(groups, sizes) if size >= 10]
+    faces = [g for g in sets if np.count_nonzero(on_rim[component == g]) >= 3]
     for label, group in enumerate(sorted(faces, key=lambda g: -np.count_nonzero(component == g))):
         labels[component == group] = label
-    return labels
+    return labels, [np.flatnonzero(component == g) for g in sets if g not in faces]
 
 
 def _trimmed(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], faces: list[tuple[Array, Array]],
-             step: float) -> list[tuple[Array, Array, Array, NDArray[np.bool_]]]:
+             step: float, bystanders: Sequence[tuple[Array, Array]] = ()
+             ) -> list[tuple[Array, Array, Array, NDArray[np.bool_]]]:
     """The new points of faces filled each across a whole hole, cut back to where they belong:
     a face's new point is dropped where it lies on the other side of another face's surface
     (that face's points, old and new, nearest it: their plane) than the face's own points
@@ -1212,9 +1230,11 @@ def _trimmed(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], faces
     share, convex or concave: past a convex edge a face's extension lies outside the other
     face, past a concave one inside it, and in both cases across it from the face itself.
     Points with less room (`ROOM` front spacings) from a point an earlier face kept are
-    dropped (the faces overlap along the edge)."""
+    dropped (the faces overlap along the edge). `bystanders` (points, normals): surfaces that
+    grow no fill (no rim of their own in the hole) but trim the faces as theirs do: the one
+    face found beside a narrow face between two edges ran on across it, 5.3 d off."""
     surfaces = [(np.vstack([seeds, points]), np.vstack([normals, new_normals]))
-                for (seeds, normals), (points, new_normals, _, _) in zip(faces, results)]
+                for (seeds, normals), (points, new_normals, _, _) in zip(faces, results)] + list(bystanders)
     kept_points: list[Array] = []
     trimmed = []
     for a, ((own, _), part) in enumerate(zip(faces, results)):
@@ -1229,8 +1249,8 @@ def _trimmed(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], faces
             mine = own[knn(own, min(8, len(own)), q)[0]]  # the face's own points nearest there
             side = np.einsum("ij,ikj->i", n, mine - q[:, None, :])
             keep &= ~((np.sign(beyond) != np.sign(side)) & (np.abs(beyond) > 0.3 * step))
-        if kept_points and np.any(keep):
-            earlier = np.vstack(kept_points)
+        earlier = np.vstack([np.empty((0, 3)), *kept_points])
+        if len(earlier) and np.any(keep):  # earlier faces may have kept nothing
             keep[keep] = knn(earlier, 1, points[keep])[1][:, 0] >= ROOM * FRONT_SPACING * step
         kept_points.append(points[keep])
         trimmed.append(tuple(values[keep] for values in part))
