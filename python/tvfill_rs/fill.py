@@ -1182,7 +1182,24 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
         votes = np.bincount(labels[voters])
         if votes.max() >= 0.5 * np.count_nonzero(voters) and np.count_nonzero(votes == votes.max()) == 1:
             relabelled[mine] = np.argmax(votes)
+    # A face's other sets must face within 30° of its largest one: beside an edge that was
+    # not rebuilt, a third face's points took the label of the face across it (random holes:
+    # a Fandisk hole 1.80 -> 0.10 d off, a block hole 2.23 -> 0.71 d; fewer points there).
+    for label in np.unique(relabelled[relabelled >= 0]):
+        sets, counts = np.unique(component[relabelled == label], return_counts=True)
+        if len(sets) < 2:
+            continue
+        main = _mean_axis(normals[members[(relabelled == label) & (component == sets[np.argmax(counts)])]])
+        for group in sets:
+            part = (relabelled == label) & (component == group)
+            if abs(_mean_axis(normals[members[part]]) @ main) < np.cos(np.radians(30.0)):
+                relabelled[part] = -1
     return relabelled
+
+
+def _mean_axis(normals: Array) -> Array:
+    """The mean direction of unoriented unit vectors (the principal axis of their scatter)."""
+    return np.linalg.eigh(normals.T @ normals)[1][:, 2]
 
 
 def _face_sets(cloud: Array, normals: Array, members: Indices, d: float) -> Indices:
