@@ -607,7 +607,7 @@ def fill_hole(
         sides[clean] = _by_face(cloud, field.normals, around[clean], sides[clean], on_rim[clean], d)
         faces = faces_of(sides, sub_holes.count)
         curve = _refine_curve(curve, sub_holes, faces, step, workers)
-        curve_points = curve.new_points[knn(cloud, 1, curve.new_points)[1][:, 0] >= 0.7 * step]
+        curve_points = curve.new_points[knn(cloud[nearby], 1, curve.new_points)[1][:, 0] >= 0.7 * step]
         sub_holes = sub_holes.drawn(cloud, curve, [normals for _, _, normals, _ in faces])
     region = _Region(frame, frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands],
                      hole.centroid, hole.radius, sub_holes)
