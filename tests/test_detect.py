@@ -143,6 +143,7 @@ def strays(rng, count, size):
 
 
 @given(seed=seeds, count=st.integers(1, 25), offset=offsets)
+@example(seed=32682490, count=22, offset=0.0)  # a stray 0.55 d up beside another: its plane tilted
 def test_stray_points_are_found_and_make_no_hole(seed, count, offset):
     """Outliers off a plane (up to 1 % of the points) are flagged stray, no surface point is,
     and they neither make holes nor join a hole's rim. (Not over the hole: a point floating

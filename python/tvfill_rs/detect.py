@@ -150,21 +150,29 @@ def _cloud_for(points: Any, k: Any) -> tuple[Array, int]:
 def _strays(cloud: Array, height: Array, roughness: Array, k: int, d: float) -> NDArray[np.bool_]:
     """Stray points (see `Boundary.stray`). Strays near each other hide one another: one among
     a point's neighbours roughens them or tilts their plane. So the points off their
-    neighbours' plane, and the rough points near a stray (within 6 d, the reach of a
+    neighbours' plane, and the rough or half-off points near a stray (within 6 d, the reach of a
     neighbourhood 5 d off a surface), are measured again: among the points not yet stray, and
     without the STRAY_TRIM neighbours farthest from the plane, which is then fitted again;
     until no more are found. A sharp corner's neighbourhood stays rough without two of them;
     a stray's becomes flat. Measured: 20-100 strays 0.5-5 d off a plane (up to 4 % of the
     points), 2109 of 2116 found over 40 clouds (33 of 50 without this step), no point of the
     plane; no point of the cube, plates, wedge, capped cylinder, demo part, Fandisk or block;
-    58 of 9069 points of a sphere with noise of 0.2 d rms (its tails, 2.5 sigma and more)."""
+    58 of 9069 points of a sphere with noise of 0.2 d rms (its tails, 2.5 sigma and more).
+    With the half-off points (the tests' strays, 40 clouds of 20-100): 2287 of 2298 found,
+    2286 before, no plane point; a sphere of 5804 points with that noise 44 strays, 41 before."""
     off = height >= STRAY_HEIGHT * d
     stray = off & (height >= STRAY_SIGNIFICANCE * roughness)
     rough = np.flatnonzero(~off & (roughness >= 0.5 * STRAY_HEIGHT * d))
+    # Half off and beside a stray (within 2.5 d, about a 16-neighbourhood's reach): one among
+    # a point's neighbours tilts their plane (a stray 0.55 d over a plane, 1.8 d from another
+    # 1.05 d over it, measured 0.49 d off, rough 0.24 d).
+    half_off = np.flatnonzero(~off & (height >= 0.5 * STRAY_HEIGHT * d))
     for _ in range(3):
         suspect = off & ~stray
-        if stray.any() and len(rough):
-            suspect[rough[knn(cloud[stray], 1, cloud[rough])[1][:, 0] <= 6 * d]] = True
+        if stray.any():
+            for candidates, reach in ((rough, 6 * d), (half_off, 2.5 * d)):
+                if len(candidates):
+                    suspect[candidates[knn(cloud[stray], 1, cloud[candidates])[1][:, 0] <= reach]] = True
         suspects = np.flatnonzero(suspect)  # never stray: strays are off, the rough are not
         if len(suspects) == 0:
             break
