@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import tvfill_rs as tv
 from tvfill_rs._geometry import tangent_axes
-from tvfill_rs.fill import _face_intersection, _quadric_height, _straight_run, _trimmed
+from tvfill_rs.fill import _face_intersection, _faces_apart, _quadric_height, _straight_run, _trimmed
 
 seeds = st.integers(0, 2**32 - 2)
 offsets = st.floats(-1e6, 1e6)
@@ -513,6 +513,25 @@ def test_a_surface_that_is_no_face_still_trims_and_an_empty_face_is_no_error():
     faces = [wall_surface, (top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))]
     (nothing, *_), (kept, *_) = _trimmed([empty, fill], faces, 1.0)
     assert len(nothing) == 0 and np.all(kept[:, 0] <= 0.3)
+
+
+def test_a_narrow_face_whose_rim_points_are_all_beside_its_edges_is_a_face():
+    """A wall 6 d tall under a top face (edges along z = 0 and z = -6): only its middle row
+    lies more than 2 d from an edge, and the rim crosses it only beside the edges. The points
+    near the edges join the set of their nearest point beyond 2 d, so the wall has rim
+    points and is a face (before, not: the one face found ran on across it, 5.3 d off)."""
+    y, z = np.mgrid[0:20.1:1.0, -6:0.1:1.0].reshape(2, -1)
+    wall = np.column_stack([0 * y, y, z])
+    x, y2 = np.mgrid[-10:-0.9:1.0, 0:20.1:1.0].reshape(2, -1)
+    top = np.column_stack([x, y2, 0 * x])
+    cloud = np.vstack([wall, top])
+    normals = np.vstack([np.tile([1.0, 0, 0], (len(wall), 1)), np.tile([0.0, 0, 1], (len(top), 1))])
+    to_edge = np.concatenate([np.minimum(-wall[:, 2], wall[:, 2] + 6), -top[:, 0]])
+    on_rim = np.concatenate([(wall[:, 1] == 10) & (wall[:, 2] != -3), (top[:, 1] == 10) & (top[:, 0] <= -3)])
+    labels, others = _faces_apart(cloud, normals, np.arange(len(cloud)), to_edge > 2, on_rim, 1.0)
+    assert labels[len(wall):].max() == labels[len(wall):].min() >= 0  # the top: one face
+    assert len(set(labels[:len(wall)][wall[:, 2] == -3])) == 1 and labels[0] >= 0  # the wall: another
+    assert labels[0] != labels[-1] and others == []
 
 
 def test_the_demo_part_is_filled_on_its_surface():
