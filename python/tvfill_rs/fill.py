@@ -595,7 +595,7 @@ def fill_hole(
             apart = knn(edges, 1, cloud[around])[1][:, 0] > 2 * d if len(edges) else np.ones(len(around), bool)
             clean = np.flatnonzero(~is_feature)
             labels, others = _faces_apart(cloud, field.normals, around[clean], apart[clean], on_rim[clean], d)
-            if labels.max() >= 0:  # one face or more; else one face of every point
+            if len(labels) and labels.max() >= 0:  # one face or more; else one face of every point
                 sides = np.full(len(around), -1, dtype=np.int64)
                 sides[clean] = labels
                 # Surfaces that are no face (no rim to grow from) still trim the faces.
