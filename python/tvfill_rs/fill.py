@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, _graph, _validate
-from ._geometry import signed_like, spaced_subset, tangent_axes
+from ._geometry import signed_like, spaced_subset, tangent_axes, within
 from .core import eigh3, knn
 from .detect import Detection, Hole, _Frame, _inside, _near_pairs, detect_holes
 from .voting import TensorField, vote, vote_at
@@ -219,7 +219,7 @@ def _feature_end(
     clean = clean if len(clean) >= 3 else members
     closest = clean[np.argsort(np.linalg.norm(cloud[clean] - approx, axis=1), kind="stable")[:8]]
     fitted = _line_through(cloud[closest])
-    near = np.flatnonzero(np.linalg.norm(cloud - approx, axis=1) <= 2 * field.sigma)
+    near = within(cloud, approx, 2 * field.sigma)
     # Only the faces behind the end, seen from the hole: across the hole there may be a third
     # face (a corner hole).
     behind = (cloud[near] - approx) @ (approx - hole.centroid) >= 0
@@ -1294,7 +1294,7 @@ def _around_rims(cloud: Array, hole: Hole, radius: float, margin: float) -> tupl
     `radius` of a rim point (`around`)."""
     rims = np.concatenate([hole.boundary, *hole.islands])
     reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + radius + margin
-    nearby = np.flatnonzero(np.linalg.norm(cloud - hole.centroid, axis=1) <= reach)
+    nearby = within(cloud, hole.centroid, reach)
     around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= radius]
     return rims, nearby, around
 
