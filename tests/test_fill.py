@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import tvfill_rs as tv
 from tvfill_rs._geometry import tangent_axes
-from tvfill_rs.fill import _face_intersection, _faces_apart, _quadric_height, _straight_run, _trimmed
+from tvfill_rs.fill import _by_face, _face_intersection, _faces_apart, _quadric_height, _straight_run, _trimmed
 
 seeds = st.integers(0, 2**32 - 2)
 offsets = st.floats(-1e6, 1e6)
@@ -532,6 +532,27 @@ def test_a_narrow_face_whose_rim_points_are_all_beside_its_edges_is_a_face():
     assert labels[len(wall):].max() == labels[len(wall):].min() >= 0  # the top: one face
     assert len(set(labels[:len(wall)][wall[:, 2] == -3])) == 1 and labels[0] >= 0  # the wall: another
     assert labels[0] != labels[-1] and others == []
+
+
+def test_a_face_keeps_only_the_sets_that_face_its_way():
+    """Three sets with rim points all labelled face 0: two pieces of the plane z = 0 (5 d
+    apart) and a wall at 90° (linked to neither). The pieces stay face 0; the wall, another
+    face whose edge was not rebuilt, belongs to none (it faced 90° from the face's largest set)."""
+    def grid(xs, ys):
+        x, y = np.meshgrid(xs, ys, indexing="ij")
+        return x.ravel(), y.ravel()
+    x, y = grid(np.arange(-10.0, -1.0), np.arange(0.0, 11.0))
+    big = np.column_stack([x, y, 0 * x])
+    x, y = grid(np.arange(3.0, 7.0), np.arange(0.0, 11.0))
+    piece = np.column_stack([x, y, 0 * x])
+    y, z = grid(np.arange(0.0, 11.0), np.arange(-8.0, -3.0))
+    wall = np.column_stack([0 * y + 1, y, z])
+    cloud = np.vstack([big, piece, wall])
+    normals = np.vstack([np.tile([0.0, 0, 1], (len(big) + len(piece), 1)), np.tile([1.0, 0, 0], (len(wall), 1))])
+    on_rim = cloud[:, 1] == 5
+    labels = _by_face(cloud, normals, np.arange(len(cloud)), np.zeros(len(cloud), np.int64), on_rim, 1.0)
+    assert np.all(labels[: len(big) + len(piece)] == 0)
+    assert np.all(labels[len(big) + len(piece):] == -1)
 
 
 def test_the_demo_part_is_filled_on_its_surface():
