@@ -151,9 +151,9 @@ def _strays(cloud: Array, height: Array, roughness: Array, k: int, d: float) -> 
     """Stray points (see `Boundary.stray`). Strays near each other hide one another: one among
     a point's neighbours roughens them or tilts their plane. So the points off their
     neighbours' plane, the rough points near a stray (within 6 d, the reach of a neighbourhood
-    5 d off a surface) and the half-off ones beside a stray (2.5 d) are measured again: among the points not yet stray, and
-    without the STRAY_TRIM neighbours farthest from the plane, which is then fitted again;
-    until no more are found. A sharp corner's neighbourhood stays rough without two of them;
+    5 d off a surface) and the half-off ones beside a stray (2.5 d) are measured again: among
+    the points not yet stray, and without the STRAY_TRIM neighbours farthest from the plane,
+    which is then fitted again; until no more are found. A sharp corner's neighbourhood stays rough without two of them;
     a stray's becomes flat. Measured: 20-100 strays 0.5-5 d off a plane (up to 4 % of the
     points), 2109 of 2116 found over 40 clouds (33 of 50 without this step), no point of the
     plane; no point of the cube, plates, wedge, capped cylinder, demo part, Fandisk or block;

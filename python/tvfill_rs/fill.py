@@ -359,9 +359,13 @@ def _normal_groups(normals: Array, count: int) -> Indices | None:
         labels = np.argmax(np.abs(normals @ centres.T), axis=1)
         if np.bincount(labels, minlength=count).min() < 3:
             return None
-        centres = np.array([np.linalg.eigh(normals[labels == k].T @ normals[labels == k])[1][:, 2]
-                            for k in range(count)])
+        centres = np.array([_mean_axis(normals[labels == k]) for k in range(count)])
     return labels
+
+
+def _mean_axis(normals: Array) -> Array:
+    """The mean direction of unoriented unit vectors (the principal axis of their scatter)."""
+    return np.linalg.eigh(normals.T @ normals)[1][:, 2]
 
 
 def _edge_between(a: _FeatureEnd, b: _FeatureEnd, spacing: float) -> Array:
@@ -1000,7 +1004,7 @@ class _SubHoles:
             # The normals' principal direction (their signs, set against the hole's normal,
             # are arbitrary on a face perpendicular to it); with no points, the outline's.
             if len(face_normals) >= 3:
-                normal = np.linalg.eigh(face_normals.T @ face_normals)[1][:, 2]
+                normal = _mean_axis(face_normals)
             else:
                 normal = np.linalg.eigh(np.cov((outline - outline.mean(axis=0)).T))[1][:, 0]
             frame = _Frame(outline.mean(axis=0), normal, *tangent_axes(normal))
@@ -1186,20 +1190,16 @@ def _by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on
     # not rebuilt, a third face's points took the label of the face across it (random holes:
     # a Fandisk hole 1.80 -> 0.10 d off, a block hole 2.23 -> 0.71 d; fewer points there).
     for label in np.unique(relabelled[relabelled >= 0]):
-        sets, counts = np.unique(component[relabelled == label], return_counts=True)
+        face = relabelled == label
+        sets, counts = np.unique(component[face], return_counts=True)
         if len(sets) < 2:
             continue
-        main = _mean_axis(normals[members[(relabelled == label) & (component == sets[np.argmax(counts)])]])
+        main = _mean_axis(normals[members[face & (component == sets[np.argmax(counts)])]])
         for group in sets:
-            part = (relabelled == label) & (component == group)
+            part = face & (component == group)
             if abs(_mean_axis(normals[members[part]]) @ main) < np.cos(np.radians(30.0)):
                 relabelled[part] = -1
     return relabelled
-
-
-def _mean_axis(normals: Array) -> Array:
-    """The mean direction of unoriented unit vectors (the principal axis of their scatter)."""
-    return np.linalg.eigh(normals.T @ normals)[1][:, 2]
 
 
 def _face_sets(cloud: Array, normals: Array, members: Indices, d: float) -> Indices:
