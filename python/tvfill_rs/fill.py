@@ -20,8 +20,10 @@ For every hole:
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -107,44 +109,76 @@ def fill_holes(
     known_normals = field.normals.copy()
     all_points, all_normals, all_confidence = [cloud], [known_normals], [np.ones(len(cloud))]
     filled, count = [], len(cloud)
-    for number, hole in enumerate(detection.holes):
+
+    def fill_one(number: int) -> tuple[Array, Array, Array, NDArray[np.bool_]] | None:
+        hole = detection.holes[number]
         if (hole.kind == "unclosed" and not fill_unclosed) or (limit is not None and hole.radius > limit):
-            filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64)))
+            return None
+        return _filled_from(cloud, number, detection, workers)
+
+    # Holes are filled side by side, one per core: most of a hole's work is many small steps
+    # (each a few Rust calls on a few thousand points, too small to share among threads), so a
+    # hole uses one core. Each hole is filled from the input cloud alone and the results are
+    # taken in the holes' order: the same points on any number of threads. Measured on the
+    # 100k Fandisk's five holes, two cores: 0.35 -> 0.25-0.28 s.
+    numbers = range(len(detection.holes))
+    with ThreadPoolExecutor(_hole_threads(workers, len(numbers))) as pool:
+        for number, found in zip(numbers, pool.map(fill_one, numbers)):
+            hole = detection.holes[number]
+            if found is None:
+                filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64)))
+                if progress:
+                    _show_progress(number + 1, len(detection.holes), f"{hole.kind}, left unfilled", 0)
+                continue
+            added, added_normals, confidence, on_features = found
+            indices = np.arange(count, count + len(added))
+            filled.append(FilledHole(hole, indices, indices[on_features]))
+            all_points.append(added)
+            all_normals.append(added_normals)
+            all_confidence.append(confidence)
+            count += len(added)
             if progress:
-                _show_progress(number + 1, len(detection.holes), f"{hole.kind}, left unfilled", 0)
-            continue
-        if detection.on_sample is None:
-            added, added_normals, confidence, on_features = fill_hole(cloud, hole, detection, workers=workers)
-        else:  # an irregular cloud: filled from its even subset, as densely as the cloud is sampled
-            inner = detection.on_sample
-            # The cloud's density counted within 3 of the subset's spacings: within 3 of its own
-            # d, a random sampling's points have about 7 others, and counting the point itself
-            # made the new points 1.4-1.6x as dense as the cloud; 1.00-1.13x so (4 random planes).
-            step, nearby = _spacing_around(cloud, hole, 3 * inner.boundary.spacing)
-            found = fill_hole(cloud[detection.sample], inner.holes[number], inner, workers=workers, spacing=step)
-            # The subset's rim lies up to a few of its spacings outside the hole, where the
-            # cloud has points the subset left out: new points need room from those too (the
-            # room new points keep from known ones, see `_advance`). Measured on random planes
-            # with holes of radius 6-15: without this, up to 1.58x as dense as the cloud and
-            # 2.5 from the hole.
-            room = np.ones(len(found[0]), dtype=bool)
-            if len(found[0]):
-                room = knn(nearby, 1, found[0])[1][:, 0] >= ROOM * FRONT_SPACING * step
-            added, added_normals, confidence, on_features = (part[room] for part in found)
-        indices = np.arange(count, count + len(added))
-        filled.append(FilledHole(hole, indices, indices[on_features]))
-        all_points.append(added)
-        all_normals.append(added_normals)
-        all_confidence.append(confidence)
-        count += len(added)
-        if progress:
-            _show_progress(number + 1, len(detection.holes), hole.kind, len(added))
+                _show_progress(number + 1, len(detection.holes), hole.kind, len(added))
     merged = np.vstack(all_points)
     is_filled = np.zeros(len(merged), dtype=bool)
     is_filled[len(cloud):] = True
     return FillResult(
         merged, np.vstack(all_normals), is_filled, np.concatenate(all_confidence), filled, detection, field
     )
+
+
+def _hole_threads(workers: int | None, holes: int) -> int:
+    """How many holes `fill_holes` fills at once: one per core asked for (all by default)."""
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(1, min(workers, holes))
+
+
+def _filled_from(
+    cloud: Array, number: int, detection: Detection, workers: int | None
+) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """`fill_hole` of the detection's hole `number`: new points, normals, confidence and which
+    of them lie on rebuilt features."""
+    hole = detection.holes[number]
+    if detection.on_sample is None:
+        return fill_hole(cloud, hole, detection, workers=workers)
+    # An irregular cloud: filled from its even subset, as densely as the cloud is sampled.
+    inner = detection.on_sample
+    # The cloud's density counted within 3 of the subset's spacings: within 3 of its own
+    # d, a random sampling's points have about 7 others, and counting the point itself
+    # made the new points 1.4-1.6x as dense as the cloud; 1.00-1.13x so (4 random planes).
+    step, nearby = _spacing_around(cloud, hole, 3 * inner.boundary.spacing)
+    found = fill_hole(cloud[detection.sample], inner.holes[number], inner, workers=workers, spacing=step)
+    # The subset's rim lies up to a few of its spacings outside the hole, where the
+    # cloud has points the subset left out: new points need room from those too (the
+    # room new points keep from known ones, see `_advance`). Measured on random planes
+    # with holes of radius 6-15: without this, up to 1.58x as dense as the cloud and
+    # 2.5 from the hole.
+    room = np.ones(len(found[0]), dtype=bool)
+    if len(found[0]):
+        room = knn(nearby, 1, found[0])[1][:, 0] >= ROOM * FRONT_SPACING * step
+    added, added_normals, confidence, on_features = (part[room] for part in found)
+    return added, added_normals, confidence, on_features
 
 
 def _show_progress(done: int, total: int, kind: str, added: int) -> None:
