@@ -300,7 +300,7 @@ mod tests {
             let exact = condition(a) < MAX_CONDITION;
             assert_eq!(well_conditioned(&a), exact, "matrix {i}: {a:?}");
             if let Some(upper) = trace_bound(&a) {
-                decided += usize::from(upper < 0.5 * MAX_CONDITION || upper > 72.0 * MAX_CONDITION);
+                decided += usize::from(!(0.5 * MAX_CONDITION..=72.0 * MAX_CONDITION).contains(&upper));
             }
             if exact {
                 well += 1;
