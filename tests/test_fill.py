@@ -398,8 +398,10 @@ def test_result_fields_and_limits():
 
 def test_same_result_on_one_and_two_threads():
     plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(4))
-    points = shapes.cut(plane, [2, 1, 0], 6)
+    # Three holes: two threads fill two of them side by side.
+    points = shapes.cut(shapes.cut(shapes.cut(plane, [-9, 1, 0], 6), [8, -6, 0], 4), [6, 10, 0], 5)
     one, two = tv.fill_holes(points, workers=1), tv.fill_holes(points, workers=2)
+    assert len(one.holes) == 3 and all(len(h.new_points) for h in one.holes)
     np.testing.assert_array_equal(one.points, two.points)
     np.testing.assert_array_equal(one.normals, two.normals)
 
