@@ -15,10 +15,15 @@ import subprocess
 import sys
 import time
 
+from pathlib import Path
+
 import numpy as np
 from scipy.spatial import cKDTree
 
-import tvfill_rs as tv
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import shapes  # noqa: E402
+
+import tvfill_rs as tv  # noqa: E402
 
 
 def best_of(repeat: int, work):
@@ -129,6 +134,23 @@ print((status('VmHWM:') - before) / {n})
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
 
 
+def edge_normals(rng: np.random.Generator) -> None:
+    """Why the refined normals are the default though the ball pass's are less noisy: mean
+    angle error beside a sharp edge (two half-planes, spacing 1, noise 0.01 d), by distance."""
+    bands = [(0.5, 1.5), (1.5, 3), (3, 5), (5, 8), (8, 15)]
+    print("\nnormals beside a sharp edge (0.01 d noise): mean angle error (deg) by distance to the edge (d)")
+    print("  " + " " * 24 + "".join(f"{f'{a}-{b}':>9}" for a, b in bands))
+    for angle in (90.0, 120.0, 150.0):
+        points, normals, on_edge = shapes.wedge(60.0, 1.0, rng, angle_deg=angle)
+        points = points + rng.normal(0.0, 0.01, points.shape)
+        distance = np.linalg.norm(points[:, 1:], axis=1)  # the edge is the x axis
+        middle = ~on_edge & (np.abs(points[:, 0]) < 20) & (distance < 20)  # away from the ends
+        for name, field in [("refined", tv.vote(points)), ("ball pass", tv.vote(points, first_pass_only=True))]:
+            error = shapes.angle_deg(field.normals[middle], normals[middle])
+            means = [error[(distance[middle] >= a) & (distance[middle] < b)].mean() for a, b in bands]
+            print(f"  {angle:3.0f} deg, {name:<13}" + "".join(f"{m:9.3f}" for m in means))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n", type=int, default=1_000_000, help="points per cloud (default 1M)")
@@ -192,11 +214,18 @@ def main() -> None:
 
                 theirs, normals = best_of(args.repeat, open3d_normals)
                 ours, field = best_of(args.repeat, lambda: tv.vote(cloud_points, sigma=sigma))
-                for name, estimate in [("Open3D", normals), ("tvfill_rs", field.normals)]:
+                # The ball pass alone (`first_pass_only`): its normals are PCA-like, without the
+                # refinement's stick votes, which double the effect of noise (see the README).
+                ball, first = best_of(args.repeat, lambda: tv.vote(cloud_points, sigma=sigma, first_pass_only=True))
+                for name, estimate in [("Open3D", normals), ("tvfill_rs", field.normals),
+                                       ("ball pass", first.normals)]:
                     cos = np.clip(np.abs(np.sum(estimate * sphere_normals, axis=1)), 0, 1)
                     angle = np.degrees(np.arccos(cos))
                     print(f"  {name:<10} angle error mean {angle.mean():.3f} deg, max {angle.max():.3f} deg")
                 row(f"time (sigma = {sigma / field.spacing:.2f} d)", ours, theirs, "open3d")
+                row("time, ball pass only", ball, theirs, "open3d")
+
+    edge_normals(rng)
 
     print("\nmemory: peak resident memory of vote on the sphere, beyond the input")
     print(f"  {peak_memory_per_point(args.n):.0f} bytes per point")

@@ -109,26 +109,30 @@ def fill_holes(
     known_normals = field.normals.copy()
     all_points, all_normals, all_confidence = [cloud], [known_normals], [np.ones(len(cloud))]
     filled, count = [], len(cloud)
+    holes = detection.holes
 
     def fill_one(number: int) -> tuple[Array, Array, Array, NDArray[np.bool_]] | None:
-        hole = detection.holes[number]
+        hole = holes[number]
         if (hole.kind == "unclosed" and not fill_unclosed) or (limit is not None and hole.radius > limit):
             return None
         return _filled_from(cloud, number, detection, workers)
 
     # Holes are filled side by side, one per core: most of a hole's work is many small steps
     # (each a few Rust calls on a few thousand points, too small to share among threads), so a
-    # hole uses one core. Each hole is filled from the input cloud alone and the results are
-    # taken in the holes' order: the same points on any number of threads. Measured on the
-    # 100k Fandisk's five holes, two cores: 0.35 -> 0.25-0.28 s.
-    numbers = range(len(detection.holes))
-    with ThreadPoolExecutor(_hole_threads(workers, len(numbers))) as pool:
-        for number, found in zip(numbers, pool.map(fill_one, numbers)):
-            hole = detection.holes[number]
+    # hole uses one core. The likely longest go first (the most area and edge ends), so that no
+    # core is left with a long one at the end. Each hole is filled from the input cloud alone
+    # and the results are taken in the holes' order: the same points on any number of threads.
+    # Measured on the 100k Fandisk's five holes, two cores: one at a time 0.35 s; side by side
+    # in the holes' order 0.276 s, longest first 0.267 s (medians of 20 alternating runs).
+    longest_first = sorted(range(len(holes)), key=lambda n: -holes[n].radius**2 * (1 + len(holes[n].feature_ends)))
+    with ThreadPoolExecutor(_hole_threads(workers, len(holes))) as pool:
+        futures = {number: pool.submit(fill_one, number) for number in longest_first}
+        for number, hole in enumerate(holes):
+            found = futures[number].result()
             if found is None:
                 filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64)))
                 if progress:
-                    _show_progress(number + 1, len(detection.holes), f"{hole.kind}, left unfilled", 0)
+                    _show_progress(number + 1, len(holes), f"{hole.kind}, left unfilled", 0)
                 continue
             added, added_normals, confidence, on_features = found
             indices = np.arange(count, count + len(added))
@@ -138,7 +142,7 @@ def fill_holes(
             all_confidence.append(confidence)
             count += len(added)
             if progress:
-                _show_progress(number + 1, len(detection.holes), hole.kind, len(added))
+                _show_progress(number + 1, len(holes), hole.kind, len(added))
     merged = np.vstack(all_points)
     is_filled = np.zeros(len(merged), dtype=bool)
     is_filled[len(cloud):] = True
