@@ -8,6 +8,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
+import tvfill_rs.fill
 from tvfill_rs._geometry import tangent_axes
 from tvfill_rs.fill import _by_face, _face_intersection, _faces_apart, _quadric_height, _straight_run, _trimmed
 
@@ -404,6 +405,23 @@ def test_same_result_on_one_and_two_threads():
     assert len(one.holes) == 3 and all(len(h.new_points) for h in one.holes)
     np.testing.assert_array_equal(one.points, two.points)
     np.testing.assert_array_equal(one.normals, two.normals)
+
+
+def test_an_error_filling_one_hole_reaches_the_caller(monkeypatch):
+    plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(4))
+    points = shapes.cut(shapes.cut(shapes.cut(plane, [-9, 1, 0], 6), [8, -6, 0], 4), [6, 10, 0], 5)
+    real = tvfill_rs.fill.fill_hole
+    calls = []
+
+    def failing_on_the_second(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("second hole failed")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tvfill_rs.fill, "fill_hole", failing_on_the_second)
+    with pytest.raises(RuntimeError, match="second hole failed"):
+        tv.fill_holes(points, workers=2)
 
 
 @pytest.mark.parametrize(

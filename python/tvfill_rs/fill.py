@@ -125,7 +125,8 @@ def fill_holes(
     # Measured on the 100k Fandisk's five holes, two cores: one at a time 0.35 s; side by side
     # in the holes' order 0.276 s, longest first 0.267 s (medians of 20 alternating runs).
     longest_first = sorted(range(len(holes)), key=lambda n: -holes[n].radius**2 * (1 + len(holes[n].feature_ends)))
-    with ThreadPoolExecutor(_hole_threads(workers, len(holes))) as pool:
+    pool = ThreadPoolExecutor(_hole_threads(workers, len(holes)))
+    try:
         futures = {number: pool.submit(fill_one, number) for number in longest_first}
         for number, hole in enumerate(holes):
             found = futures[number].result()
@@ -143,6 +144,8 @@ def fill_holes(
             count += len(added)
             if progress:
                 _show_progress(number + 1, len(holes), hole.kind, len(added))
+    finally:  # an error or an interrupt: the holes not started yet are not filled in vain
+        pool.shutdown(wait=True, cancel_futures=True)
     merged = np.vstack(all_points)
     is_filled = np.zeros(len(merged), dtype=bool)
     is_filled[len(cloud):] = True
