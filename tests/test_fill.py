@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 import tvfill_rs as tv
 import tvfill_rs.fill
+from tvfill_rs import _core
 from tvfill_rs._geometry import tangent_axes
 from tvfill_rs.fill import _by_face, _face_intersection, _faces_apart, _quadric_height, _straight_run, _trimmed
 
@@ -463,7 +464,7 @@ def test_quadric_fit_in_rust_equals_numpy(seed, curvature, noise, offset):
     guess = voters[:40] + rotation[:, 2] * rng.uniform(-1, 1, (40, 1))
     search = np.tile(rotation[:, 2], (40, 1))
     strength = rng.uniform(0.2, 1.0, 300)
-    ours = _quadric_height(guess, search, voters, strength, 1.0)
+    ours = _quadric_height(guess, search, _core.Cloud(voters), strength, 1.0)
     np.testing.assert_allclose(ours - guess, numpy_quadric_height(guess, search, voters, strength, 1.0) - guess,
                                atol=1e-9)
 

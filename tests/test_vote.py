@@ -7,6 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
+from tvfill_rs import _core
 
 seeds = st.integers(0, 2**32 - 1)
 spacings = st.floats(0.05, 20.0)  # density: any scale works, parameters are relative to d
@@ -213,3 +214,13 @@ def test_dense_votes_at_receiver_only_points():
 def test_bad_input_raises_value_error(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_votes_from_a_cloud_searched_again_are_those_of_a_fresh_vote():
+    rng = np.random.default_rng(8)
+    points, queries = rng.normal(size=(300, 3)), rng.normal(size=(40, 3))
+    unit = rng.normal(size=(300, 3))
+    unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+    sticks = unit[:, :, None] * unit[:, None, :]
+    np.testing.assert_array_equal(_core.Cloud(points).vote_at(queries, sticks, 1.5),
+                                  tv.vote_at(queries, points, sticks, sigma=1.5))

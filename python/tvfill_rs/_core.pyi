@@ -14,15 +14,6 @@ def eigh3(
     tensors: NDArray[np.float64], workers: int | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 def spaced_subset(points: NDArray[np.float64], distance: float) -> NDArray[np.int64]: ...
-def quadric_heights(
-    voters: NDArray[np.float64],
-    strength: NDArray[np.float64],
-    guesses: NDArray[np.float64],
-    directions: NDArray[np.float64],
-    scale: float,
-    select: float | None = None,
-    workers: int | None = None,
-) -> NDArray[np.float64]: ...
 def tensor_field(
     points: NDArray[np.float64],
     sigma: float | None = None,
@@ -49,7 +40,23 @@ def vote_at(
 ) -> NDArray[np.float64]: ...
 class Cloud:
     def __init__(self, points: NDArray[np.float64], workers: int | None = None) -> None: ...
+    def __len__(self) -> int: ...
     def sampling(self) -> tuple[float, float, float]: ...
+    def knn(
+        self, queries: NDArray[np.float64], k: int, workers: int | None = None
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]: ...
+    def quadric_heights(
+        self,
+        strength: NDArray[np.float64],
+        guesses: NDArray[np.float64],
+        directions: NDArray[np.float64],
+        scale: float,
+        select: float | None = None,
+        workers: int | None = None,
+    ) -> NDArray[np.float64]: ...
+    def vote_at(
+        self, queries: NDArray[np.float64], tensors: NDArray[np.float64], sigma: float, workers: int | None = None
+    ) -> NDArray[np.float64]: ...
     def boundary_criteria(
         self, k: int, workers: int | None = None
     ) -> tuple[

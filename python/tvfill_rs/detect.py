@@ -130,7 +130,7 @@ def _boundary_of(
     angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb, height, roughness, d, area, duplicated = (
         searched.boundary_criteria(k, _validate.workers(workers))
     )
-    stray = _strays(cloud, height, roughness, k, d)
+    stray = _strays(cloud, height, roughness, k, d, searched)
     score = w[0] * angle + w[1] * half_disc + w[2] * shape
     # No coherence filter (Bendels keeps a candidate only if both neighbours bounding its gap
     # are candidates): measured, it splits the rims of holes that cross sharp edges (Fandisk's
@@ -147,7 +147,9 @@ def _cloud_for(points: Any, k: Any) -> tuple[Array, int]:
     return _validate.points(points, min_count=k + 1), k
 
 
-def _strays(cloud: Array, height: Array, roughness: Array, k: int, d: float) -> NDArray[np.bool_]:
+def _strays(
+    cloud: Array, height: Array, roughness: Array, k: int, d: float, searched: _core.Cloud
+) -> NDArray[np.bool_]:
     """Stray points (see `Boundary.stray`). Strays near each other hide one another: one among
     a point's neighbours roughens them or tilts their plane. So the points off their
     neighbours' plane, the rough points near a stray (within 6 d, the reach of a neighbourhood
@@ -179,7 +181,9 @@ def _strays(cloud: Array, height: Array, roughness: Array, k: int, d: float) -> 
         kept = np.flatnonzero(~stray)
         if len(kept) <= k:
             break
-        index = knn(cloud[kept], k + 1, cloud[suspects])[0][:, 1:]  # the suspect itself first
+        # Among the points not stray; while there is none, in the cloud's own tree (`searched`).
+        among = searched if len(kept) == len(cloud) else _core.Cloud(cloud[kept])
+        index = among.knn(cloud[suspects], k + 1)[0][:, 1:]  # the suspect itself first
         offsets = cloud[kept[index]] - cloud[suspects][:, None, :]
         mean, _, normal = _plane_fit(offsets)
         residual = np.abs(np.einsum("nkc,nc->nk", offsets - mean[:, None, :], normal))

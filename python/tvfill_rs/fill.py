@@ -24,7 +24,7 @@ import os
 import sys
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,7 @@ from . import _core, _graph, _validate
 from ._geometry import signed_like, spaced_subset, tangent_axes, within
 from .core import eigh3, knn
 from .detect import Detection, Hole, _Frame, _inside, _near_pairs, detect_holes
-from .voting import TensorField, vote, vote_at
+from .voting import TensorField, vote
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -708,6 +708,13 @@ def _refine_curve(curve: FeatureCurve, sub_holes: _SubHoles, faces: list, step: 
     def usable(sides: list[int]) -> list[int]:
         return [side for side in sides if len(faces[side][1]) >= 6]
 
+    trees: dict[int, _core.Cloud] = {}
+
+    def seeds_of(side: int) -> _core.Cloud:
+        if side not in trees:
+            trees[side] = _searched(faces[side][1])
+        return trees[side]
+
     def project(points: Array, sides: list[int]) -> Array:
         # Planes where the curvature is not significant: under noise a quadric fitted at the
         # rim bends across the hole (measured: a straight edge through a hole of 8 d with
@@ -717,9 +724,10 @@ def _refine_curve(curve: FeatureCurve, sub_holes: _SubHoles, faces: list, step: 
         start = points
         for _ in range(8):
             for side in sides:
-                _, seeds, normals, strength = faces[side]
-                direction = normals[knn(seeds, 1, points)[0][:, 0]]
-                points = _quadric_height(points, direction, seeds, strength, step, select=True, workers=workers)
+                _, _, normals, strength = faces[side]
+                direction = normals[seeds_of(side).knn(np.ascontiguousarray(points), 1)[0][:, 0]]
+                points = _quadric_height(points, direction, seeds_of(side), strength, step, select=True,
+                                         workers=workers)
         # A projection that went far did not converge (faces told apart wrongly): the points
         # stay where they were rebuilt. Measured on Fandisk (vertex cloud and 20k sample,
         # sigma 0.15-0.9): points and corners moved up to 1.2 spacings, except on two
@@ -802,12 +810,32 @@ class _KnownSurface:
     voters: Array
     normals: Array
     strength: Array
+    _trees: dict[str, _core.Cloud] = field(default_factory=dict, init=False, repr=False)
 
     def add(self, points: Array, normals: Array, strength: Array) -> None:
         self.everything = np.vstack([self.everything, points])
         self.voters = np.vstack([self.voters, points])
         self.normals = np.vstack([self.normals, normals])
         self.strength = np.concatenate([self.strength, strength])
+        self._trees.clear()
+
+    def room(self, points: Array) -> Array:
+        """Each point's distance to the nearest known point."""
+        return self._tree("everything").knn(np.ascontiguousarray(points), 1)[1][:, 0]
+
+    def voting(self) -> _core.Cloud:
+        """The voters' kd-tree (built once per step: each step fits and votes among them)."""
+        return self._tree("voters")
+
+    def _tree(self, which: str) -> _core.Cloud:
+        if which not in self._trees:
+            self._trees[which] = _searched(getattr(self, which))
+        return self._trees[which]
+
+
+def _searched(points: Array) -> _core.Cloud:
+    """`points` with their kd-tree, for several searches, fits or votes among the same points."""
+    return _core.Cloud(np.ascontiguousarray(points, dtype=np.float64))
 
 
 #: Directions stepped from every front point, in its tangent plane (a hexagonal pattern).
@@ -900,21 +928,21 @@ def _grow(
     """The guesses that become new points `(points, normals, confidence)`: moved along
     `search` onto the surface, in the region, with no known point nearer than `room`, spaced
     0.75 `spacing` apart (the roomiest first), and added to `known`; None when none is left."""
-    keep = region.holds(guess, side, spacing) & (knn(known.everything, 1, guess)[1][:, 0] >= room)
+    keep = region.holds(guess, side, spacing) & (known.room(guess) >= room)
     guess, search = guess[keep], search[keep]
     if len(guess) == 0:
         return None
     if surface == "voting":
-        points = _saliency_peak(guess, search, known.voters, known.normals, known.strength, sigma, spacing, workers)
+        points = _saliency_peak(guess, search, known.voting(), known.normals, known.strength, sigma, spacing, workers)
     else:
-        points = _quadric_height(guess, search, known.voters, known.strength, spacing, workers=workers)
+        points = _quadric_height(guess, search, known.voting(), known.strength, spacing, workers=workers)
     # A guess is one spacing from a known point, on its tangent plane: the surface lies
     # within curvature x spacing² / 2 of it (0.25 d even for a radius of 2 d). A guess the
     # fit moves farther had no surface around it to fit: measured on a 100k Fandisk,
     # guesses beside a rebuilt edge 18 d from the face's rim, with only the edge's line
     # near, were moved 31 d off (holes III-V: 7-17 d max error; now 0.9-1.9 d).
     fresh = (np.linalg.norm(points - guess, axis=1) <= 0.5 * spacing) & region.holds(points, side, spacing)
-    clear = knn(known.everything, 1, points)[1][:, 0]
+    clear = known.room(points)
     fresh &= clear >= room
     order = np.flatnonzero(fresh)[np.argsort(-clear[fresh], kind="stable")]  # a void gets its middle
     points, search = points[order], search[order]
@@ -922,7 +950,7 @@ def _grow(
     points, search = points[kept], search[kept]
     if len(points) == 0:
         return None
-    normals, confidence = _voted_normals(points, search, known.voters, known.normals, known.strength, sigma, workers)
+    normals, confidence = _voted_normals(points, search, known.voting(), known.normals, known.strength, sigma, workers)
     known.add(points, normals, confidence)
     return points, normals, confidence
 
@@ -1364,7 +1392,7 @@ def _sample_spacing(nearby: Array, around: Array, radius: float) -> float:
 
 
 def _saliency_peak(
-    guess: Array, search: Array, voters: Array, normals: Array, strength: Array, sigma: float, d: float,
+    guess: Array, search: Array, voters: _core.Cloud, normals: Array, strength: Array, sigma: float, d: float,
     workers: int | None,
 ) -> Array:
     """Each guess moved along its search direction to the peak of normalised surface saliency
@@ -1377,14 +1405,15 @@ def _saliency_peak(
         offsets = SEARCH_OFFSETS * spacing
         centre = guess + peak[:, None] * search
         probes = (centre[:, None, :] + offsets[None, :, None] * search[:, None, :]).reshape(-1, 3)
-        saliency = _normalised_saliency(vote_at(probes, voters, tokens, sigma=sigma, workers=workers), workers)
+        saliency = _normalised_saliency(voters.vote_at(probes, tokens, float(sigma), _validate.workers(workers)),
+                                        workers)
         saliency = saliency.reshape(len(guess), len(offsets))
         peak = peak + _parabola_peak(saliency, spacing)
     return guess + peak[:, None] * search
 
 
 def _quadric_height(
-    guess: Array, search: Array, voters: Array, strength: Array, d: float, select: bool = False,
+    guess: Array, search: Array, voters: _core.Cloud, strength: Array, d: float, select: bool = False,
     workers: int | None = None,
 ) -> Array:
     """Each guess moved along its search direction onto the quadric height field fitted, by
@@ -1398,21 +1427,21 @@ def _quadric_height(
     across the hole that the plane does not (see `_refine_curve`)."""
     if len(guess) == 0:
         return guess
-    heights = _core.quadric_heights(
-        np.ascontiguousarray(voters), np.ascontiguousarray(strength, dtype=np.float64),
-        np.ascontiguousarray(guess), np.ascontiguousarray(search), float(d),
-        QUADRIC_F if select else None, _validate.workers(workers),
+    heights = voters.quadric_heights(
+        np.ascontiguousarray(strength, dtype=np.float64), np.ascontiguousarray(guess),
+        np.ascontiguousarray(search), float(d), QUADRIC_F if select else None, _validate.workers(workers),
     )
     return guess + heights[:, None] * search
 
 
 def _voted_normals(
-    points: Array, search: Array, voters: Array, normals: Array, strength: Array, sigma: float,
+    points: Array, search: Array, voters: _core.Cloud, normals: Array, strength: Array, sigma: float,
     workers: int | None,
 ) -> tuple[Array, Array]:
     """Normals (e1 of the dense vote, signed like `search`) and confidence ((λ1 − λ2)/λ1)."""
     tokens = _stick_tokens(normals, strength)
-    values, vectors = eigh3(vote_at(points, voters, tokens, sigma=sigma, workers=workers), workers=workers)
+    votes = voters.vote_at(np.ascontiguousarray(points), tokens, float(sigma), _validate.workers(workers))
+    values, vectors = eigh3(votes, workers=workers)
     return signed_like(vectors[:, :, 0], search), _surface_share(values)
 
 

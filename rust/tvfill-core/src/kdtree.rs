@@ -469,10 +469,18 @@ pub fn knn(points: &[DVec3], k: usize, queries: Option<&[DVec3]>) -> Result<Neig
     if points.is_empty() {
         return Err(Error::invalid("points is empty"));
     }
+    knn_in(&KdTree::new(points)?, k, queries)
+}
+
+/// [`knn`] among the points of a tree built already.
+pub fn knn_in(tree: &KdTree, k: usize, queries: Option<&[DVec3]>) -> Result<Neighbours> {
+    if tree.is_empty() {
+        return Err(Error::invalid("points is empty"));
+    }
     if k == 0 {
         return Err(Error::invalid("k must be at least 1"));
     }
-    let n = points.len();
+    let n = tree.len();
     match queries {
         None if k >= n => {
             return Err(Error::invalid(format!(
@@ -491,7 +499,6 @@ pub fn knn(points: &[DVec3], k: usize, queries: Option<&[DVec3]>) -> Result<Neig
     if let Some(q) = queries {
         check_points(q, "queries")?;
     }
-    let tree = KdTree::new(points)?;
     let order = match queries {
         None => tree.original().to_vec(),
         Some(q) => spatial_order(q),

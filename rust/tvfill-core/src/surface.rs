@@ -33,6 +33,25 @@ pub fn quadric_heights(
     select: Option<f64>,
 ) -> Result<Vec<f64>> {
     check_points(voters, "voters")?;
+    if voters.is_empty() {
+        return Err(Error::invalid("voters is empty"));
+    }
+    quadric_heights_in(&KdTree::new(voters)?, voters, strength, guesses, directions, scale, select)
+}
+
+/// [`quadric_heights`] with the voters' tree built already (`tree` is `KdTree::new(voters)`).
+pub fn quadric_heights_in(
+    tree: &KdTree,
+    voters: &[DVec3],
+    strength: &[f64],
+    guesses: &[DVec3],
+    directions: &[DVec3],
+    scale: f64,
+    select: Option<f64>,
+) -> Result<Vec<f64>> {
+    if tree.len() != voters.len() {
+        return Err(Error::invalid("the tree is not that of the voters"));
+    }
     check_points(guesses, "guesses")?;
     check_points(directions, "directions")?;
     if voters.is_empty() {
@@ -53,7 +72,6 @@ pub fn quadric_heights(
     if !(scale.is_finite() && scale > 0.0) {
         return Err(Error::invalid(format!("scale must be a positive finite number, got {scale}")));
     }
-    let tree = KdTree::new(voters)?;
     let k = QUADRIC_NEIGHBOURS.min(voters.len());
     Ok(guesses
         .par_iter()

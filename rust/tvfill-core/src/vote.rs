@@ -469,23 +469,30 @@ pub fn vote_at(voters: &[DVec3], tokens: &[Token], queries: &[DVec3], sigma: f64
     if voters.is_empty() {
         return Err(Error::invalid("voters is empty"));
     }
-    if tokens.len() != voters.len() {
+    vote_at_in(&KdTree::new(voters)?, tokens, queries, sigma)
+}
+
+/// [`vote_at`] with the voters' tree built already (`tokens` in the voters' input order).
+pub fn vote_at_in(tree: &KdTree, tokens: &[Token], queries: &[DVec3], sigma: f64) -> Result<Vec<Sym3>> {
+    if tree.is_empty() {
+        return Err(Error::invalid("voters is empty"));
+    }
+    if tokens.len() != tree.len() {
         return Err(Error::invalid(format!(
             "tokens has {} entries but voters has {}",
             tokens.len(),
-            voters.len()
+            tree.len()
         )));
     }
     check_sigma(sigma)?;
     check_points(queries, "queries")?;
-    let tree = KdTree::new(voters)?;
-    check_workload(&tree, queries, REACH * sigma)?;
+    check_workload(tree, queries, REACH * sigma)?;
     let tokens_by_position: Vec<Token> = tree.original().iter().map(|&i| tokens[i as usize]).collect();
     let parts = Parts::of(tokens);
     let order = spatial_order(queries);
     Ok(compute_in_order(&order, 1, RECEIVER_BLOCK, Sym3::ZERO, |first, out| {
         let receivers: Vec<DVec3> =
             order[first..first + out.len()].iter().map(|&i| queries[i as usize]).collect();
-        vote_block(&tree, &tokens_by_position, parts, false, sigma, &receivers, |i, votes, _| out[i] = votes);
+        vote_block(tree, &tokens_by_position, parts, false, sigma, &receivers, |i, votes, _| out[i] = votes);
     }))
 }

@@ -117,6 +117,16 @@ fn knn<'py>(
     let found = run(py, workers, cloud.len() + targets.map_or(cloud.len(), |q| q.len()) * k, || {
         core::knn(cloud, k, targets)
     })?;
+    neighbour_arrays(py, found, k, workers)
+}
+
+/// The core's neighbours as numpy arrays.
+fn neighbour_arrays<'py>(
+    py: Python<'py>,
+    found: core::kdtree::Neighbours,
+    k: usize,
+    workers: Option<usize>,
+) -> PyResult<Neighbours<'py>> {
     let rows = found.distances.len() / k.max(1);
     let (indices, ()) = filled(py, [rows, k], workers, rows * k / 8, |out: &mut [i64]| {
         out.par_iter_mut().zip(found.indices.par_iter()).for_each(|(o, &i)| *o = i64::from(i));
@@ -146,32 +156,6 @@ fn spaced_subset<'py>(
     let cloud = as_points(&points, "points")?;
     let kept = run(py, Some(1), cloud.len(), || core::spaced_subset(cloud, distance))?;
     Ok(PyArray1::from_vec(py, kept.into_iter().map(i64::from).collect()))
-}
-
-/// Heights along `directions` of the quadric fits at `guesses` (see `tvfill_core::surface`).
-#[pyfunction]
-#[pyo3(signature = (voters, strength, guesses, directions, scale, select=None, workers=None))]
-#[allow(clippy::too_many_arguments)]
-fn quadric_heights<'py>(
-    py: Python<'py>,
-    voters: PyReadonlyArray2<'py, f64>,
-    strength: PyReadonlyArray1<'py, f64>,
-    guesses: PyReadonlyArray2<'py, f64>,
-    directions: PyReadonlyArray2<'py, f64>,
-    scale: f64,
-    select: Option<f64>,
-    workers: Option<usize>,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let (voters, guesses, directions) = (
-        as_points(&voters, "voters")?,
-        as_points(&guesses, "guesses")?,
-        as_points(&directions, "directions")?,
-    );
-    let strength = strength.as_slice().map_err(|_| not_contiguous("strength"))?;
-    let heights = run(py, workers, voters.len() + 30 * guesses.len(), || {
-        core::quadric_heights(voters, strength, guesses, directions, scale, select)
-    })?;
-    Ok(PyArray1::from_vec(py, heights))
 }
 
 /// `(n, 3)` eigenvalues and `(n, 3, 3)` eigenvectors written by `decompose(values, vectors)`.
@@ -273,7 +257,8 @@ type BoundaryArrays<'py> = (
 );
 
 /// A cloud with its kd-tree, built once for the stages that search it (hole detection: the
-/// boundary criteria, then the stick field near the candidate rims).
+/// boundary criteria, then the stick field near the candidate rims; filling: the searches,
+/// fits and votes of each step among the same known points).
 #[pyclass(frozen)]
 struct Cloud {
     points: Vec<DVec3>,
@@ -286,8 +271,69 @@ impl Cloud {
     #[pyo3(signature = (points, workers=None))]
     fn new(py: Python<'_>, points: PyReadonlyArray2<'_, f64>, workers: Option<usize>) -> PyResult<Cloud> {
         let cloud = as_points(&points, "points")?;
-        let tree = run(py, workers, 16 * cloud.len(), || core::KdTree::new(cloud))?;
+        // A build visits each point a few times: small trees (those of the many small searches
+        // of filling) are built on the calling thread, not handed to the pool.
+        let tree = run(py, workers, cloud.len(), || core::KdTree::new(cloud))?;
         Ok(Cloud { points: cloud.to_vec(), tree })
+    }
+
+    fn __len__(&self) -> usize {
+        self.points.len()
+    }
+
+    /// The `k` nearest of the cloud's points to each query (as the module's `knn`).
+    #[pyo3(signature = (queries, k, workers=None))]
+    fn knn<'py>(
+        &self,
+        py: Python<'py>,
+        queries: PyReadonlyArray2<'py, f64>,
+        k: usize,
+        workers: Option<usize>,
+    ) -> PyResult<Neighbours<'py>> {
+        let targets = as_points(&queries, "queries")?;
+        let found = run(py, workers, targets.len() * k, || core::knn_in(&self.tree, k, Some(targets)))?;
+        neighbour_arrays(py, found, k, workers)
+    }
+
+    /// Heights along `directions` of the quadric fits at `guesses` to the cloud's points with
+    /// `strength` (see `tvfill_core::surface`).
+    #[pyo3(signature = (strength, guesses, directions, scale, select=None, workers=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn quadric_heights<'py>(
+        &self,
+        py: Python<'py>,
+        strength: PyReadonlyArray1<'py, f64>,
+        guesses: PyReadonlyArray2<'py, f64>,
+        directions: PyReadonlyArray2<'py, f64>,
+        scale: f64,
+        select: Option<f64>,
+        workers: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (guesses, directions) = (as_points(&guesses, "guesses")?, as_points(&directions, "directions")?);
+        let strength = strength.as_slice().map_err(|_| not_contiguous("strength"))?;
+        let heights = run(py, workers, 30 * guesses.len(), || {
+            core::quadric_heights_in(&self.tree, &self.points, strength, guesses, directions, scale, select)
+        })?;
+        Ok(PyArray1::from_vec(py, heights))
+    }
+
+    /// Dense votes at receiver-only `queries` from the cloud's points with token `tensors`.
+    #[pyo3(signature = (queries, tensors, sigma, workers=None))]
+    fn vote_at<'py>(
+        &self,
+        py: Python<'py>,
+        queries: PyReadonlyArray2<'py, f64>,
+        tensors: PyReadonlyArray3<'py, f64>,
+        sigma: f64,
+        workers: Option<usize>,
+    ) -> PyResult<Tensors<'py>> {
+        let targets = as_points(&queries, "queries")?;
+        let rows = as_tensor_rows(&tensors, "tensors")?;
+        let votes = run(py, workers, 150 * targets.len(), || {
+            let tokens = core::vote::tokens_from_rows(rows)?;
+            core::vote_at_in(&self.tree, &tokens, targets, sigma)
+        })?;
+        expand(py, &votes, workers)
     }
 
     /// What up to 1024 points spread over the cloud tell of its sampling: `(area_per_point,
@@ -371,7 +417,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(knn, m)?)?;
     m.add_function(wrap_pyfunction!(spacing, m)?)?;
     m.add_function(wrap_pyfunction!(spaced_subset, m)?)?;
-    m.add_function(wrap_pyfunction!(quadric_heights, m)?)?;
     m.add_function(wrap_pyfunction!(eigh3, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_field, m)?)?;
     m.add_function(wrap_pyfunction!(vote_at, m)?)?;
