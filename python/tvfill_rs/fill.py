@@ -24,7 +24,8 @@ import os
 import sys
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 from typing import Any
 
 import numpy as np
@@ -810,27 +811,29 @@ class _KnownSurface:
     voters: Array
     normals: Array
     strength: Array
-    _trees: dict[str, _core.Cloud] = field(default_factory=dict, init=False, repr=False)
+    # The kd-trees of `everything` and of `voters`, built when first needed after each `add`:
+    # a step searches, fits and votes among the same points twice each.
+    _everything_tree: _core.Cloud | None = dataclass_field(default=None, init=False, repr=False)
+    _voters_tree: _core.Cloud | None = dataclass_field(default=None, init=False, repr=False)
 
     def add(self, points: Array, normals: Array, strength: Array) -> None:
         self.everything = np.vstack([self.everything, points])
         self.voters = np.vstack([self.voters, points])
         self.normals = np.vstack([self.normals, normals])
         self.strength = np.concatenate([self.strength, strength])
-        self._trees.clear()
+        self._everything_tree = self._voters_tree = None
 
     def room(self, points: Array) -> Array:
         """Each point's distance to the nearest known point."""
-        return self._tree("everything").knn(np.ascontiguousarray(points), 1)[1][:, 0]
+        if self._everything_tree is None:
+            self._everything_tree = _searched(self.everything)
+        return self._everything_tree.knn(np.ascontiguousarray(points), 1)[1][:, 0]
 
     def voting(self) -> _core.Cloud:
-        """The voters' kd-tree (built once per step: each step fits and votes among them)."""
-        return self._tree("voters")
-
-    def _tree(self, which: str) -> _core.Cloud:
-        if which not in self._trees:
-            self._trees[which] = _searched(getattr(self, which))
-        return self._trees[which]
+        """The voters with their kd-tree."""
+        if self._voters_tree is None:
+            self._voters_tree = _searched(self.voters)
+        return self._voters_tree
 
 
 def _searched(points: Array) -> _core.Cloud:

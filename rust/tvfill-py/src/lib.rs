@@ -277,10 +277,6 @@ impl Cloud {
         Ok(Cloud { points: cloud.to_vec(), tree })
     }
 
-    fn __len__(&self) -> usize {
-        self.points.len()
-    }
-
     /// The `k` nearest of the cloud's points to each query (as the module's `knn`).
     #[pyo3(signature = (queries, k, workers=None))]
     fn knn<'py>(
