@@ -111,6 +111,18 @@ def test_fill_keeps_every_point_and_attribute(holed_plane, tmp_path):
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_fill_leaves_holes_larger_than_asked_alone(holed_plane, tmp_path):
+    scan, _ = holed_plane  # holes of radius 4 and 6
+    out, report = tmp_path / "filled.ply", tmp_path / "report.json"
+    result = tvfill("fill", scan, "-o", out, "--report", report, "--max-hole-radius", 5, "--quiet")
+    assert result.returncode == 0, result.stderr
+    holes = sorted(json.loads(report.read_text())["holes"], key=lambda h: h["radius"])
+    assert len(holes) == 2 and holes[0]["radius"] <= 5 < holes[1]["radius"]  # measured to the rim
+    assert holes[0]["new_points"] > 0 and holes[1]["new_points"] == 0
+    bad = tvfill("fill", scan, "-o", tmp_path / "other.ply", "--max-hole-radius", -1)
+    assert bad.returncode != 0 and "max_hole_radius" in bad.stderr
+
+
 def test_xyz_round_trip_through_fill(tmp_path):
     plane, _ = shapes.plane(30.0, 1.0, np.random.default_rng(1))
     points = shapes.cut(plane, [0, 0, 0], 5) + [500000.0, 4000000.0, 10.0]  # georeferenced

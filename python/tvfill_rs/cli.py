@@ -197,7 +197,7 @@ def _fill(args: argparse.Namespace) -> None:
     def fill_one(i: int) -> dict[str, Any]:
         cloud = io.read(sources[i])
         result = fill_holes(cloud.points, sigma=args.sigma, fill_unclosed=args.fill_unclosed,
-                            progress=not args.quiet)
+                            max_hole_radius=args.max_hole_radius, progress=not args.quiet)
         io.write(outputs[i], _filled_cloud(cloud, result))
         rows = hole_table(result.detection)
         for row, hole in zip(rows, result.holes):
@@ -307,6 +307,8 @@ def _parser() -> argparse.ArgumentParser:
                            "(each output named <stem>_filled<suffix>)")
     fill.add_argument("--sigma", type=float, help="voting scale in model units (default 2.8 d)")
     fill.add_argument("--fill-unclosed", action="store_true", help="also fill notches cut into the scan's border")
+    fill.add_argument("--max-hole-radius", type=float,
+                      help="leave holes larger than this (model units) unfilled, e.g. openings that belong to the part")
     fill.add_argument("--report", help="write a JSON report of the holes (of every scan)")
     fill.add_argument("--png", help="write a picture of every hole before and after")
     fill.add_argument("--quiet", action="store_true", help="print nothing but errors")
