@@ -1,6 +1,8 @@
 """Hole filling on analytic shapes: errors in units of d against the true surface, coverage,
 density, sharp edges and corners, and what must never happen (moved input, points elsewhere)."""
 
+import threading
+
 import numpy as np
 import pytest
 import shapes
@@ -406,6 +408,27 @@ def test_same_result_on_one_and_two_threads():
     assert len(one.holes) == 3 and all(len(h.new_points) for h in one.holes)
     np.testing.assert_array_equal(one.points, two.points)
     np.testing.assert_array_equal(one.normals, two.normals)
+
+
+def test_the_same_threads_fill_the_holes_of_every_call(monkeypatch):
+    # Threads that call the Rust core keep a small pool there: fresh threads per call leaked it.
+    plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(4))
+    points = shapes.cut(shapes.cut(shapes.cut(plane, [-9, 1, 0], 6), [8, -6, 0], 4), [6, 10, 0], 5)
+    real, threads = tvfill_rs.fill.fill_hole, []
+
+    def recording(*args, **kwargs):
+        threads.append(threading.current_thread())  # kept alive, so never confused with a new one
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tvfill_rs.fill, "fill_hole", recording)
+    tv.fill_holes(points, workers=2)
+    first = set(threads)
+    threads.clear()
+    tv.fill_holes(points, workers=2)
+    assert set(threads) <= first and threading.main_thread() not in first
+    threads.clear()
+    tv.fill_holes(points, workers=1)
+    assert set(threads) == {threading.current_thread()}
 
 
 def test_an_error_filling_one_hole_reaches_the_caller(monkeypatch):

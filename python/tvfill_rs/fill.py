@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field
@@ -126,9 +127,8 @@ def fill_holes(
     # Measured on the 100k Fandisk's five holes, two cores: one at a time 0.35 s; side by side
     # in the holes' order 0.276 s, longest first 0.267 s (medians of 20 alternating runs).
     longest_first = sorted(range(len(holes)), key=lambda n: -holes[n].radius**2 * (1 + len(holes[n].feature_ends)))
-    pool = ThreadPoolExecutor(_hole_threads(workers, len(holes)))
+    futures = {number: _hole_pool(workers, len(holes)).submit(fill_one, number) for number in longest_first}
     try:
-        futures = {number: pool.submit(fill_one, number) for number in longest_first}
         for number, hole in enumerate(holes):
             found = futures[number].result()
             if found is None:
@@ -146,7 +146,8 @@ def fill_holes(
             if progress:
                 _show_progress(number + 1, len(holes), hole.kind, len(added))
     finally:  # an error or an interrupt: the holes not started yet are not filled in vain
-        pool.shutdown(wait=True, cancel_futures=True)
+        for future in futures.values():
+            future.cancel()
     merged = np.vstack(all_points)
     is_filled = np.zeros(len(merged), dtype=bool)
     is_filled[len(cloud):] = True
@@ -155,11 +156,47 @@ def fill_holes(
     )
 
 
-def _hole_threads(workers: int | None, holes: int) -> int:
-    """How many holes `fill_holes` fills at once: one per core asked for (all by default)."""
+@dataclass(frozen=True)
+class _Later:
+    """A task run in the calling thread when its result is asked for (so one hole at a time,
+    each shown by the progress bar as it is done)."""
+
+    task: Callable[[int], Any]
+    number: int
+
+    def result(self) -> Any:
+        return self.task(self.number)
+
+    def cancel(self) -> bool:
+        return True
+
+
+class _InThisThread:
+    """The executor of one thread: the caller's own."""
+
+    @staticmethod
+    def submit(task: Callable[[int], Any], number: int) -> _Later:
+        return _Later(task, number)
+
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
+
+
+def _hole_pool(workers: int | None, holes: int) -> ThreadPoolExecutor | _InThisThread:
+    """Where `fill_holes` fills its holes: one thread per core asked for (all by default), or
+    the calling thread for one. The pools are made once and kept: each thread that calls the
+    Rust core keeps a small pool of its own there, which outlives the thread (measured: with
+    two fresh threads per call, 300 calls grew a process by 6.5 MB; with these, by nothing)."""
     if workers is None:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(1, min(workers, holes))
+    threads = min(workers, holes)
+    if threads <= 1:
+        return _InThisThread()
+    with _POOLS_LOCK:
+        if threads not in _POOLS:
+            _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="tvfill-holes")
+        return _POOLS[threads]
 
 
 def _filled_from(
