@@ -127,7 +127,8 @@ def fill_holes(
     # Measured on the 100k Fandisk's five holes, two cores: one at a time 0.35 s; side by side
     # in the holes' order 0.276 s, longest first 0.267 s (medians of 20 alternating runs).
     longest_first = sorted(range(len(holes)), key=lambda n: -holes[n].radius**2 * (1 + len(holes[n].feature_ends)))
-    futures = {number: _hole_pool(workers, len(holes)).submit(fill_one, number) for number in longest_first}
+    pool = _hole_pool(workers, len(holes))
+    futures = {number: pool.submit(fill_one, number) for number in longest_first}
     try:
         for number, hole in enumerate(holes):
             found = futures[number].result()
