@@ -186,9 +186,10 @@ _POOLS_LOCK = threading.Lock()
 
 def _hole_pool(workers: int | None, holes: int) -> ThreadPoolExecutor | _InThisThread:
     """Where `fill_holes` fills its holes: one thread per core asked for (all by default), or
-    the calling thread for one. The pools are made once and kept: each thread that calls the
-    Rust core keeps a small pool of its own there, which outlives the thread (measured: with
-    two fresh threads per call, 300 calls grew a process by 6.5 MB; with these, by nothing)."""
+    the calling thread for one. The pools are made once and kept: the first 64 threads that
+    call the Rust core get a small pool of their own there, which outlives them, so that small
+    work is not handed to another thread (`parallel::on_this_thread`). Fresh threads per call
+    used those up (and grew a process by 6.5 MB in 300 calls before the core capped them)."""
     if workers is None:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     threads = min(workers, holes)

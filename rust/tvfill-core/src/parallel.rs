@@ -11,6 +11,7 @@
 
 use std::cell::OnceCell;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use rayon::{ThreadPool, ThreadPoolBuilder};
@@ -72,16 +73,30 @@ pub fn with_threads_for<R: Send>(
     }
 }
 
+/// At most this many threads get a pool of their own ([`on_this_thread`]). Such a pool is never
+/// freed, not even when its thread ends (measured from Python: 2,000 short-lived threads that
+/// each ran one small knn grew the process by 15.5 MB, about 8 KB a thread), so a program
+/// that starts a thread per call would grow without bound; past this many, small work goes to
+/// the shared one-thread pool instead (the same results, with a hand-off's cost).
+const OWN_POOLS_MAX: usize = 64;
+
 /// Runs `work` in a one-thread pool whose thread is the caller's own, so that nothing is handed
-/// over. Such a pool is built once per calling thread (and kept while the thread lives: rayon
-/// cannot release it). Where the caller cannot join a pool (it works for one already), the
-/// work goes to `with_threads(Some(1))`.
+/// over. Such a pool is built once per calling thread, for the first [`OWN_POOLS_MAX`] threads.
+/// Where the caller has none (or cannot join one: it works for a pool already), the work goes
+/// to `with_threads(Some(1))`.
 fn on_this_thread<R: Send>(work: impl FnOnce() -> R + Send) -> Result<R> {
+    static OWN_POOLS: AtomicUsize = AtomicUsize::new(0);
     thread_local! {
         static HERE: OnceCell<Option<ThreadPool>> = const { OnceCell::new() };
     }
     HERE.with(|here| {
-        match here.get_or_init(|| ThreadPoolBuilder::new().num_threads(1).use_current_thread().build().ok()) {
+        let own = here.get_or_init(|| {
+            let earlier = OWN_POOLS.fetch_add(1, Ordering::Relaxed);
+            (earlier < OWN_POOLS_MAX)
+                .then(|| ThreadPoolBuilder::new().num_threads(1).use_current_thread().build().ok())
+                .flatten()
+        });
+        match own {
             Some(pool) => Ok(pool.install(work)),
             None => with_threads(Some(1), work),
         }
@@ -91,4 +106,21 @@ fn on_this_thread<R: Send>(work: impl FnOnce() -> R + Send) -> Result<R> {
 fn cores() -> usize {
     static CORES: OnceLock<usize> = OnceLock::new();
     *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_work_on_more_threads_than_own_pools_gives_the_same_results() {
+        use rayon::prelude::*;
+        let sum = || (0..1000u64).into_par_iter().map(|i| i * i).sum::<u64>();
+        let expected = sum();
+        // Threads one after another, more than get a pool of their own.
+        for _ in 0..OWN_POOLS_MAX + 8 {
+            let got = std::thread::spawn(move || with_threads_for(None, 1, sum).unwrap()).join().unwrap();
+            assert_eq!(got, expected);
+        }
+    }
 }
