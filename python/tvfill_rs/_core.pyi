@@ -31,13 +31,6 @@ def tensor_field(
     float,
     NDArray[np.float64] | None,
 ]: ...
-def vote_at(
-    queries: NDArray[np.float64],
-    voters: NDArray[np.float64],
-    tensors: NDArray[np.float64],
-    sigma: float,
-    workers: int | None = None,
-) -> NDArray[np.float64]: ...
 class Cloud:
     def __init__(self, points: NDArray[np.float64], workers: int | None = None) -> None: ...
     def sampling(self) -> tuple[float, float, float]: ...

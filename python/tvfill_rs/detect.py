@@ -155,8 +155,8 @@ def _strays(
     neighbours' plane, the rough points near a stray (within 6 d, the reach of a neighbourhood
     5 d off a surface) and the half-off ones beside a stray (2.5 d) are measured again: among
     the points not yet stray, and without the STRAY_TRIM neighbours farthest from the plane,
-    which is then fitted again; until no more are found. A sharp corner's neighbourhood stays rough without two of them;
-    a stray's becomes flat. Measured: 20-100 strays 0.5-5 d off a plane (up to 4 % of the
+    which is then fitted again; until no more are found. A sharp corner's neighbourhood stays
+    rough without two of them; a stray's becomes flat. Measured: 20-100 strays 0.5-5 d off a plane (up to 4 % of the
     points), 2109 of 2116 found over 40 clouds (33 of 50 without this step), no point of the
     plane; no point of the cube, plates, wedge, capped cylinder, demo part, Fandisk or block;
     58 of 9069 points of a sphere with noise of 0.2 d rms (its tails, 2.5 sigma and more).
@@ -172,9 +172,10 @@ def _strays(
     for _ in range(3):
         suspect = off & ~stray
         if stray.any():
+            strays = _core.Cloud(cloud[stray])
             for candidates, reach in ((rough, 6 * d), (half_off, 2.5 * d)):
                 if len(candidates):
-                    suspect[candidates[knn(cloud[stray], 1, cloud[candidates])[1][:, 0] <= reach]] = True
+                    suspect[candidates[strays.knn(cloud[candidates], 1)[1][:, 0] <= reach]] = True
         suspects = np.flatnonzero(suspect)  # never stray: strays are off, the rough are not
         if len(suspects) == 0:
             break

@@ -745,15 +745,10 @@ def _refine_curve(curve: FeatureCurve, sub_holes: _SubHoles, faces: list, step: 
     measured on the demo's curved edge (a cap meeting a fillet of radius 10 d) its points
     sat up to 0.6 d off before this step. Corners go first, onto their three faces, and the
     edges leaving them follow them before they are projected."""
+    seeds_of = {side: _searched(seeds) for side, (_, seeds, _, _) in enumerate(faces) if len(seeds) >= 6}
+
     def usable(sides: list[int]) -> list[int]:
-        return [side for side in sides if len(faces[side][1]) >= 6]
-
-    trees: dict[int, _core.Cloud] = {}
-
-    def seeds_of(side: int) -> _core.Cloud:
-        if side not in trees:
-            trees[side] = _searched(faces[side][1])
-        return trees[side]
+        return [side for side in sides if side in seeds_of]
 
     def project(points: Array, sides: list[int]) -> Array:
         # Planes where the curvature is not significant: under noise a quadric fitted at the
@@ -765,8 +760,8 @@ def _refine_curve(curve: FeatureCurve, sub_holes: _SubHoles, faces: list, step: 
         for _ in range(8):
             for side in sides:
                 _, _, normals, strength = faces[side]
-                direction = normals[seeds_of(side).knn(np.ascontiguousarray(points), 1)[0][:, 0]]
-                points = _quadric_height(points, direction, seeds_of(side), strength, step, select=True,
+                direction = normals[seeds_of[side].knn(np.ascontiguousarray(points), 1)[0][:, 0]]
+                points = _quadric_height(points, direction, seeds_of[side], strength, step, select=True,
                                          workers=workers)
         # A projection that went far did not converge (faces told apart wrongly): the points
         # stay where they were rebuilt. Measured on Fandisk (vertex cloud and 20k sample,

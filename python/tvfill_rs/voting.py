@@ -164,6 +164,5 @@ def vote_at(
     voters = _validate.points(points, "points")
     tokens = _validate.tensors(tensors, count=len(voters))
     receivers = _validate.points(queries, "queries", min_count=0)
-    return _core.vote_at(
-        receivers, voters, tokens, _validate.positive(sigma, "sigma"), _validate.workers(workers)
-    )
+    threads = _validate.workers(workers)
+    return _core.Cloud(voters, threads).vote_at(receivers, tokens, _validate.positive(sigma, "sigma"), threads)

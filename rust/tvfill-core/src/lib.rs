@@ -27,7 +27,7 @@ pub use eigen::{eigh3, eigh3_batch, eigh3_columns, eigh3_lanes, eigh3_rows, Eige
 pub use error::Error;
 pub use kdtree::{knn, knn_in, spaced_subset, spacing, KdTree};
 pub use parallel::{with_threads, with_threads_for};
-pub use surface::{quadric_heights, quadric_heights_in};
+pub use surface::quadric_heights;
 pub use sym3::Sym3;
 pub use vote::{
     stick_field_near, stick_field_near_in, tensor_field, vote_at, vote_at_in, TensorField, Token, VoteParams,

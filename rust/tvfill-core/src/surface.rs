@@ -23,24 +23,9 @@ pub const QUADRIC_NEIGHBOURS: usize = 64;
 /// Normal equations at least this ill-conditioned fall back to the plane.
 const MAX_CONDITION: f64 = 1e8;
 
-/// The height (model units, along each direction) of the fitted surface at each guess.
+/// The height (model units, along each direction) of the fitted surface at each guess, fitted
+/// to the `voters` (`tree` is their `KdTree::new(voters)`, built once for many calls).
 pub fn quadric_heights(
-    voters: &[DVec3],
-    strength: &[f64],
-    guesses: &[DVec3],
-    directions: &[DVec3],
-    scale: f64,
-    select: Option<f64>,
-) -> Result<Vec<f64>> {
-    check_points(voters, "voters")?;
-    if voters.is_empty() {
-        return Err(Error::invalid("voters is empty"));
-    }
-    quadric_heights_in(&KdTree::new(voters)?, voters, strength, guesses, directions, scale, select)
-}
-
-/// [`quadric_heights`] with the voters' tree built already (`tree` is `KdTree::new(voters)`).
-pub fn quadric_heights_in(
     tree: &KdTree,
     voters: &[DVec3],
     strength: &[f64],

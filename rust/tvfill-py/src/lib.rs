@@ -220,27 +220,6 @@ fn tensor_field<'py>(
     ))
 }
 
-/// Dense voting at receiver-only `queries` from `voters` with token `tensors`.
-#[pyfunction]
-#[pyo3(signature = (queries, voters, tensors, sigma, workers=None))]
-fn vote_at<'py>(
-    py: Python<'py>,
-    queries: PyReadonlyArray2<'py, f64>,
-    voters: PyReadonlyArray2<'py, f64>,
-    tensors: PyReadonlyArray3<'py, f64>,
-    sigma: f64,
-    workers: Option<usize>,
-) -> PyResult<Tensors<'py>> {
-    let targets = as_points(&queries, "queries")?;
-    let sources = as_points(&voters, "voters")?;
-    let rows = as_tensor_rows(&tensors, "tensors")?;
-    let votes = run(py, workers, sources.len() + 150 * targets.len(), || {
-        let tokens = core::vote::tokens_from_rows(rows)?;
-        core::vote_at(sources, &tokens, targets, sigma)
-    })?;
-    expand(py, &votes, workers)
-}
-
 type BoundaryArrays<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
@@ -308,7 +287,7 @@ impl Cloud {
         let (guesses, directions) = (as_points(&guesses, "guesses")?, as_points(&directions, "directions")?);
         let strength = strength.as_slice().map_err(|_| not_contiguous("strength"))?;
         let heights = run(py, workers, 30 * guesses.len(), || {
-            core::quadric_heights_in(&self.tree, &self.points, strength, guesses, directions, scale, select)
+            core::quadric_heights(&self.tree, &self.points, strength, guesses, directions, scale, select)
         })?;
         Ok(PyArray1::from_vec(py, heights))
     }
@@ -415,7 +394,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(spaced_subset, m)?)?;
     m.add_function(wrap_pyfunction!(eigh3, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_field, m)?)?;
-    m.add_function(wrap_pyfunction!(vote_at, m)?)?;
     m.add_class::<Cloud>()?;
     m.add("DEFAULT_SIGMA_PER_SPACING", core::vote::DEFAULT_SIGMA_PER_SPACING)?;
     m.add("VOTE_REACH", core::vote::REACH)?;
