@@ -217,12 +217,12 @@ def main() -> None:
                 # The ball pass alone (`first_pass_only`): its normals are PCA-like, without the
                 # refinement's stick votes, which double the effect of noise (see the README).
                 ball, first = best_of(args.repeat, lambda: tv.vote(cloud_points, sigma=sigma, first_pass_only=True))
-                for name, estimate in [("Open3D", normals), ("tvfill_rs", field.normals),
+                for name, estimate in [("Open3D", normals), ("refined", field.normals),
                                        ("ball pass", first.normals)]:
                     cos = np.clip(np.abs(np.sum(estimate * sphere_normals, axis=1)), 0, 1)
                     angle = np.degrees(np.arccos(cos))
                     print(f"  {name:<10} angle error mean {angle.mean():.3f} deg, max {angle.max():.3f} deg")
-                row(f"time (sigma = {sigma / field.spacing:.2f} d)", ours, theirs, "open3d")
+                row(f"time, refined (sigma = {sigma / field.spacing:.2f} d)", ours, theirs, "open3d")
                 row("time, ball pass only", ball, theirs, "open3d")
 
     edge_normals(rng)
