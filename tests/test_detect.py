@@ -144,11 +144,12 @@ def strays(rng, count, size):
 
 @given(seed=seeds, count=st.integers(1, 25), offset=offsets)
 @example(seed=32682490, count=22, offset=0.0)  # a stray 0.55 d up beside another: its plane tilted
+@example(seed=145512, count=20, offset=0.0)  # two strays 0.4 d apart, 5 d up: their planes upright
 def test_stray_points_are_found_and_make_no_hole(seed, count, offset):
     """Outliers off a plane (up to 1 % of the points) are flagged stray, no surface point is,
     and they neither make holes nor join a hole's rim. (Not over the hole: a point floating
-    there has no surface under it to stray from.) Denser, a few are missed: measured with
-    20-100 strays (up to 4 %), 7 of 2116."""
+    there has no surface under it to stray from.) Measured with 20-100 strays (up to 4 %),
+    2298 of 2298 found over 40 clouds."""
     rng = np.random.default_rng(seed)
     plane, _ = shapes.plane(50.0, 1.0, rng)
     plane = shapes.cut(plane, [0, 0, 0], 6)

@@ -154,14 +154,17 @@ def _strays(
     a point's neighbours roughens them or tilts their plane. So the points off their
     neighbours' plane, the rough points near a stray (within 6 d, the reach of a neighbourhood
     5 d off a surface) and the half-off ones beside a stray (2.5 d) are measured again: among
-    the points not yet stray, and without the STRAY_TRIM neighbours farthest from the plane,
-    which is then fitted again; until no more are found. A sharp corner's neighbourhood stays
-    rough without two of them; a stray's becomes flat. Measured: 20-100 strays 0.5-5 d off a plane (up to 4 % of the
-    points), 2109 of 2116 found over 40 clouds (33 of 50 without this step), no point of the
-    plane; no point of the cube, plates, wedge, capped cylinder, demo part, Fandisk or block;
-    58 of 9069 points of a sphere with noise of 0.2 d rms (its tails, 2.5 sigma and more).
-    With the half-off points (the tests' strays, 40 clouds of 20-100): 2287 of 2298 found,
-    2286 before, no plane point; a sphere of 5804 points with that noise 44 strays, 41 before."""
+    the points not yet stray, without the STRAY_TRIM neighbours farthest from the plane, which
+    is then fitted again, and without the STRAY_TRIM nearest; until no more are found. A sharp
+    corner's neighbourhood stays rough without two of them; a stray's becomes flat. Measured:
+    20-100 strays 0.5-5 d off a plane (up to 4 % of the points), 2109 of 2116 found over 40
+    clouds (33 of 50 without this step), no point of the plane; no point of the cube, plates,
+    wedge, capped cylinder, demo part, Fandisk or block; 58 of 9069 points of a sphere with
+    noise of 0.2 d rms (its tails, 2.5 sigma and more). With the half-off points (the tests'
+    strays, 40 clouds of 20-100): 2287 of 2298 found, 2286 before, no plane point; a sphere of
+    5804 points with that noise 44 strays, 41 before. Also without the nearest: 2298 of 2298,
+    and 2560 of 2560 over 200 clouds of 1-25 (2557 before);
+    no other point flagged on any of the shapes above."""
     off = height >= STRAY_HEIGHT * d
     stray = off & (height >= STRAY_SIGNIFICANCE * roughness)
     rough = np.flatnonzero(~off & (roughness >= 0.5 * STRAY_HEIGHT * d))
@@ -189,9 +192,14 @@ def _strays(
         mean, _, normal = _plane_fit(offsets)
         residual = np.abs(np.einsum("nkc,nc->nk", offsets - mean[:, None, :], normal))
         closest = np.argsort(residual, axis=1, kind="stable")[:, : k - STRAY_TRIM]
-        mean, rms, normal = _plane_fit(np.take_along_axis(offsets, closest[:, :, None], axis=1))
-        again = np.abs(np.sum(mean * normal, axis=1))
-        found = (again >= STRAY_HEIGHT * d) & (again >= STRAY_SIGNIFICANCE * rms)
+        # Also without the nearest ones (neighbours come nearest first): two strays side by
+        # side, 5 d over a plane, each saw the other and a disc of the plane 2.3 d across, and
+        # that other point stood so far off the disc that their least-squares plane was upright.
+        found = np.zeros(len(suspects), dtype=bool)
+        for kept_offsets in (np.take_along_axis(offsets, closest[:, :, None], axis=1), offsets[:, STRAY_TRIM:]):
+            mean, rms, normal = _plane_fit(kept_offsets)
+            again = np.abs(np.sum(mean * normal, axis=1))
+            found |= (again >= STRAY_HEIGHT * d) & (again >= STRAY_SIGNIFICANCE * rms)
         if not found.any():
             break
         stray[suspects[found]] = True
