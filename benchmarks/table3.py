@@ -3,6 +3,7 @@ screened Poisson reconstruction, then the σ sweep of the paper's Fig. 16 and th
 
     pip install ".[bench]" && python benchmarks/table3.py
     python benchmarks/table3.py --time-only [--repeat 5]   # only the 100k timings, side by side
+    python benchmarks/table3.py --rotations 8              # only ours, each cloud turned 8 ways
 
 Data: ../shared/data/models/common-3d-test-models/fandisk.obj (SPEC §10). The cloud is the
 mesh's vertex set (no normals given to us); the holes remove every vertex within 0.35 of the
@@ -22,6 +23,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
+import shapes  # noqa: E402
 from meshes import FANDISK, FANDISK_HOLES, read_mesh, sample_evenly  # noqa: E402
 
 import tvfill_rs as tv  # noqa: E402
@@ -37,26 +39,35 @@ def cut_holes(points):
     return points[keep]
 
 
-def ours(points, vertices, faces, sigma=None):
-    result = tv.fill_holes(points, sigma=sigma)
+def ours(points, vertices, faces, sigma=None, turn=None):
+    """Our max error, mean error and new points per hole, the result, and its points. With
+    `turn` (a rotation matrix), the cloud is filled turned by it about its centre, and its
+    points (returned) turned back to be measured."""
+    if turn is None:
+        result = tv.fill_holes(points, sigma=sigma)
+        filled, hole_centres = result.points, {name: c for name, (c, _) in FANDISK_HOLES.items()}
+    else:
+        centre = points.mean(axis=0)
+        result = tv.fill_holes((points - centre) @ turn.T + centre, sigma=sigma)
+        filled = (result.points - centre) @ turn + centre
+        hole_centres = {name: (c - centre) @ turn.T + centre for name, (c, _) in FANDISK_HOLES.items()}
     rows = {}
-    for name, (centre, _) in FANDISK_HOLES.items():
-        hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre))
-        new = result.points[hole.new_points]
+    for name, centre_of_hole in hole_centres.items():
+        hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre_of_hole))
+        new = filled[hole.new_points]
         error = distance_to_mesh(new, vertices, faces) if len(new) else np.array([np.nan])
         rows[name] = (error.max(), error.mean(), len(new))
-    return rows, result
+    return rows, result, filled
 
 
-def worst_coverage(result, vertices, faces):
+def worst_coverage(filled, d, vertices, faces):
     """The least share, over the five holes, of the removed surface (an even sample of the mesh
-    with 20 points per d², inside the cut) that lies within 1 d of an output point."""
-    d = result.field.spacing
+    with 20 points per d², inside the cut) that lies within 1 d of a point of `filled`."""
     truth = sample_evenly(vertices, faces, int(20 * _mesh_area(vertices, faces) / d**2), np.random.default_rng(3))
     shares = []
     for centre, _ in FANDISK_HOLES.values():
         removed = truth[np.linalg.norm(truth - centre, axis=1) <= RADIUS]
-        shares.append(np.mean(tv.knn(result.points, 1, removed)[1][:, 0] <= d))
+        shares.append(np.mean(tv.knn(filled, 1, removed)[1][:, 0] <= d))
     return min(shares)
 
 
@@ -85,7 +96,7 @@ def table(label, points, vertices, faces):
     """Prints ours beside Poisson on the five holes; returns d."""
     d = tv.spacing(points)
     print(f"{label}: {len(points)} points after cutting holes I-V (radius {RADIUS}); spacing d = {d:.4f}\n")
-    mine, result = ours(points, vertices, faces)
+    mine, result, _ = ours(points, vertices, faces)
     theirs = poisson(points, vertices, faces)
     print("| hole | found | ours max | ours mean | ours max (d) | Poisson max | Poisson mean | Poisson max (d) | max ratio |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -103,10 +114,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--time-only", action="store_true", help="only the timings on the 100k sample")
     parser.add_argument("--repeat", type=int, default=3, help="timed runs of each (best kept)")
+    parser.add_argument("--rotations", type=int, default=0,
+                        help="only ours, each cloud turned this many ways (the first: as in the file)")
     args = parser.parse_args()
     vertices, faces = read_mesh(FANDISK)
     if args.time_only:
         time_only(cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0))), args.repeat)
+        return
+    if args.rotations:
+        for label, count in (("vertex cloud", None), ("20k sample", 20000), ("100k sample", 100_000)):
+            cloud = vertices if count is None else sample_evenly(vertices, faces, count, np.random.default_rng(0))
+            turned(label, cut_holes(cloud), vertices, faces, args.rotations)
         return
     points = cut_holes(vertices)
     d = table("Fandisk vertex cloud (6475 mesh vertices, uneven)", points, vertices, faces)
@@ -119,16 +137,36 @@ def main() -> None:
     print("| σ | σ/d | max | mean | max (d) | holes with new points | worst coverage |")
     print("|---|---|---|---|---|---|---|")
     for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
-        rows, result = ours(points, vertices, faces, sigma=sigma)
+        rows, result, filled = ours(points, vertices, faces, sigma=sigma)
         filled = [r for r in rows.values() if r[2] > 0]  # a hole left unfilled has no error
         worst = max(r[0] for r in filled)
         mean = np.mean([r[1] for r in filled])
-        covered = worst_coverage(result, vertices, faces)
+        covered = worst_coverage(filled, result.field.spacing, vertices, faces)
         print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 "
               f"| {100 * covered:.0f} % |")
 
     print()
     time_only(dense, args.repeat)
+
+
+def turned(label, points, vertices, faces, rotations) -> None:
+    """Ours on `points` turned by random rotations (the first: none): the max error (d) of
+    each hole, its median and worst over the rotations, and the least coverage."""
+    errors = {name: [] for name in FANDISK_HOLES}
+    covered = []
+    print(f"{label}: max error (d) per hole, the cloud turned {rotations} ways")
+    for seed in range(rotations):
+        turn = shapes.random_rotation(np.random.default_rng(seed)) if seed else None
+        rows, result, filled = ours(points, vertices, faces, turn=turn)
+        d = result.field.spacing
+        for name in FANDISK_HOLES:
+            errors[name].append(rows[name][0] / d)
+        covered.append(worst_coverage(filled, d, vertices, faces))
+        print(f"  rotation {seed}: " + "  ".join(f"{name} {errors[name][-1]:.3f}" for name in FANDISK_HOLES)
+              + f"   worst coverage {100 * covered[-1]:.0f} %")
+    print("  median:     " + "  ".join(f"{name} {np.median(e):.3f}" for name, e in errors.items()))
+    print("  worst:      " + "  ".join(f"{name} {np.max(e):.3f}" for name, e in errors.items())
+          + f"   worst coverage {100 * min(covered):.0f} %\n")
 
 
 def time_only(dense, repeat) -> None:
