@@ -45,29 +45,29 @@ def ours(points, vertices, faces, sigma=None, turn=None):
     points (returned) turned back to be measured."""
     if turn is None:
         result = tv.fill_holes(points, sigma=sigma)
-        filled, hole_centres = result.points, {name: c for name, (c, _) in FANDISK_HOLES.items()}
+        output, hole_centres = result.points, {name: c for name, (c, _) in FANDISK_HOLES.items()}
     else:
         centre = points.mean(axis=0)
         result = tv.fill_holes((points - centre) @ turn.T + centre, sigma=sigma)
-        filled = (result.points - centre) @ turn + centre
+        output = (result.points - centre) @ turn + centre
         hole_centres = {name: (c - centre) @ turn.T + centre for name, (c, _) in FANDISK_HOLES.items()}
     rows = {}
     for name, centre_of_hole in hole_centres.items():
         hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre_of_hole))
-        new = filled[hole.new_points]
+        new = output[hole.new_points]
         error = distance_to_mesh(new, vertices, faces) if len(new) else np.array([np.nan])
         rows[name] = (error.max(), error.mean(), len(new))
-    return rows, result, filled
+    return rows, result, output
 
 
-def worst_coverage(filled, d, vertices, faces):
+def worst_coverage(output, d, vertices, faces):
     """The least share, over the five holes, of the removed surface (an even sample of the mesh
-    with 20 points per d², inside the cut) that lies within 1 d of a point of `filled`."""
+    with 20 points per d², inside the cut) that lies within 1 d of a point of `output`."""
     truth = sample_evenly(vertices, faces, int(20 * _mesh_area(vertices, faces) / d**2), np.random.default_rng(3))
     shares = []
     for centre, _ in FANDISK_HOLES.values():
         removed = truth[np.linalg.norm(truth - centre, axis=1) <= RADIUS]
-        shares.append(np.mean(tv.knn(filled, 1, removed)[1][:, 0] <= d))
+        shares.append(np.mean(tv.knn(output, 1, removed)[1][:, 0] <= d))
     return min(shares)
 
 
@@ -137,11 +137,11 @@ def main() -> None:
     print("| σ | σ/d | max | mean | max (d) | holes with new points | worst coverage |")
     print("|---|---|---|---|---|---|---|")
     for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
-        rows, result, filled = ours(points, vertices, faces, sigma=sigma)
+        rows, result, output = ours(points, vertices, faces, sigma=sigma)
         filled = [r for r in rows.values() if r[2] > 0]  # a hole left unfilled has no error
         worst = max(r[0] for r in filled)
         mean = np.mean([r[1] for r in filled])
-        covered = worst_coverage(filled, result.field.spacing, vertices, faces)
+        covered = worst_coverage(output, result.field.spacing, vertices, faces)
         print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 "
               f"| {100 * covered:.0f} % |")
 
@@ -157,11 +157,11 @@ def turned(label, points, vertices, faces, rotations) -> None:
     print(f"{label}: max error (d) per hole, the cloud turned {rotations} ways")
     for seed in range(rotations):
         turn = shapes.random_rotation(np.random.default_rng(seed)) if seed else None
-        rows, result, filled = ours(points, vertices, faces, turn=turn)
+        rows, result, output = ours(points, vertices, faces, turn=turn)
         d = result.field.spacing
         for name in FANDISK_HOLES:
             errors[name].append(rows[name][0] / d)
-        covered.append(worst_coverage(filled, d, vertices, faces))
+        covered.append(worst_coverage(output, d, vertices, faces))
         print(f"  rotation {seed}: " + "  ".join(f"{name} {errors[name][-1]:.3f}" for name in FANDISK_HOLES)
               + f"   worst coverage {100 * covered[-1]:.0f} %")
     print("  median:     " + "  ".join(f"{name} {np.median(e):.3f}" for name, e in errors.items()))

@@ -163,8 +163,8 @@ def _strays(
     noise of 0.2 d rms (its tails, 2.5 sigma and more). With the half-off points (the tests'
     strays, 40 clouds of 20-100): 2287 of 2298 found, 2286 before, no plane point; a sphere of
     5804 points with that noise 44 strays, 41 before. Also without the nearest: 2298 of 2298,
-    and 2560 of 2560 over 200 clouds of 1-25 (2557 before);
-    no other point flagged on any of the shapes above."""
+    and 2560 of 2560 over 200 clouds of 1-25 (2557 before); no other point flagged on any of
+    the shapes above."""
     off = height >= STRAY_HEIGHT * d
     stray = off & (height >= STRAY_SIGNIFICANCE * roughness)
     rough = np.flatnonzero(~off & (roughness >= 0.5 * STRAY_HEIGHT * d))
