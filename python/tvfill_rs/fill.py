@@ -307,11 +307,16 @@ def _feature_end(
     near = near[behind & ~detection.features.mask[near] & ~detection.boundary.mask[near]]
     line = _face_intersection(cloud[near], field.normals[near], approx, d) if len(near) >= 6 else None
     # Trust the faces' line only where it agrees with the edge points (on curved faces a plane
-    # fit is poor): within 20° of their direction, if they run 3 d or more to tell it (between
-    # a corner and a rim, 3-4 points 1 d apart ran 50° off the edge), and 1.5 d of the end.
-    span = np.ptp((cloud[closest] - fitted[0]) @ fitted[1])
-    if line is None or _off_line(approx, line) > 1.5 * d or (
-            span >= 3 * d and abs(line[1] @ fitted[1]) < np.cos(np.radians(20.0))):
+    # fit is poor): half or more of the nearest set points within 1.5 d of it, and those
+    # within 20° of its direction, if they run 3 d or more to tell it (between a corner and a
+    # rim, 3-4 points 1 d apart ran 50° off the edge). Not the end itself: where a set drifts
+    # off its edge to the rim, the end is a drifted point (on a slab, 2.3 d off the faces'
+    # line, which was right; the set's own line turned 36° and a corner was not rebuilt).
+    on_line = closest[[_off_line(cloud[i], line) <= 1.5 * d for i in closest]] if line is not None else closest[:0]
+    agreeing = _line_through(cloud[on_line]) if len(on_line) >= 2 else fitted
+    span = np.ptp((cloud[on_line] - agreeing[0]) @ agreeing[1]) if len(on_line) >= 2 else 0.0
+    if line is None or 2 * len(on_line) < len(closest) or (
+            span >= 3 * d and abs(line[1] @ agreeing[1]) < np.cos(np.radians(20.0))):
         # The straight run where it stays within 30° of the set's line: on Fandisk's vertex
         # cloud (hole V) the run was right and the set's line 22° off, where the set stepped
         # aside; on a slab, where the set drifted off the edge towards the rim, the run through
