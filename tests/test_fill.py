@@ -401,10 +401,14 @@ def test_result_fields_and_limits():
     assert sorted(len(h.new_points) > 0 for h in small_only.holes) == [False, True]
 
 
-def test_same_result_on_one_and_two_threads():
+def three_holed_plane():
+    """A plane with three holes (of radius 6, 4 and 5), for the tests of holes filled side by side."""
     plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(4))
-    # Three holes: two threads fill two of them side by side.
-    points = shapes.cut(shapes.cut(shapes.cut(plane, [-9, 1, 0], 6), [8, -6, 0], 4), [6, 10, 0], 5)
+    return shapes.cut(shapes.cut(shapes.cut(plane, [-9, 1, 0], 6), [8, -6, 0], 4), [6, 10, 0], 5)
+
+
+def test_same_result_on_one_and_two_threads():
+    points = three_holed_plane()  # two threads fill two of its holes side by side
     one, two = tv.fill_holes(points, workers=1), tv.fill_holes(points, workers=2)
     assert len(one.holes) == 3 and all(len(h.new_points) for h in one.holes)
     np.testing.assert_array_equal(one.points, two.points)
@@ -413,8 +417,7 @@ def test_same_result_on_one_and_two_threads():
 
 def test_the_same_threads_fill_the_holes_of_every_call(monkeypatch):
     # Threads that call the Rust core keep a small pool there: fresh threads per call leaked it.
-    plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(4))
-    points = shapes.cut(shapes.cut(shapes.cut(plane, [-9, 1, 0], 6), [8, -6, 0], 4), [6, 10, 0], 5)
+    points = three_holed_plane()
     real, threads = tvfill_rs.fill.fill_hole, []
 
     def recording(*args, **kwargs):
@@ -433,8 +436,7 @@ def test_the_same_threads_fill_the_holes_of_every_call(monkeypatch):
 
 
 def test_an_error_filling_one_hole_reaches_the_caller(monkeypatch):
-    plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(4))
-    points = shapes.cut(shapes.cut(shapes.cut(plane, [-9, 1, 0], 6), [8, -6, 0], 4), [6, 10, 0], 5)
+    points = three_holed_plane()
     real = tvfill_rs.fill.fill_hole
     calls = []
 
