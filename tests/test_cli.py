@@ -6,9 +6,10 @@ import sys
 
 import numpy as np
 import pytest
-import shapes
 
 import tvfill_rs as tv
+
+from tests.support import shapes
 
 
 def tvfill(*args):

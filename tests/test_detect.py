@@ -2,21 +2,16 @@
 
 import numpy as np
 import pytest
-import shapes
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
 from tvfill_rs import detect
 
-seeds = st.integers(0, 2**32 - 2)
-offsets = st.floats(-1e6, 1e6)
+from tests.support import shapes
+from tests.support.strategies import motion, offsets, seeds
 
 
-def motion(seed, offset):
-    """A random rotation and a translation of up to `offset` in each coordinate."""
-    rng = np.random.default_rng(seed)
-    return shapes.random_rotation(rng), rng.uniform(-1, 1, 3) * offset
 
 
 def place(points, seed, offset, noise):

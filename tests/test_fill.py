@@ -5,7 +5,6 @@ import threading
 
 import numpy as np
 import pytest
-import shapes
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -15,13 +14,10 @@ from tvfill_rs import _core
 from tvfill_rs._geometry import tangent_axes
 from tvfill_rs.fill import _by_face, _face_intersection, _faces_apart, _quadric_height, _straight_run, _trimmed
 
-seeds = st.integers(0, 2**32 - 2)
-offsets = st.floats(-1e6, 1e6)
+from tests.support import shapes
+from tests.support.strategies import motion, offsets, seeds
 
 
-def motion(seed, offset):
-    rng = np.random.default_rng(seed)
-    return shapes.random_rotation(rng), rng.uniform(-1, 1, 3) * offset
 
 
 def filled(points, removed, seed=0, offset=0.0, **options):

@@ -6,12 +6,13 @@ is featured when a sharp mesh edge (faces more than 45° apart) passes within it
 
 import numpy as np
 import pytest
-import shapes
-from meshes import (BLOCK, BUNNY, FANDISK, FANDISK_HOLES, boundary_loops, distance_to_segments, read_mesh,
+from tests.support.meshes import (BLOCK, BUNNY, FANDISK, FANDISK_HOLES, boundary_loops, distance_to_segments, read_mesh,
                     sample_evenly, sharp_edges)
 
 import tvfill_rs as tv
 from tvfill_rs.evaluate import distance_to_mesh
+
+from tests.support import shapes
 
 pytestmark = pytest.mark.skipif(not FANDISK.exists(), reason="../shared/data/models is absent")
 

@@ -2,17 +2,17 @@
 
 import numpy as np
 import pytest
-import shapes
 from hypothesis import given
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
 from tvfill_rs import _core
 
-seeds = st.integers(0, 2**32 - 1)
+from tests.support import shapes
+from tests.support.strategies import offsets, seeds
+
 spacings = st.floats(0.05, 20.0)  # density: any scale works, parameters are relative to d
 noise_levels = st.floats(0.0, 0.01)  # in units of d
-offsets = st.floats(-1e6, 1e6)  # georeferenced coordinates
 
 
 def place(points, normals, seed, offset, noise, h):

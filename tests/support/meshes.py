@@ -10,12 +10,13 @@ from numpy.typing import NDArray
 from tvfill_rs import evaluate
 from tvfill_rs._geometry import spaced_subset
 
-MODELS = Path(__file__).resolve().parents[2] / "shared" / "data" / "models"
+MODELS = Path(__file__).resolve().parents[3] / "shared" / "data" / "models"
 FANDISK = MODELS / "common-3d-test-models" / "fandisk.obj"
 BLOCK = MODELS / "meshlab" / "block.off"
 BUNNY = MODELS / "gpytoolbox" / "bunny.ply"  # a real scan: its mesh has five scanner holes
 
-#: Hole centres on Fandisk (SPEC §10.2): plane, smooth curved, plane-plane edge, plane-curve edge, corner.
+#: Hole centres on Fandisk (the paper's Table 3): plane, smooth curved, plane-plane edge, plane-curve edge,
+#: corner; with whether a sharp edge runs through.
 FANDISK_HOLES = {
     "I": ((2.3723, 14.7845, 0.0000), False),
     "II": ((1.1600, 14.1910, -1.1873), False),
@@ -23,6 +24,18 @@ FANDISK_HOLES = {
     "IV": ((2.3460, 16.8179, 0.0000), True),
     "V": ((2.6989, 15.2005, -2.6803), True),
 }
+
+
+#: Table 3's holes remove every point within this distance of their centres.
+FANDISK_HOLE_RADIUS = 0.35
+
+
+def cut_fandisk_holes(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """`points` (of Fandisk) without those within FANDISK_HOLE_RADIUS of Table 3's hole centres."""
+    keep = np.ones(len(points), bool)
+    for centre, _ in FANDISK_HOLES.values():
+        keep &= np.linalg.norm(points - np.asarray(centre), axis=1) > FANDISK_HOLE_RADIUS
+    return points[keep]
 
 
 def read_mesh(path: Path) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
