@@ -15,15 +15,11 @@ import subprocess
 import sys
 import time
 
-from pathlib import Path
-
 import numpy as np
 from scipy.spatial import cKDTree
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import shapes  # noqa: E402
-
-import tvfill_rs as tv  # noqa: E402
+import tvfill_rs as tv
+from tests.support import shapes
 
 
 def best_of(repeat: int, work):

@@ -9,17 +9,12 @@ units), which detection searches on an even subset (see `detect_holes`).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import shapes  # noqa: E402
-
-import tvfill_rs as tv  # noqa: E402
-from tvfill_rs import detect  # noqa: E402
+import tvfill_rs as tv
+from tests.support import shapes
 
 
 def timed(label, work):
@@ -48,7 +43,7 @@ def main() -> None:
     field = timed("field + stick field", lambda: tv.vote(points, stick_field=True))
     timed("features (from stick field)", lambda: tv.detect_features(points, field))
     timed("boundary criteria", lambda: tv.detect_boundary(points))
-    found = timed("find_holes, field given", lambda: detect.detect_holes(points, field))
+    found = timed("find_holes, field given", lambda: tv.detect_holes(points, field))
     total = timed("find_holes, everything", lambda: tv.find_holes(points))
     print(f"found {len(total)} holes ({sum(h.kind == 'closed' for h in found.holes)} closed), "
           f"{len(found.borders)} border(s)")

@@ -19,9 +19,8 @@ import hashlib
 import numpy as np
 
 import tvfill_rs as tv
-from tvfill_rs import demo
-
 from tests.support import meshes, shapes
+from tvfill_rs import demo
 
 
 def digest(points: np.ndarray) -> str:

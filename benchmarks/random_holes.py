@@ -13,17 +13,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-import shapes  # noqa: E402
-from meshes import BLOCK, FANDISK, distance_to_segments, read_mesh, sample_evenly, sharp_edges  # noqa: E402
-
-import tvfill_rs as tv  # noqa: E402
-from tvfill_rs.evaluate import distance_to_mesh  # noqa: E402
+import tvfill_rs as tv
+from tests.support import shapes
+from tests.support.meshes import BLOCK, FANDISK, distance_to_segments, read_mesh, sample_evenly, sharp_edges
+from tvfill_rs.evaluate import distance_to_mesh
 
 MODELS = {"fandisk": FANDISK, "block": BLOCK}
 

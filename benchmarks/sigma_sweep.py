@@ -9,16 +9,12 @@ edge (1 is a perfect edge signature), lambda3/lambda1 at a cube corner, and the 
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-import shapes  # noqa: E402  (the analytic shapes of the test suite)
-
-import tvfill_rs as tv  # noqa: E402
+import tvfill_rs as tv
+from tests.support import shapes
 
 
 def main() -> None:

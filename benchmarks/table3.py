@@ -15,19 +15,14 @@ inside each hole (within 0.35 of the centre) — the stand-in for the paper's ba
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-import shapes  # noqa: E402
-from meshes import FANDISK, FANDISK_HOLES, read_mesh, sample_evenly  # noqa: E402
-
-import tvfill_rs as tv  # noqa: E402
-from tvfill_rs.evaluate import distance_to_mesh  # noqa: E402
+import tvfill_rs as tv
+from tests.support import shapes
+from tests.support.meshes import FANDISK, FANDISK_HOLES, read_mesh, sample_evenly
+from tvfill_rs.evaluate import distance_to_mesh
 
 RADIUS = 0.35
 

@@ -6,12 +6,9 @@ from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
-from tvfill_rs import detect
-
 from tests.support import shapes
 from tests.support.strategies import motion, offsets, seeds
-
-
+from tvfill_rs.holes import classify, detection, sampling
 
 
 def place(points, seed, offset, noise):
@@ -186,7 +183,7 @@ def test_find_holes_votes_only_near_the_rims():
         np.testing.assert_array_equal(a.boundary, one.boundary)  # on one thread as on two
         np.testing.assert_array_equal(a.normal, one.normal)
     boundary = tv.detect_boundary(points)
-    near = detect._field_near_rims(tv._core.Cloud(points), boundary, 0.5, None).stick_field
+    near = detection.field_near_rims(tv._core.Cloud(points), boundary, 0.5, None).stick_field
     whole = tv.vote(points, stick_field=True, first_pass_only=True).stick_field
     voted = np.flatnonzero(np.any(near != 0, axis=(1, 2)))
     np.testing.assert_array_equal(near[voted], whole[voted])
@@ -313,7 +310,7 @@ def test_randomly_sampled_sphere_has_no_hole(seed):
 def test_even_clouds_are_searched_whole():
     plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(0))
     assert tv.detect_holes(plane).sample is None
-    assert detect._clearly_irregular_subset(plane, tv._core.Cloud(plane)) is None
+    assert sampling.clearly_irregular_subset(plane, tv._core.Cloud(plane)) is None
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -322,9 +319,9 @@ def test_a_clearly_irregular_cloud_gets_the_subset_the_criteria_would_choose(see
     rng = np.random.default_rng(seed)
     for cloud in (shapes.random_plane(80.0, rng), shapes.random_sphere(20.0, rng)):
         cloud = np.ascontiguousarray(cloud)
-        quick = detect._clearly_irregular_subset(cloud, tv._core.Cloud(cloud))
+        quick = sampling.clearly_irregular_subset(cloud, tv._core.Cloud(cloud))
         assert quick is not None
-        np.testing.assert_array_equal(quick, detect._even_subset(cloud, tv.detect_boundary(cloud)))
+        np.testing.assert_array_equal(quick, sampling.even_subset(cloud, tv.detect_boundary(cloud)))
 
 
 def test_an_edge_broken_into_two_sets_enters_a_hole_once():
@@ -335,7 +332,7 @@ def test_an_edge_broken_into_two_sets_enters_a_hole_once():
     cloud = np.array([[-5.0, 0.0, 0.0], [-8.5, 1.0, 0.0], [5.0, 0.3, 0.0], [-5.0, 6.0, 0.0]])
     tangents = np.tile(along_x, (4, 1))
     tangents[1] = [np.cos(0.3), np.sin(0.3), 0.0]  # fragments are a little off the line
-    kept = detect._one_per_edge(cloud, [1, 0, 2, 3], np.zeros(3), tangents, 1.0)
+    kept = classify.one_per_edge(cloud, [1, 0, 2, 3], np.zeros(3), tangents, 1.0)
     assert sorted(kept) == [0, 2, 3]  # of the two fragments, the one nearer the centre
 
 

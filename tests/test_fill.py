@@ -9,15 +9,13 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
-import tvfill_rs.fill
-from tvfill_rs import _core
-from tvfill_rs._geometry import tangent_axes
-from tvfill_rs.fill import _by_face, _face_intersection, _faces_apart, _quadric_height, _straight_run, _trimmed
-
 from tests.support import shapes
 from tests.support.strategies import motion, offsets, seeds
-
-
+from tvfill_rs import _core, pipeline
+from tvfill_rs._geometry import tangent_axes
+from tvfill_rs.curves import face_intersection, straight_run
+from tvfill_rs.subholes import by_face, faces_apart, trimmed_faces
+from tvfill_rs.surface import quadric_height
 
 
 def filled(points, removed, seed=0, offset=0.0, **options):
@@ -414,13 +412,13 @@ def test_same_result_on_one_and_two_threads():
 def test_the_same_threads_fill_the_holes_of_every_call(monkeypatch):
     # Threads that call the Rust core keep a small pool there: fresh threads per call leaked it.
     points = three_holed_plane()
-    real, threads = tvfill_rs.fill.fill_hole, []
+    real, threads = pipeline.fill_hole, []
 
     def recording(*args, **kwargs):
         threads.append(threading.current_thread())  # kept alive, so never confused with a new one
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(tvfill_rs.fill, "fill_hole", recording)
+    monkeypatch.setattr(pipeline, "fill_hole", recording)
     tv.fill_holes(points, workers=2)
     first = set(threads)
     threads.clear()
@@ -433,7 +431,7 @@ def test_the_same_threads_fill_the_holes_of_every_call(monkeypatch):
 
 def test_an_error_filling_one_hole_reaches_the_caller(monkeypatch):
     points = three_holed_plane()
-    real = tvfill_rs.fill.fill_hole
+    real = pipeline.fill_hole
     calls = []
 
     def failing_on_the_second(*args, **kwargs):
@@ -442,7 +440,7 @@ def test_an_error_filling_one_hole_reaches_the_caller(monkeypatch):
             raise RuntimeError("second hole failed")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(tvfill_rs.fill, "fill_hole", failing_on_the_second)
+    monkeypatch.setattr(pipeline, "fill_hole", failing_on_the_second)
     with pytest.raises(RuntimeError, match="second hole failed"):
         tv.fill_holes(points, workers=2)
 
@@ -486,7 +484,7 @@ def test_quadric_fit_in_rust_equals_numpy(seed, curvature, noise, offset):
     guess = voters[:40] + rotation[:, 2] * rng.uniform(-1, 1, (40, 1))
     search = np.tile(rotation[:, 2], (40, 1))
     strength = rng.uniform(0.2, 1.0, 300)
-    ours = _quadric_height(guess, search, _core.Cloud(voters), strength, 1.0)
+    ours = quadric_height(guess, search, _core.Cloud(voters), strength, 1.0)
     np.testing.assert_allclose(ours - guess, numpy_quadric_height(guess, search, voters, strength, 1.0) - guess,
                                atol=1e-9)
 
@@ -495,12 +493,12 @@ def test_an_edge_end_line_follows_the_edge_before_it_steps_aside():
     # A thin edge along x for two points, then a row beside it 1.1 spacings off (Fandisk's
     # vertex cloud at hole V): the line is the edge's, not one tilted through both rows.
     edge = np.array([[0.0, 0, 0], [1.1, 0, 0], [2.2, 1.1, 0], [3.3, 1.1, 0], [4.4, 1.1, 0], [5.5, 1.1, 0]])
-    centre, direction = _straight_run(edge, 1.0)
+    centre, direction = straight_run(edge, 1.0)
     assert abs(direction[0]) > 1 - 1e-12 and abs(centre[1]) < 1e-12
     # A ragged band (zig-zag of a spacing, as an edge on a random sampling's subset is) is
     # fitted as a whole: the first two points alone would give 42°.
     band = np.array([[0.0, 0, 0], [1.1, 1.0, 0], [2.2, 0, 0], [3.3, 1.0, 0], [4.4, 0, 0], [5.5, 1.0, 0]])
-    assert abs(_straight_run(band, 1.0)[1][0]) > np.cos(np.radians(10.0))
+    assert abs(straight_run(band, 1.0)[1][0]) > np.cos(np.radians(10.0))
 
 
 def test_faces_that_are_no_planes_give_no_edge_line():
@@ -509,11 +507,11 @@ def test_faces_that_are_no_planes_give_no_edge_line():
     lower = np.arange(200) < 100
     points = np.column_stack([u, v, np.where(lower, 0.0, v)])  # z = 0 and z = y: they meet along x
     normals = np.where(lower[:, None], [0.0, 0, 1], [0.0, -1 / np.sqrt(2), 1 / np.sqrt(2)])
-    origin, direction = _face_intersection(points, normals, np.zeros(3), 1.0)
+    origin, direction = face_intersection(points, normals, np.zeros(3), 1.0)
     assert abs(direction[0]) > 1 - 1e-9 and np.linalg.norm(origin) < 1e-9
     # One face bent into a cylinder of radius 8 spacings, 0.31 of a spacing rms off its plane.
     points[lower, 2] = 8 - np.sqrt(64 - u[lower] ** 2)
-    assert _face_intersection(points, normals, np.zeros(3), 1.0) is None
+    assert face_intersection(points, normals, np.zeros(3), 1.0) is None
 
 
 @pytest.mark.parametrize("convex", [True, False])
@@ -530,7 +528,7 @@ def test_faces_filled_across_a_hole_are_trimmed_where_they_meet(convex):
     faces = [(top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1))), (wall_seeds, np.tile([1.0, 0, 0], (len(wall_seeds), 1)))]
     fills = [(top, np.tile([0.0, 0, 1], (len(top), 1))), (wall, np.tile([1.0, 0, 0], (len(wall), 1)))]
     results = [(points, normals, np.ones(len(points)), np.zeros(len(points), bool)) for points, normals in fills]
-    (top_kept, *_), (wall_kept, *_) = _trimmed(results, faces, 1.0)
+    (top_kept, *_), (wall_kept, *_) = trimmed_faces(results, faces, 1.0)
     # Each keeps what lies on its own side of the other (to 0.3 of a step), and all of it.
     assert np.all(top_kept[:, 0] * side >= -0.3) and np.all(wall_kept[:, 2] * side >= -0.3)
     assert np.count_nonzero(top_kept[:, 0] * side > 0) == np.count_nonzero(top[:, 0] * side > 0)
@@ -549,12 +547,12 @@ def test_a_surface_that_is_no_face_still_trims_and_an_empty_face_is_no_error():
     top_seeds = top[a == -4]
     wall_surface = (wall, np.tile([1.0, 0, 0], (len(wall), 1)))
     fill = (top, np.tile([0.0, 0, 1], (len(top), 1)), np.ones(len(top)), np.zeros(len(top), bool))
-    (kept, *_), = _trimmed([fill], [(top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))], 1.0,
+    (kept, *_), = trimmed_faces([fill], [(top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))], 1.0,
                            [wall_surface])
     assert np.all(kept[:, 0] <= 0.3) and np.count_nonzero(kept[:, 0] <= 0) == np.count_nonzero(top[:, 0] <= 0)
     empty = (np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool))
     faces = [wall_surface, (top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))]
-    (nothing, *_), (kept, *_) = _trimmed([empty, fill], faces, 1.0)
+    (nothing, *_), (kept, *_) = trimmed_faces([empty, fill], faces, 1.0)
     assert len(nothing) == 0 and np.all(kept[:, 0] <= 0.3)
 
 
@@ -571,7 +569,7 @@ def test_a_narrow_face_whose_rim_points_are_all_beside_its_edges_is_a_face():
     normals = np.vstack([np.tile([1.0, 0, 0], (len(wall), 1)), np.tile([0.0, 0, 1], (len(top), 1))])
     to_edge = np.concatenate([np.minimum(-wall[:, 2], wall[:, 2] + 6), -top[:, 0]])
     on_rim = np.concatenate([(wall[:, 1] == 10) & (wall[:, 2] != -3), (top[:, 1] == 10) & (top[:, 0] <= -3)])
-    labels, others = _faces_apart(cloud, normals, np.arange(len(cloud)), to_edge > 2, on_rim, 1.0)
+    labels, others = faces_apart(cloud, normals, np.arange(len(cloud)), to_edge > 2, on_rim, 1.0)
     assert labels[len(wall):].max() == labels[len(wall):].min() >= 0  # the top: one face
     assert len(set(labels[:len(wall)][wall[:, 2] == -3])) == 1 and labels[0] >= 0  # the wall: another
     assert labels[0] != labels[-1] and others == []
@@ -593,7 +591,7 @@ def test_a_face_keeps_only_the_sets_that_face_its_way():
     cloud = np.vstack([big, piece, wall])
     normals = np.vstack([np.tile([0.0, 0, 1], (len(big) + len(piece), 1)), np.tile([1.0, 0, 0], (len(wall), 1))])
     on_rim = cloud[:, 1] == 5
-    labels = _by_face(cloud, normals, np.arange(len(cloud)), np.zeros(len(cloud), np.int64), on_rim, 1.0)
+    labels = by_face(cloud, normals, np.arange(len(cloud)), np.zeros(len(cloud), np.int64), on_rim, 1.0)
     assert np.all(labels[: len(big) + len(piece)] == 0)
     assert np.all(labels[len(big) + len(piece):] == -1)
 

@@ -6,13 +6,21 @@ is featured when a sharp mesh edge (faces more than 45° apart) passes within it
 
 import numpy as np
 import pytest
-from tests.support.meshes import (BLOCK, BUNNY, FANDISK, FANDISK_HOLES, boundary_loops, distance_to_segments, read_mesh,
-                    sample_evenly, sharp_edges)
 
 import tvfill_rs as tv
-from tvfill_rs.evaluate import distance_to_mesh
-
 from tests.support import shapes
+from tests.support.meshes import (
+    BLOCK,
+    BUNNY,
+    FANDISK,
+    FANDISK_HOLES,
+    boundary_loops,
+    distance_to_segments,
+    read_mesh,
+    sample_evenly,
+    sharp_edges,
+)
+from tvfill_rs.evaluate import distance_to_mesh
 
 pytestmark = pytest.mark.skipif(not FANDISK.exists(), reason="../shared/data/models is absent")
 

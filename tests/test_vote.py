@@ -6,10 +6,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
-from tvfill_rs import _core
-
 from tests.support import shapes
 from tests.support.strategies import offsets, seeds
+from tvfill_rs import _core
 
 spacings = st.floats(0.05, 20.0)  # density: any scale works, parameters are relative to d
 noise_levels = st.floats(0.0, 0.01)  # in units of d

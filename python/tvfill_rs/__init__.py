@@ -7,21 +7,15 @@ best read in multiples of the cloud's spacing ``d`` (see :func:`spacing`).
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .core import eigh3, knn, spacing
-from .detect import (
-    Boundary,
-    Detection,
-    Features,
-    Hole,
-    detect_boundary,
-    detect_features,
-    detect_holes,
-    detection_field,
-    find_holes,
-)
-from .fill import FilledHole, FillResult, fill_hole, fill_holes, reconstruct_features
+from .boundary import Boundary, detect_boundary
+from .cloud import knn, spacing
+from .curves import FeatureCurve, reconstruct_features
+from .features import Features, detect_features
+from .fill import fill_hole
+from .holes import Detection, Hole, detect_holes, detection_field, find_holes
 from .io import PointCloud, from_open3d, from_trimesh, read, to_open3d, to_trimesh, write
-from .voting import DEFAULT_SIGMA_PER_SPACING, VOTE_REACH, TensorField, vote, vote_at
+from .pipeline import FilledHole, FillResult, fill_holes
+from .voting import DEFAULT_SIGMA_PER_SPACING, VOTE_REACH, TensorField, eigh3, vote, vote_at
 
 try:
     __version__ = version("tvfill-rs")
@@ -33,6 +27,7 @@ __all__ = [
     "VOTE_REACH",
     "Boundary",
     "Detection",
+    "FeatureCurve",
     "Features",
     "FillResult",
     "FilledHole",

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
 
 Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
 
 
 def tangent_axes(normals: Array) -> tuple[Array, Array]:
@@ -37,3 +40,99 @@ def within(points: Array, place: Array, reach: float) -> NDArray[np.int64]:
     measuring every point's distance from each of them."""
     slab = np.flatnonzero(np.abs(points[:, 0] - place[0]) <= reach)
     return slab[np.linalg.norm(points[slab] - place, axis=1) <= reach]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A plane (origin, unit normal, in-plane axes) fitted to a set of boundary points."""
+
+    origin: Array
+    normal: Array
+    u: Array
+    v: Array
+
+    @staticmethod
+    def fit(cloud: Array, normals: Array, members: Indices) -> Frame:
+        points = cloud[members]
+        origin = points.mean(axis=0)
+        centred = points - origin
+        _, vectors = np.linalg.eigh(centred.T @ centred)
+        # The plane's normal: the mean of the points' normals, signed to agree with the least
+        # principal direction of the points (that direction alone is ill defined for a
+        # straight chain; the normals alone do not pick the bisector at a bent hole rim).
+        least = vectors[:, 0]
+        aligned = normals[members] * np.sign(normals[members] @ least + 1e-300)[:, None]
+        normal = aligned.sum(axis=0)
+        normal = normal / np.linalg.norm(normal) if np.linalg.norm(normal) > 0 else least
+        return Frame(origin, normal, *tangent_axes(normal))
+
+    @staticmethod
+    def enclosing(cloud: Array, loop: Indices) -> Frame | None:
+        """The plane in which a closed loop encloses the most area (the direction of its
+        vector area), or None where the loop encloses little in any plane."""
+        origin = cloud[loop].mean(axis=0)
+        centred = cloud[loop] - origin
+        area = 0.5 * np.cross(centred, np.roll(centred, -1, axis=0)).sum(axis=0)
+        perimeter = np.linalg.norm(np.roll(centred, -1, axis=0) - centred, axis=1).sum()
+        if np.linalg.norm(area) < 0.1 * perimeter**2 / (4 * np.pi):  # a circle's ratio is 1
+            return None
+        normal = area / np.linalg.norm(area)
+        return Frame(origin, normal, *tangent_axes(normal))
+
+    def project(self, points: Array) -> Array:
+        """(m, 2) in-plane coordinates."""
+        centred = points - self.origin
+        return np.column_stack([centred @ self.u, centred @ self.v])
+
+
+def inside_polygon(polygon: Array, queries: Array) -> NDArray[np.bool_]:
+    """Even–odd point-in-polygon test of (m, 2) queries against a closed (l, 2) polygon."""
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    qx, qy = queries[:, 0:1], queries[:, 1:2]
+    crosses = (a[None, :, 1] > qy) != (b[None, :, 1] > qy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = a[None, :, 0] + (qy - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
+            b[None, :, 1] - a[None, :, 1]
+        )
+    return np.count_nonzero(crosses & (qx < x_at), axis=1) % 2 == 1
+
+
+def polygon_area(polygon: Array) -> float:
+    x, y = polygon[:, 0], polygon[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def convex_hull(points: Array) -> Indices:
+    """Indices of the convex hull vertices of (m, 2) points (Andrew's monotone chain)."""
+    order = np.lexsort((points[:, 1], points[:, 0]))
+
+    def half(indices: Indices) -> list[int]:
+        chain: list[int] = []
+        for i in indices:
+            while len(chain) >= 2:
+                o, a = points[chain[-2]], points[chain[-1]]
+                if (a[0] - o[0]) * (points[i][1] - o[1]) - (a[1] - o[1]) * (points[i][0] - o[0]) > 0:
+                    break
+                chain.pop()
+            chain.append(int(i))
+        return chain
+
+    lower, upper = half(order), half(order[::-1])
+    return np.array(lower[:-1] + upper[:-1], dtype=np.int64)
+
+
+def line_through(points: Array) -> tuple[Array, Array]:
+    """The least-squares line (centre, direction) through `points`."""
+    centre = points.mean(axis=0)
+    return centre, np.linalg.eigh(np.cov((points - centre).T))[1][:, 2]
+
+
+def off_line(point: Array, line: tuple[Array, Array]) -> float:
+    offset = point - line[0]
+    return float(np.linalg.norm(offset - (offset @ line[1]) * line[1]))
+
+
+def mean_axis(normals: Array) -> Array:
+    """The mean direction of unoriented unit vectors (the principal axis of their scatter)."""
+    return np.linalg.eigh(normals.T @ normals)[1][:, 2]

@@ -12,6 +12,11 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from .cloud import knn
+
+Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
+
 
 def components(count: int, sources: NDArray[np.int64], targets: NDArray[np.int64]) -> NDArray[np.int64]:
     """Component label of every node (the smallest node index of its component).
@@ -86,3 +91,22 @@ def farthest_path(points: NDArray[np.float64], neighbours: list[list[int]]) -> l
         node = previous[node]
         path.append(node)
     return path
+
+
+def near_pairs(cloud: Array, members: Indices, radius: float, k: int = 16) -> tuple[Indices, Indices]:
+    """Pairs (i, j) of positions in `members` with j among i's k nearest members within `radius`."""
+    if len(members) < 2:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    k = min(k, len(members) - 1)
+    neighbours, distances = knn(cloud[members], k)
+    rows, cols = np.nonzero(distances <= radius)
+    return rows.astype(np.int64), neighbours[rows, cols]
+
+
+def along_path(positions: Array, path: Indices) -> Indices:
+    """All positions ordered by (nearest path node, distance to it), the path's own first."""
+    nearest, distance = knn(positions[path], 1, positions)
+    # Rank along the path first, then distance from the path (a fraction below 1 rank).
+    key = nearest[:, 0] + 0.5 * distance[:, 0] / (distance.max() + 1e-300)
+    key[path] = np.arange(len(path))
+    return np.argsort(key, kind="stable")

@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from . import io
-from .core import knn, spacing
-from .detect import Detection, detect_holes, detection_field
-from .fill import FillResult, fill_holes
+from .cloud import knn, spacing
+from .holes import Detection, detect_holes, detection_field
+from .pipeline import FillResult, fill_holes
 
 
 class UsageError(Exception):

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .fill import FillResult
 from .io import atomic_file
+from .pipeline import FillResult
 
 
 def render_holes(result: FillResult, path: str | os.PathLike[str], *, names: list[str] | None = None,

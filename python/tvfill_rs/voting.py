@@ -126,7 +126,7 @@ def vote(
     return TensorField(tensors, values, vectors, used_sigma, spacing, area, duplicated, sticks)
 
 
-def _unit_sticks_near(
+def unit_sticks_near(
     searched: _core.Cloud, around: Any, reach: float, sigma: float, spacing: float, area_per_point: float,
     duplicate_share: float, workers: int | None = None,
 ) -> TensorField:
@@ -166,3 +166,22 @@ def vote_at(
     receivers = _validate.points(queries, "queries", min_count=0)
     threads = _validate.workers(workers)
     return _core.Cloud(voters, threads).vote_at(receivers, tokens, _validate.positive(sigma, "sigma"), threads)
+
+
+def eigh3(tensors: Any, *, workers: int | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Eigen-decomposition of symmetric 3x3 matrices (cyclic Jacobi, full double precision).
+
+    Parameters
+    ----------
+    tensors : (n, 3, 3) array-like of float
+        Symmetric matrices; only the upper triangle of each is read.
+
+    Returns
+    -------
+    eigenvalues : (n, 3) float64, in descending order
+    eigenvectors : (n, 3, 3) float64
+        Column ``i`` of ``eigenvectors[j]`` is the unit eigenvector of ``eigenvalues[j, i]``
+        (numpy's convention with the order reversed). Each vector's largest-magnitude
+        component is positive, so the result is deterministic.
+    """
+    return _core.eigh3(_validate.tensors(tensors), _validate.workers(workers))

@@ -47,22 +47,3 @@ def spacing(points: Any, *, workers: int | None = None) -> float:
     given twice the plain mean would be 0).
     """
     return _core.spacing(_validate.points(points, min_count=2), _validate.workers(workers))
-
-
-def eigh3(tensors: Any, *, workers: int | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Eigen-decomposition of symmetric 3x3 matrices (cyclic Jacobi, full double precision).
-
-    Parameters
-    ----------
-    tensors : (n, 3, 3) array-like of float
-        Symmetric matrices; only the upper triangle of each is read.
-
-    Returns
-    -------
-    eigenvalues : (n, 3) float64, in descending order
-    eigenvectors : (n, 3, 3) float64
-        Column ``i`` of ``eigenvectors[j]`` is the unit eigenvector of ``eigenvalues[j, i]``
-        (numpy's convention with the order reversed). Each vector's largest-magnitude
-        component is positive, so the result is deterministic.
-    """
-    return _core.eigh3(_validate.tensors(tensors), _validate.workers(workers))

@@ -1,0 +1,225 @@
+"""Sharp edges and corners from the stick field: candidates by ``λ2/λ1`` and ``λ3/λ1``, thinned
+across the edge, and edge points chained into ordered feature sets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _graph, _validate
+from ._graph import along_path, near_pairs
+from .cloud import knn
+from .voting import TensorField, eigh3, vote
+
+Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
+
+#: Edge candidates: ``λ2/λ1`` at least this (``tan²(20°)``: faces meeting at 40° or sharper).
+EDGE_RATIO = float(np.tan(np.radians(20.0)) ** 2)
+
+
+#: Corner candidates: ``λ3/λ1`` at least this.
+CORNER_RATIO = 0.2
+
+
+@dataclass(frozen=True, eq=False)
+class Features:
+    """Sharp edges and corners found in the tensor field."""
+
+    edge: NDArray[np.bool_]  #: (n,) points on a sharp edge (thinned to one row)
+    corner: NDArray[np.bool_]  #: (n,) corner points (one per corner)
+    tangents: Array  #: (n, 3) unit edge tangents e3 (meaningful on edge points)
+    sets: list[Indices]  #: edge points chained into curves, each ordered from one end to the other
+    edge_ratio: Array  #: (n,) λ2/λ1 of the field
+    corner_ratio: Array  #: (n,) λ3/λ1 of the field
+
+    @property
+    def mask(self) -> NDArray[np.bool_]:
+        """(n,) edge or corner points."""
+        return self.edge | self.corner
+
+
+def detect_features(
+    points: Any,
+    field: TensorField | None = None,
+    *,
+    edge_ratio: float = EDGE_RATIO,
+    corner_ratio: float = CORNER_RATIO,
+    workers: int | None = None,
+) -> Features:
+    """Sharp edges and corners of a cloud (SPEC §4).
+
+    Where faces meet at angle φ, the voted tensor has ``λ2/λ1 ≈ tan²(φ/2)``; at a corner of
+    three faces ``λ3/λ1`` is large. Candidates form a band a few points wide, thinned by
+    non-maximum suppression across the edge; corner candidates are clustered and the most
+    corner-like point of each cluster kept. Edge points are chained into ordered sets.
+
+    Parameters
+    ----------
+    points : (n, 3) array-like, model units
+    field : the cloud's tensor field (:func:`vote`); computed when not given
+    edge_ratio : edge candidates have ``λ2/λ1 >= edge_ratio`` (default ``tan²(20°)``, 40° edges)
+    corner_ratio : corner candidates have ``λ3/λ1 >= corner_ratio``
+    """
+    cloud = _validate.points(points, min_count=2)
+    field = checked_field(cloud, field, workers)
+    d = field.spacing
+    # The stick field: every point a unit stick along its normal. Measured on Fandisk (20k
+    # points): the refined field has λ2/λ1 ≈ 0.10 on flat faces (the refined tokens keep a
+    # plate part), too close to the edge threshold; the stick field has ≈ 0.00 on faces and
+    # tan²(φ/2) on edges (edge precision 0.53 → 0.85, recall 0.86 → 0.95). Sticks along the
+    # first-pass normals (voted in the field's own second pass) did as well as a third pass
+    # along the refined normals: Fandisk edge precision 0.952 vs 0.953, recall 0.994 vs 0.991;
+    # block 0.944 vs 0.937, 0.961 vs 0.959.
+    if field.stick_field is field.tensors:  # voted with normals: decomposed already
+        stick_values, stick_vectors = field.eigenvalues, field.eigenvectors
+    elif field.stick_field is not None:
+        stick_values, stick_vectors = eigh3(field.stick_field, workers=workers)
+    else:
+        sticks = vote(cloud, sigma=field.sigma, normals=field.normals, workers=workers)
+        stick_values, stick_vectors = sticks.eigenvalues, sticks.eigenvectors
+    values = np.maximum(stick_values, 0.0)
+    top = np.where(values[:, 0] > 0, values[:, 0], 1.0)
+    rho2, rho3 = values[:, 1] / top, values[:, 2] / top
+    tangents = stick_vectors[:, :, 2]
+    corner_candidates = np.flatnonzero(rho3 >= corner_ratio)
+    edge_candidates = np.flatnonzero((rho2 >= edge_ratio) & (rho3 < corner_ratio))
+
+    edge = np.zeros(len(cloud), dtype=bool)
+    edge[_suppress_across(cloud, edge_candidates, rho2, tangents, radius=field.sigma / 2, spacing=d)] = True
+    corner = np.zeros(len(cloud), dtype=bool)
+    corner[_cluster_peaks(cloud, corner_candidates, rho3, radius=2 * d)] = True
+    # Chained apart from the corners, so that each set is one curve between corners.
+    edge_points = np.flatnonzero(edge)
+    to_corner = np.full(len(edge_points), np.inf)
+    if corner.any() and len(edge_points):
+        to_corner = knn(cloud[corner], 1, cloud[edge_points])[1][:, 0]
+    cut = to_corner <= 2.5 * d
+    sets = _chain(cloud, edge_points[~cut], link=2 * d)
+    sets += _short_edges(cloud, edge_points[cut], to_corner[cut], sets, tangents, d)
+    # Edge points that belong to no set (isolated) are noise, not edges.
+    kept = np.zeros(len(cloud), dtype=bool)
+    for s in sets:
+        kept[s] = True
+    near_corner = np.zeros(len(cloud), dtype=bool)
+    near_corner[edge_points[cut]] = True
+    return Features(edge & (kept | near_corner), corner, tangents, sets, rho2, rho3)
+
+
+def _short_edges(
+    cloud: Array, cut: Indices, to_corner: Array, sets: list[Indices], tangents: Array, d: float
+) -> list[Indices]:
+    """Edges that lie entirely within the 2.5 d cleared around corners (`cut`: the edge points
+    cleared, `to_corner`: their distances to the nearest corner), as sets of two or more points.
+
+    An edge between two corners, or between a corner and a hole, can be that short: on
+    Fandisk's vertex cloud an edge from a corner inside hole V to one beside it kept two
+    points, 1.6 and 2.5 d from the corner, and the hole lost one of its four edges. Cleared
+    points that continue a set (within 2 d of it) or crowd a corner (within 1.5 d) are not
+    such an edge; the rest are linked within 2 d where both tangents and the step between them
+    agree within 20° (one straight run), and each run of two or more is a set, in order, unless
+    it lies on the line of a set beside it (within 1.5 d of the run's line, 8 d of the run): a
+    set cut short by a "corner" where it meets a hole's rim (on a slab's edge, two points left
+    4 d beyond the set's end gave the hole a fifth end)."""
+    if len(cut) < 2:
+        return []
+    others = cloud[np.concatenate(sets)] if sets else np.empty((0, 3))
+    keep = to_corner > 1.5 * d
+    if len(others) and np.any(keep):
+        keep[keep] = knn(others, 1, cloud[cut[keep]])[1][:, 0] > 2 * d
+    cut = cut[keep]
+    if len(cut) < 2:
+        return []
+    i, j = near_pairs(cloud, cut, 2 * d, k=8)
+    step = cloud[cut[j]] - cloud[cut[i]]
+    step /= np.linalg.norm(step, axis=1, keepdims=True)
+    t_i, t_j = tangents[cut[i]], tangents[cut[j]]
+    along = np.cos(np.radians(20.0))
+    straight = (np.abs(np.sum(t_i * t_j, axis=1)) >= along) & (np.abs(np.sum(step * t_i, axis=1)) >= along)
+    runs = []
+    for group in _graph.groups(_graph.components(len(cut), i[straight], j[straight]), min_size=2):
+        members = cut[group]
+        members = members[np.argsort((cloud[members] - cloud[members[0]]) @ tangents[members[0]], kind="stable")]
+        direction = cloud[members[-1]] - cloud[members[0]]
+        direction /= np.linalg.norm(direction)
+        offsets = others - cloud[members].mean(axis=0)
+        off_line = np.linalg.norm(offsets - np.outer(offsets @ direction, direction), axis=1)
+        if np.any((off_line <= 1.5 * d) & (np.linalg.norm(offsets, axis=1) <= 8 * d)):
+            continue
+        runs.append(members)
+    return runs
+
+
+def checked_field(cloud: Array, field: TensorField | None, workers: int | None) -> TensorField:
+    if field is None:
+        return vote(cloud, workers=workers, stick_field=True)
+    if len(field) != len(cloud):
+        raise ValueError(f"field has {len(field)} tensors but the cloud has {len(cloud)} points")
+    return field
+
+
+def _suppress_across(
+    cloud: Array, candidates: Indices, strength: Array, tangents: Array, radius: float, spacing: float
+) -> Indices:
+    """Candidates that are the strongest among the candidates beside them across the edge."""
+    i, j = near_pairs(cloud, candidates, radius, k=24)
+    p, q = candidates[i], candidates[j]
+    along = np.abs(np.einsum("ij,ij->i", cloud[q] - cloud[p], tangents[p]))
+    beaten = (along <= spacing / 2) & ((strength[q] > strength[p]) | ((strength[q] == strength[p]) & (q < p)))
+    keep = np.ones(len(candidates), dtype=bool)
+    keep[i[beaten]] = False
+    return candidates[keep]
+
+
+def _cluster_peaks(cloud: Array, candidates: Indices, strength: Array, radius: float) -> Indices:
+    """The strongest candidate of every cluster of candidates (linked within `radius`)."""
+    if len(candidates) == 0:
+        return candidates
+    i, j = near_pairs(cloud, candidates, radius)
+    labels = _graph.components(len(candidates), i, j)
+    return np.array([candidates[g][np.argmax(strength[candidates[g]])] for g in _graph.groups(labels)])
+
+
+def _chain(cloud: Array, members: Indices, link: float, min_size: int = 3) -> list[Indices]:
+    """`members` split into chains linked within `link`, each ordered along its longest path.
+
+    Points of a chain off its longest path (short side branches, a second point of a thick
+    spot) are placed beside their nearest path point.
+    """
+    i, j = near_pairs(cloud, members, link, k=8)
+    labels = _graph.components(len(members), i, j)
+    neighbours: list[list[int]] = [[] for _ in members]
+    for a, b in zip(i.tolist(), j.tolist()):
+        neighbours[a].append(b)
+        neighbours[b].append(a)
+    chains = []
+    for group in _graph.groups(labels, min_size=min_size):
+        local = {g: n for n, g in enumerate(group.tolist())}
+        # Linked points share a component, so every neighbour of a member is in `local`.
+        adjacency = [[local[b] for b in neighbours[g]] for g in group.tolist()]
+        positions = cloud[members[group]]
+        path = np.array(_graph.farthest_path(positions, adjacency))
+        chains.append(members[group[along_path(positions, path)]])
+    return chains
+
+
+def features_without(features: Features, stray: NDArray[np.bool_]) -> Features:
+    """`features` without the stray points (a lone point over a face can look like a corner)."""
+    if not stray.any():
+        return features
+    sets = [s[~stray[s]] for s in features.sets]
+    return replace(features, edge=features.edge & ~stray, corner=features.corner & ~stray,
+                   sets=[s for s in sets if len(s) >= 2])
+
+
+def beside_features(cloud: Array, which: Indices, features: Features, d: float) -> NDArray[np.bool_]:
+    """Which of the points `which` lie within 2.5 d of an edge or corner point (about the
+    reach of their 16 neighbours, see `_relieved_beside_features`)."""
+    marked = np.flatnonzero(features.mask)
+    if len(marked) == 0 or len(which) == 0:
+        return np.zeros(len(which), dtype=bool)
+    return knn(cloud[marked], 1, cloud[which])[1][:, 0] <= 2.5 * d

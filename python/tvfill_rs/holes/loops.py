@@ -1,0 +1,190 @@
+"""Boundary points linked and walked into ordered loops (closed) or chains (open).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._graph import along_path, near_pairs
+from ..boundary import Boundary
+from ..cloud import knn
+
+Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
+
+def linked_pairs(cloud: Array, members: Indices, gap_directions: Array, link: float) -> tuple[Indices, Indices]:
+    """Pairs of boundary points (positions in `members`) within `link` of each other that can
+    be neighbours on one loop: not facing away from each other, their gap directions more than
+    120° apart. Across a strip of surface narrower than the link (a hole 2.5-6 d from the
+    scan's border) the hole's rim and the border face away from each other; linked, they made
+    one component that walked into a tangle of notches: 12 of 30 such holes were not found
+    (0 of 30 with this). Neighbours along one rim turn by far less."""
+    i, j = near_pairs(cloud, members, link)
+    g = gap_directions[members]
+    together = np.sum(g[i] * g[j], axis=1) >= -0.5
+    return i[together], j[together]
+
+
+def closed_with_weak_points(
+    cloud: Array, loops: list[tuple[Indices, bool]], boundary: Boundary, link: float, weak: float
+) -> list[tuple[Indices, bool]]:
+    """Loops that do not close, walked again with the weak points beside them (score at least
+    `weak`, within `link` of the loop, in no other loop), kept where that closes them: the
+    hysteresis of edge detectors. Round a cube corner cut to 3.1 d the rim points of one face
+    scored 0.33-0.39 (jitter; the other faces' 0.40-0.53), that face had no boundary point and
+    the hole was lost."""
+    taken = np.zeros(len(cloud), dtype=bool)
+    for loop, _ in loops:
+        taken[loop] = True
+    candidates = np.flatnonzero(~taken & (boundary.score >= weak) & ~boundary.stray)
+    if len(candidates) == 0:
+        return loops
+    result = []
+    for loop, closed in loops:
+        if not closed:
+            near = candidates[knn(cloud[loop], 1, cloud[candidates])[1][:, 0] <= link]
+            if len(near):
+                retry, closed_now = order_loop(cloud, np.concatenate([loop, near]), boundary, link)
+                if closed_now:
+                    loop, closed = retry, True
+        result.append((loop, closed))
+    return result
+
+
+def joined_chains(cloud: Array, loops: list[tuple[Indices, bool]], link: float) -> list[tuple[Indices, bool]]:
+    """Open chains whose two ends each meet an end of another (within 2 `link`) joined into
+    one loop, kept where it winds at least three quarters round (as a single walk's dead ends
+    are). Where a scan thins out, a rim can hold a step longer than the link: the Stanford
+    bunny's rims have steps of up to 3.8 d, and 3 of its 5 holes came out as two open halves
+    each, taken for borders and left unfilled."""
+    closed_loops = [(loop, True) for loop, closed in loops if closed]
+    chains = [loop for loop, closed in loops if not closed]
+    while (joined := _closing_pair(cloud, chains, link)) is not None:
+        a, b, loop = joined
+        closed_loops.append((loop, True))
+        chains = [chain for i, chain in enumerate(chains) if i not in (a, b)]
+    return closed_loops + [(chain, False) for chain in chains]
+
+
+def _closing_pair(cloud: Array, chains: list[Indices], link: float) -> tuple[int, int, Indices] | None:
+    """The first two chains (and their loop) that `joined_chains` joins, if any."""
+    for a in range(len(chains)):
+        for b in range(a + 1, len(chains)):
+            first, second = chains[a], chains[b]
+            ends_a, ends_b = cloud[first[[0, -1]]], cloud[second[[0, -1]]]
+            straight = np.linalg.norm(ends_a - ends_b, axis=1).max()  # start to start, end to end
+            crossed = np.linalg.norm(ends_a - ends_b[::-1], axis=1).max()
+            if min(straight, crossed) > 2 * link:
+                continue
+            loop = np.concatenate([first, second[::-1] if straight <= crossed else second])
+            if _winds_round(cloud[loop]):
+                return a, b, loop
+    return None
+
+
+def order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) -> tuple[Indices, bool]:
+    """`members` ordered along their curve, and whether the curve closes (SPEC §5.2).
+
+    The walk steps to the nearest unvisited member ahead, where "ahead" is the boundary's
+    tangent at the current point (the normal crossed with the gap direction), signed to
+    continue the previous step: no oriented normals are needed. Members the walk stepped over
+    (the boundary band is often two points thick) are placed beside their nearest walked point.
+    """
+    positions = cloud[members]
+    tangent = np.cross(boundary.normals[members], boundary.gap_directions[members])
+    k = min(24, len(members) - 1)
+    neighbours, distances = knn(positions, k)
+
+    def walk(start: int, heading: Array, visited: NDArray[np.bool_]) -> tuple[list[int], bool]:
+        path, current = [start], start
+        visited[start] = True
+        farthest = 0.0
+        while True:
+            # The boundary's tangent signed to continue, blended with the last step: a second-row
+            # point's gap can point askew, and its tangent alone would stop the walk.
+            aligned = tangent[current] if tangent[current] @ heading >= 0 else -tangent[current]
+            ahead = aligned + heading
+            step = positions[neighbours[current]] - positions[current]
+            forward = (distances[current] <= link) & (step @ ahead > 0)
+            home = neighbours[current] == start
+            if farthest <= link:
+                home[:] = False  # not back at the start before the walk has gone somewhere
+            allowed = forward & (~visited[neighbours[current]] | home)
+            choices = np.flatnonzero(allowed)
+            if len(choices) == 0:
+                return path, False
+            nxt = int(neighbours[current][choices[0]])  # nearest first
+            if nxt == start:
+                return path, True
+            # Smoothed, so that one step across the band (to a second-row point) does not turn
+            # the walk round.
+            stepped = positions[nxt] - positions[current]
+            heading = heading + stepped / (np.linalg.norm(stepped) or 1.0)
+            heading /= np.linalg.norm(heading) or 1.0
+            visited[nxt] = True
+            path.append(nxt)
+            current = nxt
+            farthest = max(farthest, float(np.linalg.norm(positions[current] - positions[start])))
+
+    def from_start(start: int) -> tuple[Indices, bool]:
+        initial = tangent[start] if np.any(tangent[start]) else np.array([1.0, 0, 0])
+        visited = np.zeros(len(members), dtype=bool)
+        forward, closed = walk(start, initial, visited)
+        if not closed:
+            backward, closed = walk(start, -initial, visited)
+            forward = backward[::-1] + forward[1:]
+        path = np.array(forward, dtype=np.int64)
+        if not closed:
+            # Dead ends close to each other after going at least three quarters of the way
+            # around (in the points' own plane): a loop with a short gap in it.
+            gap = np.linalg.norm(positions[path[0]] - positions[path[-1]])
+            closed = bool(len(path) >= 6 and gap <= 2 * link and _winds_round(positions[path]))
+        return path, closed
+
+    # Where a walk fails to close, from up to three other starting points: round a cube corner
+    # (a rim on three faces) one walk of 27 points stopped after 21, 8 d short of its start,
+    # and the hole was lost; another start closed it.
+    path, closed = from_start(0)
+    for start in (len(members) // 4, len(members) // 2, 3 * len(members) // 4):
+        if closed or start == 0:
+            break
+        retry, closed = from_start(start)
+        path = retry if closed else path
+    order = along_path(positions, path)
+    if closed:
+        order = order[_off_spikes(positions[order], link)]
+    return members[order], closed
+
+
+def _off_spikes(loop: Array, link: float) -> NDArray[np.bool_]:
+    """Which points of the closed `loop` are not spikes: a point both of whose steps are at
+    least half a link and twice as long as the step between its neighbours (the loop goes
+    out to it and back). On a random plane's even subset a walk took a point of the subset's
+    own gap, 7 units behind the cut (5.5 each way, its neighbours 1.75 apart), into the rim."""
+    keep = np.ones(len(loop), dtype=bool)
+    while np.count_nonzero(keep) > 3:
+        points = loop[keep]
+        before, after = np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)
+        out, back = np.linalg.norm(points - before, axis=1), np.linalg.norm(after - points, axis=1)
+        across = np.linalg.norm(after - before, axis=1)
+        spike = (np.minimum(out, back) >= np.maximum(0.5 * link, 2 * across))
+        if not spike.any():
+            break
+        keep[np.flatnonzero(keep)[int(np.argmax(np.where(spike, out + back, -1.0)))]] = False
+    return keep
+
+
+def _winds_round(path: Array) -> bool:
+    """Whether an ordered path turns at least three quarters round its centroid: a loop with
+    a short gap in it."""
+    return abs(_winding(path)) >= 1.5 * np.pi
+
+
+def _winding(path: Array) -> float:
+    """Total angle (radians) that an ordered path turns about its centroid, in its best-fit plane."""
+    centred = path - path.mean(axis=0)
+    axes = np.linalg.eigh(centred.T @ centred)[1]
+    flat = centred @ axes[:, 1:]
+    angles = np.unwrap(np.arctan2(flat[:, 1], flat[:, 0]))
+    return float(angles[-1] - angles[0])

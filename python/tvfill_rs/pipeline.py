@@ -1,0 +1,212 @@
+"""The whole pipeline in one call (:func:`fill_holes`): the field, detection, then every hole
+filled, side by side on a pool of threads, results taken in the holes' order.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _validate
+from .cloud import knn
+from .fill import fill_hole, spacing_around
+from .front import FRONT_SPACING, ROOM
+from .holes.classify import Hole
+from .holes.detection import Detection, detect_holes
+from .voting import TensorField, vote
+
+Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
+
+@dataclass(frozen=True, eq=False)
+class FilledHole:
+    """A hole and the points that filled it."""
+
+    hole: Hole
+    new_points: Indices  #: indices (into FillResult.points) of the points added for this hole
+    feature_points: Indices  #: the subset of new_points on rebuilt edges and corners
+
+
+@dataclass(frozen=True, eq=False)
+class FillResult:
+    """The input points, unchanged and in order, followed by the new ones."""
+
+    points: Array  #: (n + m, 3)
+    normals: Array  #: (n + m, 3) unit normals, oriented per hole (input points: voted normals)
+    is_filled: NDArray[np.bool_]  #: (n + m,) True for new points
+    confidence: Array  #: (n + m,) 1 for input points; normalised surface saliency of new ones
+    holes: list[FilledHole]
+    detection: Detection
+    field: TensorField
+
+    @property
+    def new_points(self) -> Array:
+        return self.points[self.is_filled]
+
+
+def fill_holes(
+    points: Any,
+    normals: Any = None,
+    *,
+    sigma: float | None = None,
+    fill_unclosed: bool = False,
+    max_hole_radius: float | None = None,
+    progress: bool = False,
+    workers: int | None = None,
+) -> FillResult:
+    """Find every hole of a cloud and fill it (the whole pipeline in one call).
+
+    Parameters
+    ----------
+    points : (n, 3) array-like, model units
+    normals : (n, 3) array-like, optional known normals (any sign); voted otherwise
+    sigma : voting scale in model units (default 2.8 d)
+    fill_unclosed : also fill notches cut into the scan's border (left alone by default)
+    max_hole_radius : leave holes larger than this (model units) unfilled
+    progress : show a progress bar on stderr, one step per hole
+    """
+    cloud = _validate.points(points, min_count=17)
+    given = None if normals is None else _validate.normals(normals, len(cloud))
+    chosen = None if sigma is None else _validate.positive(sigma, "sigma")
+    limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
+    field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
+    detection = detect_holes(cloud, field, workers=workers)
+    known_normals = field.normals.copy()
+    all_points, all_normals, all_confidence = [cloud], [known_normals], [np.ones(len(cloud))]
+    filled, count = [], len(cloud)
+    holes = detection.holes
+
+    def fill_one(number: int) -> tuple[Array, Array, Array, NDArray[np.bool_]] | None:
+        hole = holes[number]
+        if (hole.kind == "unclosed" and not fill_unclosed) or (limit is not None and hole.radius > limit):
+            return None
+        return _filled_from(cloud, number, detection, workers)
+
+    # Holes are filled side by side, one per core: most of a hole's work is many small steps
+    # (each a few Rust calls on a few thousand points, too small to share among threads), so a
+    # hole uses one core. The likely longest go first (the most area and edge ends), so that no
+    # core is left with a long one at the end. Each hole is filled from the input cloud alone
+    # and the results are taken in the holes' order: the same points on any number of threads.
+    # Measured on the 100k Fandisk's five holes, two cores: one at a time 0.35 s; side by side
+    # in the holes' order 0.276 s, longest first 0.267 s (medians of 20 alternating runs).
+    longest_first = sorted(range(len(holes)), key=lambda n: -holes[n].radius**2 * (1 + len(holes[n].feature_ends)))
+    pool = _hole_pool(workers, len(holes))
+    futures = {number: pool.submit(fill_one, number) for number in longest_first}
+    try:
+        for number, hole in enumerate(holes):
+            found = futures[number].result()
+            if found is None:
+                filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64)))
+                if progress:
+                    _show_progress(number + 1, len(holes), f"{hole.kind}, left unfilled", 0)
+                continue
+            added, added_normals, confidence, on_features = found
+            indices = np.arange(count, count + len(added))
+            filled.append(FilledHole(hole, indices, indices[on_features]))
+            all_points.append(added)
+            all_normals.append(added_normals)
+            all_confidence.append(confidence)
+            count += len(added)
+            if progress:
+                _show_progress(number + 1, len(holes), hole.kind, len(added))
+    finally:  # an error or an interrupt: the holes not started yet are not filled in vain
+        for future in futures.values():
+            future.cancel()
+    merged = np.vstack(all_points)
+    is_filled = np.zeros(len(merged), dtype=bool)
+    is_filled[len(cloud):] = True
+    return FillResult(
+        merged, np.vstack(all_normals), is_filled, np.concatenate(all_confidence), filled, detection, field
+    )
+
+
+@dataclass(frozen=True)
+class _Later:
+    """A task run in the calling thread when its result is asked for (so one hole at a time,
+    each shown by the progress bar as it is done)."""
+
+    task: Callable[[int], Any]
+    number: int
+
+    def result(self) -> Any:
+        return self.task(self.number)
+
+    def cancel(self) -> bool:
+        return True
+
+
+class _InThisThread:
+    """The executor of one thread: the caller's own."""
+
+    @staticmethod
+    def submit(task: Callable[[int], Any], number: int) -> _Later:
+        return _Later(task, number)
+
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+_POOLS_LOCK = threading.Lock()
+
+
+def _hole_pool(workers: int | None, holes: int) -> ThreadPoolExecutor | _InThisThread:
+    """Where `fill_holes` fills its holes: one thread per core asked for (all by default), or
+    the calling thread for one. The pools are made once and kept: the first 64 threads that
+    call the Rust core get a small pool of their own there, which outlives them, so that small
+    work is not handed to another thread (`parallel::on_this_thread`). Fresh threads per call
+    used those up (and grew a process by 6.5 MB in 300 calls before the core capped them)."""
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    threads = min(workers, holes)
+    if threads <= 1:
+        return _InThisThread()
+    with _POOLS_LOCK:
+        if threads not in _POOLS:
+            _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="tvfill-holes")
+        return _POOLS[threads]
+
+
+def _filled_from(
+    cloud: Array, number: int, detection: Detection, workers: int | None
+) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """`fill_hole` of the detection's hole `number`: new points, normals, confidence and which
+    of them lie on rebuilt features."""
+    hole = detection.holes[number]
+    if detection.on_sample is None:
+        return fill_hole(cloud, hole, detection, workers=workers)
+    # An irregular cloud: filled from its even subset, as densely as the cloud is sampled.
+    inner = detection.on_sample
+    # The cloud's density counted within 3 of the subset's spacings: within 3 of its own
+    # d, a random sampling's points have about 7 others, and counting the point itself
+    # made the new points 1.4-1.6x as dense as the cloud; 1.00-1.13x so (4 random planes).
+    step, nearby = spacing_around(cloud, hole, 3 * inner.boundary.spacing)
+    found = fill_hole(cloud[detection.sample], inner.holes[number], inner, workers=workers, spacing=step)
+    # The subset's rim lies up to a few of its spacings outside the hole, where the
+    # cloud has points the subset left out: new points need room from those too (the
+    # room new points keep from known ones, see `advance`). Measured on random planes
+    # with holes of radius 6-15: without this, up to 1.58x as dense as the cloud and
+    # 2.5 from the hole.
+    room = np.ones(len(found[0]), dtype=bool)
+    if len(found[0]):
+        room = knn(nearby, 1, found[0])[1][:, 0] >= ROOM * FRONT_SPACING * step
+    added, added_normals, confidence, on_features = (part[room] for part in found)
+    return added, added_normals, confidence, on_features
+
+
+def _show_progress(done: int, total: int, kind: str, added: int) -> None:
+    """A progress bar on stderr (redrawn in place on a terminal, one line per hole otherwise)."""
+    width = 30
+    filled = width * done // max(total, 1)
+    text = f"filling holes [{'#' * filled}{'.' * (width - filled)}] {done}/{total} ({kind}, {added} points)"
+    if sys.stderr.isatty():
+        print("\r" + text.ljust(80), end="\n" if done == total else "", file=sys.stderr, flush=True)
+    else:
+        print(text, file=sys.stderr, flush=True)
