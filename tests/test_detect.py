@@ -183,7 +183,7 @@ def test_find_holes_votes_only_near_the_rims():
         np.testing.assert_array_equal(a.boundary, one.boundary)  # on one thread as on two
         np.testing.assert_array_equal(a.normal, one.normal)
     boundary = tv.detect_boundary(points)
-    near = detection.field_near_rims(tv._core.Cloud(points), boundary, 0.5, None).stick_field
+    near = detection.field_near_rims(tv.Cloud.of(points), boundary, 0.5, None).stick_field
     whole = tv.vote(points, stick_field=True, first_pass_only=True).stick_field
     voted = np.flatnonzero(np.any(near != 0, axis=(1, 2)))
     np.testing.assert_array_equal(near[voted], whole[voted])
@@ -310,7 +310,7 @@ def test_randomly_sampled_sphere_has_no_hole(seed):
 def test_even_clouds_are_searched_whole():
     plane, _ = shapes.plane(40.0, 1.0, np.random.default_rng(0))
     assert tv.detect_holes(plane).sample is None
-    assert sampling.clearly_irregular_subset(plane, tv._core.Cloud(plane)) is None
+    assert sampling.clearly_irregular_subset(tv.Cloud.of(plane)) is None
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -319,7 +319,7 @@ def test_a_clearly_irregular_cloud_gets_the_subset_the_criteria_would_choose(see
     rng = np.random.default_rng(seed)
     for cloud in (shapes.random_plane(80.0, rng), shapes.random_sphere(20.0, rng)):
         cloud = np.ascontiguousarray(cloud)
-        quick = sampling.clearly_irregular_subset(cloud, tv._core.Cloud(cloud))
+        quick = sampling.clearly_irregular_subset(tv.Cloud.of(cloud))
         assert quick is not None
         np.testing.assert_array_equal(quick, sampling.even_subset(cloud, tv.detect_boundary(cloud)))
 

@@ -6,7 +6,6 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
-from tvfill_rs import _core
 
 
 def brute_distances(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
@@ -145,13 +144,14 @@ def test_spaced_subset_is_greedy_thinning(seed, n, distance):
 
 
 def test_a_cloud_searched_again_gives_the_answers_of_a_fresh_search():
-    # `_core.Cloud` keeps its kd-tree for the many searches of filling; the same answers.
+    # A Cloud keeps its kd-tree for every stage that searches it; the same answers.
     rng = np.random.default_rng(7)
     points, queries = rng.normal(size=(500, 3)), rng.normal(size=(80, 3))
-    cloud = _core.Cloud(points)
+    cloud = tv.Cloud.of(points)
     for k in (1, 16, 64):
-        ours, fresh = cloud.knn(queries, k), tv.knn(points, k, queries)
+        ours, fresh = tv.knn(cloud, k, queries), tv.knn(points, k, queries)
         np.testing.assert_array_equal(ours[0], fresh[0])
         np.testing.assert_array_equal(ours[1], fresh[1])
-    with pytest.raises(ValueError, match="only 500 points"):
-        cloud.knn(queries, 501)
+    assert tv.spacing(cloud) == tv.spacing(points)
+    with pytest.raises(tv.InvalidInputError, match="only 500 points"):
+        tv.knn(cloud, 501, queries)

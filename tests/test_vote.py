@@ -8,7 +8,6 @@ from hypothesis import strategies as st
 import tvfill_rs as tv
 from tests.support import shapes
 from tests.support.strategies import offsets, seeds
-from tvfill_rs import _core
 
 spacings = st.floats(0.05, 20.0)  # density: any scale works, parameters are relative to d
 noise_levels = st.floats(0.0, 0.01)  # in units of d
@@ -221,5 +220,5 @@ def test_votes_from_a_cloud_searched_again_are_those_of_a_fresh_vote():
     unit = rng.normal(size=(300, 3))
     unit /= np.linalg.norm(unit, axis=1, keepdims=True)
     sticks = unit[:, :, None] * unit[:, None, :]
-    np.testing.assert_array_equal(_core.Cloud(points).vote_at(queries, sticks, 1.5),
+    np.testing.assert_array_equal(tv.vote_at(queries, tv.Cloud.of(points), sticks, sigma=1.5),
                                   tv.vote_at(queries, points, sticks, sigma=1.5))

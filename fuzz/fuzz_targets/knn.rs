@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use tvfill_core::knn;
+use tvfill_core::Cloud;
 
 mod common;
 
@@ -11,7 +11,7 @@ fuzz_target!(|data: &[u8]| {
     let Some((&k, rest)) = data.split_first() else { return };
     let points = common::cloud(rest, 1.0);
     let k = k as usize % 12;
-    let Ok(found) = knn(&points, k, None) else { return };
+    let Ok(found) = Cloud::new(&points).and_then(|cloud| cloud.knn(k, None)) else { return };
     for (i, p) in points.iter().enumerate() {
         let mut brute: Vec<f64> =
             points.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, q)| p.distance(*q)).collect();

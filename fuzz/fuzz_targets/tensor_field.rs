@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use tvfill_core::{eigh3, stick_field_near, tensor_field, Sym3, VoteParams};
+use tvfill_core::{eigh3, stick_field_near, tensor_field, Cloud, Sym3, VoteParams};
 
 mod common;
 
@@ -17,12 +17,12 @@ fuzz_target!(|data: &[u8]| {
         _ => Some(-1.0),
     };
     let params = VoteParams { sigma, stick_field: choice & 4 != 0, first_pass_only: choice & 8 != 0 };
-    let Ok(field) = tensor_field(&points, None, params) else { return };
+    let Ok(field) = Cloud::new(&points).and_then(|cloud| tensor_field(&cloud, None, params)) else { return };
     // Voted near two of the points: the stick field there, zero or the same elsewhere.
     if params.stick_field && params.first_pass_only {
         let around = [0, points.len() as u32 / 2];
         let near =
-            stick_field_near(&points, &around, f64::from(choice % 7), field.sigma).expect("valid input");
+            Cloud::new(&points).and_then(|cloud| stick_field_near(&cloud, &around, f64::from(choice % 7), field.sigma)).expect("valid input");
         let whole = field.stick_field.as_ref().expect("asked for");
         assert!(near.iter().zip(whole).all(|(a, b)| a == b || *a == Sym3::ZERO));
     }

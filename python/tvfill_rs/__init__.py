@@ -8,8 +8,9 @@ best read in multiples of the cloud's spacing ``d`` (see :func:`spacing`).
 from importlib.metadata import PackageNotFoundError, version
 
 from .boundary import Boundary, detect_boundary
-from .cloud import knn, spacing
+from .cloud import Cloud, knn, spacing
 from .curves import FeatureCurve, reconstruct_features
+from .errors import FileFormatError, InvalidInputError, InvalidParameterError, TvfillError
 from .features import Features, detect_features
 from .fill import fill_hole
 from .holes import Detection, Hole, detect_holes, detection_field, find_holes
@@ -26,12 +27,16 @@ __all__ = [
     "DEFAULT_SIGMA_PER_SPACING",
     "VOTE_REACH",
     "Boundary",
+    "Cloud",
     "Detection",
     "FeatureCurve",
+    "FileFormatError",
     "Features",
     "FillResult",
     "FilledHole",
     "Hole",
+    "InvalidInputError",
+    "InvalidParameterError",
     "detect_boundary",
     "detect_features",
     "detect_holes",
@@ -43,6 +48,7 @@ __all__ = [
     "from_trimesh",
     "PointCloud",
     "TensorField",
+    "TvfillError",
     "eigh3",
     "knn",
     "read",

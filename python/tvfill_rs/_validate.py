@@ -3,7 +3,7 @@
 Rust receives exactly one layout: C-contiguous float64 arrays of the documented shape.
 The values (finite coordinates, non-zero normals, enough points for k) are checked by the
 Rust core, in parallel, which reports the first offending row. Every message names the
-argument and the problem.
+argument and the problem: arrays raise `InvalidInputError`, settings `InvalidParameterError`.
 """
 
 from __future__ import annotations
@@ -13,13 +13,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import InvalidInputError, InvalidParameterError
+
 
 def float_array(value: Any, name: str) -> NDArray[np.float64]:
     """`value` as a C-contiguous float64 array (one conversion, no copy when already so)."""
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be an array of numbers: {error}") from None
+        raise InvalidInputError(f"{name} must be an array of numbers: {error}") from None
     return np.ascontiguousarray(array)
 
 
@@ -27,11 +29,11 @@ def points(value: Any, name: str = "points", *, min_count: int = 1) -> NDArray[n
     """An `(n, 3)` float64 array with at least `min_count` rows."""
     array = float_array(value, name)
     if array.ndim != 2 or array.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (n, 3), got shape {array.shape}")
+        raise InvalidInputError(f"{name} must have shape (n, 3), got shape {array.shape}")
     if array.shape[0] == 0 and min_count > 0:
-        raise ValueError(f"{name} is empty")
+        raise InvalidInputError(f"{name} is empty")
     if array.shape[0] < min_count:
-        raise ValueError(f"{name} has {array.shape[0]} points, at least {min_count} are needed")
+        raise InvalidInputError(f"{name} has {array.shape[0]} points, at least {min_count} are needed")
     return array
 
 
@@ -39,7 +41,7 @@ def normals(value: Any, count: int, name: str = "normals") -> NDArray[np.float64
     """An `(count, 3)` float64 array."""
     array = float_array(value, name)
     if array.shape != (count, 3):
-        raise ValueError(f"{name} must have shape ({count}, 3) to match the points, got {array.shape}")
+        raise InvalidInputError(f"{name} must have shape ({count}, 3) to match the points, got {array.shape}")
     return array
 
 
@@ -47,9 +49,9 @@ def tensors(value: Any, name: str = "tensors", count: int | None = None) -> NDAr
     """An `(n, 3, 3)` float64 array (only the upper triangles are read)."""
     array = float_array(value, name)
     if array.ndim != 3 or array.shape[1:] != (3, 3):
-        raise ValueError(f"{name} must have shape (n, 3, 3), got shape {array.shape}")
+        raise InvalidInputError(f"{name} must have shape (n, 3, 3), got shape {array.shape}")
     if count is not None and array.shape[0] != count:
-        raise ValueError(f"{name} has {array.shape[0]} tensors but {count} are needed")
+        raise InvalidInputError(f"{name} has {array.shape[0]} tensors but {count} are needed")
     return array
 
 
@@ -58,18 +60,18 @@ def positive(value: Any, name: str) -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+        raise InvalidParameterError(f"{name} must be a number, got {value!r}") from None
     if not (np.isfinite(number) and number > 0.0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        raise InvalidParameterError(f"{name} must be a positive finite number, got {value!r}")
     return number
 
 
 def count(value: Any, name: str, *, minimum: int = 1) -> int:
     """An integer of at least `minimum` (bools refused)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
+        raise InvalidParameterError(f"{name} must be an integer, got {value!r}")
     if value < minimum:
-        raise ValueError(f"{name} must be at least {minimum}, got {value}")
+        raise InvalidParameterError(f"{name} must be at least {minimum}, got {value}")
     return int(value)
 
 

@@ -13,7 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, _validate
-from .cloud import knn
+from .cloud import Cloud, knn
+from .errors import InvalidParameterError
 from .voting import eigh3
 
 Array = NDArray[np.float64]
@@ -84,36 +85,36 @@ def detect_boundary(
     The tensor field is not used: at a sharp edge its normal is one of the face normals, and
     projecting onto one face makes edge points look like boundary points (SPEC §3.1).
     """
-    cloud, k = checked_for_k(points, k)
-    return boundary_of(_core.Cloud(cloud, _validate.workers(workers)), cloud, k, weights, threshold, workers)
+    cloud, k = checked_for_k(points, k, workers)
+    return boundary_of(cloud, k, weights, threshold, workers)
 
 
-def boundary_of(
-    searched: _core.Cloud, cloud: Array, k: int, weights: Any, threshold: Any, workers: int | None
-) -> Boundary:
-    """`detect_boundary` of `cloud`, whose kd-tree `searched` holds."""
+def boundary_of(cloud: Cloud, k: int, weights: Any, threshold: Any, workers: int | None) -> Boundary:
+    """`detect_boundary` of a cloud checked already."""
     w = _weights(weights)
     threshold = float(threshold)
     if not 0.0 < threshold <= 1.0:
-        raise ValueError(f"threshold must be in (0, 1], got {threshold}")
-    angle, half_disc, shape, mean_radius, gap_dir, normals, gap_nb, height, roughness, d, area, duplicated = (
-        searched.boundary_criteria(k, _validate.workers(workers))
-    )
-    stray = _strays(cloud, height, roughness, k, d, searched)
-    score = w[0] * angle + w[1] * half_disc + w[2] * shape
+        raise InvalidParameterError(f"threshold must be in (0, 1], got {threshold}")
+    threads = _validate.workers(workers)
+    criteria = cloud.index.boundary_criteria(k, threads)
+    d = cloud.spacing(threads)  # kept by the criteria's own search
+    points, gap_dir = cloud.points, criteria.gap_direction
+    stray = _strays(points, criteria.height, criteria.roughness, k, d, cloud.index)
+    score = w[0] * criteria.angle + w[1] * criteria.half_disc + w[2] * criteria.shape
     # No coherence filter (Bendels keeps a candidate only if both neighbours bounding its gap
     # are candidates): measured, it splits the rims of holes that cross sharp edges (Fandisk's
     # corner hole V: 24 rim points with it, 28 without; a cube-corner hole of radius 4.4 d was
     # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
-    mask = _front_row(cloud, (score >= threshold) & ~stray, gap_dir, d)
-    return Boundary(angle, half_disc, shape, score, mask, normals, gap_dir, gap_nb, mean_radius, d, stray, area,
-                    duplicated)
+    mask = _front_row(points, (score >= threshold) & ~stray, gap_dir, d)
+    return Boundary(criteria.angle, criteria.half_disc, criteria.shape, score, mask, criteria.normal, gap_dir,
+                    criteria.gap_neighbours, criteria.mean_radius, d, stray, cloud.area_per_point,
+                    cloud.duplicate_share)
 
 
-def checked_for_k(points: Any, k: Any) -> tuple[Array, int]:
+def checked_for_k(points: Any, k: Any, workers: int | None = None) -> tuple[Cloud, int]:
     """The cloud and `k`, checked for criteria over k neighbours (at least 3, and k + 1 points)."""
     k = _validate.count(k, "k", minimum=3)
-    return _validate.points(points, min_count=k + 1), k
+    return Cloud.of(points, min_count=k + 1, workers=workers), k
 
 
 def _strays(
@@ -206,8 +207,8 @@ def _weights(weights: Any) -> tuple[float, float, float]:
     try:
         w = tuple(float(x) for x in weights)
     except (TypeError, ValueError):
-        raise ValueError(f"weights must be three numbers, got {weights!r}") from None
+        raise InvalidParameterError(f"weights must be three numbers, got {weights!r}") from None
     if len(w) != 3 or not all(np.isfinite(x) and x >= 0 for x in w) or sum(w) <= 0:
-        raise ValueError(f"weights must be three non-negative numbers with a positive sum, got {weights!r}")
+        raise InvalidParameterError(f"weights must be three non-negative numbers with a positive sum, got {weights!r}")
     total = sum(w)
     return (w[0] / total, w[1] / total, w[2] / total)

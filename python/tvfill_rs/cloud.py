@@ -1,13 +1,67 @@
-"""Neighbour search and the 3x3 symmetric eigen-decomposition."""
+"""The cloud every stage works on: points checked once, their kd-tree and sampling statistics
+built once (in Rust), and the public neighbour search and spacing."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, _validate
+from .errors import InvalidInputError
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Cloud:
+    """A point cloud prepared for the pipeline: its points (float64, C-contiguous, finite) and
+    their index (kd-tree, spacing and sampling statistics, each computed at most once).
+
+    Every public function that takes points also takes a ``Cloud``: pass one to several
+    stages and the points are checked and indexed once. ``Cloud.of`` builds one.
+    """
+
+    points: Array  #: (n, 3) float64
+    index: _core.Cloud  #: the kd-tree and statistics, in Rust
+
+    @staticmethod
+    def of(points: Any, *, min_count: int = 1, workers: int | None = None) -> Cloud:
+        """`points` (an (n, 3) array-like, or a Cloud) as a Cloud of at least `min_count`
+        points; a Cloud is returned as it is."""
+        if isinstance(points, Cloud):
+            if len(points) < min_count:
+                raise InvalidInputError(f"points has {len(points)} points, at least {min_count} are needed")
+            return points
+        array = _validate.points(points, min_count=min_count)
+        return Cloud(array, _core.Cloud(array, _validate.workers(workers)))
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def spacing(self, workers: int | None = None) -> float:
+        """The spacing `d` (see :func:`spacing`)."""
+        return self.index.spacing(_validate.workers(workers))
+
+    @property
+    def area_per_point(self) -> float:
+        """The surface area per point, from the median distance to the 8th nearest neighbour of
+        up to 1024 points spread over the cloud: on a random sampling about the true area per
+        point, on an even one about 0.8 of it, so ``d²`` against it tells them apart."""
+        return self.index.sampling().area_per_point
+
+    @property
+    def duplicate_share(self) -> float:
+        """The share of those points with a duplicate (a neighbour nearer than 5 % of the
+        typical distance to the 8th neighbour)."""
+        return self.index.sampling().duplicate_share
+
+    @property
+    def spacing_estimate(self) -> float:
+        """The spacing estimated from those points alone (cheap; within about 2 % of it)."""
+        return self.index.sampling().spacing_estimate
 
 
 def knn(
@@ -17,7 +71,7 @@ def knn(
 
     Parameters
     ----------
-    points : (n, 3) array-like of float, model units
+    points : (n, 3) array-like of float, model units, or a :class:`Cloud`
     k : int, number of neighbours, at least 1
     queries : (m, 3) array-like of float, optional
         Where to search from. ``None`` searches from every point, and each point's neighbours
@@ -31,19 +85,18 @@ def knn(
     indices : (m, k) int64, indices into `points`, nearest first (ties: smaller index first)
     distances : (m, k) float64, Euclidean distances in model units, ascending
     """
-    cloud = _validate.points(points)
     k = _validate.count(k, "k")
     targets = None if queries is None else _validate.points(queries, "queries", min_count=0)
-    return _core.knn(cloud, k, targets, _validate.workers(workers))
+    cloud = Cloud.of(points, workers=workers)
+    return cloud.index.knn(targets, k, _validate.workers(workers))
 
 
 def spacing(points: Any, *, workers: int | None = None) -> float:
     """The cloud's spacing `d`: the mean distance from each point to its nearest other point.
 
-    `points` is `(n, 3)` with ``n >= 2``; the result is in model units. Every length
-    parameter of tvfill_rs is measured against `d`. Duplicates are no neighbours: points
-    nearer each other than 5 % of the cloud's median distance to the 8th nearest neighbour
-    count as one sample (merged scans repeat points, exactly or nearly; with every point
-    given twice the plain mean would be 0).
+    `points` is `(n, 3)` with ``n >= 2`` (or a :class:`Cloud`); the result is in model units.
+    Every length parameter of tvfill_rs is measured against `d`. Duplicates are no neighbours:
+    points nearer each other than 5 % of the cloud's median distance to the 8th nearest
+    neighbour count as one sample (merged scans repeat points, exactly or nearly).
     """
-    return _core.spacing(_validate.points(points, min_count=2), _validate.workers(workers))
+    return Cloud.of(points, min_count=2, workers=workers).spacing(workers)

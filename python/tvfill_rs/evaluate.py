@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _validate
+from .errors import FileFormatError, InvalidInputError
 
 Array = NDArray[np.float64]
 
@@ -63,9 +64,9 @@ def distance_to_mesh(points: Any, vertices: Any, faces: Any, *, chunk: int = 2_0
     corners = _validate.points(vertices, "vertices")
     triangles = np.asarray(faces)
     if triangles.ndim != 2 or triangles.shape[1] != 3 or triangles.size == 0:
-        raise ValueError(f"faces must have shape (t, 3) with t >= 1, got {triangles.shape}")
+        raise InvalidInputError(f"faces must have shape (t, 3) with t >= 1, got {triangles.shape}")
     if not np.issubdtype(triangles.dtype, np.integer) or triangles.min() < 0 or triangles.max() >= len(corners):
-        raise ValueError("faces must hold vertex indices in range")
+        raise InvalidInputError("faces must hold vertex indices in range")
     origin = corners.mean(axis=0)  # work near the origin: full precision for large coordinates
     a, b, c = (corners[triangles[:, i]] - origin for i in range(3))
     block = max(1, chunk // len(triangles))
@@ -82,7 +83,7 @@ def read_mesh(path: str | os.PathLike[str]) -> tuple[Array, NDArray[np.int64]]:
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
     if path.is_dir():
-        raise ValueError(f"{path} is a directory, not a mesh file")
+        raise FileFormatError(f"{path} is a directory, not a mesh file")
     suffix = path.suffix.lower()
     try:
         if suffix == ".ply":
@@ -97,12 +98,12 @@ def read_mesh(path: str | os.PathLike[str]) -> tuple[Array, NDArray[np.int64]]:
         elif suffix in (".obj", ".off"):
             vertices, polygons = _read_text_mesh(path, suffix)
         else:
-            raise ValueError(f"unknown mesh format {suffix!r} (use .ply, .obj or .off)")
+            raise FileFormatError(f"unknown mesh format {suffix!r} (use .ply, .obj or .off)")
     except (KeyError, IndexError, ValueError) as error:
-        raise ValueError(f"{path}: not a readable mesh ({error})") from None
+        raise FileFormatError(f"{path}: not a readable mesh ({error})") from None
     triangles = [[p[0], p[i], p[i + 1]] for p in polygons for i in range(1, len(p) - 1)]
     if not triangles:
-        raise ValueError(f"{path}: the mesh has no faces")
+        raise FileFormatError(f"{path}: the mesh has no faces")
     return np.asarray(vertices, dtype=np.float64), np.asarray(triangles, dtype=np.int64)
 
 

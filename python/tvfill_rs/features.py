@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _graph, _validate
+from . import _graph
 from ._graph import along_path, near_pairs
-from .cloud import knn
+from .cloud import Cloud, knn
+from .errors import InvalidInputError
 from .voting import TensorField, eigh3, vote
 
 Array = NDArray[np.float64]
@@ -51,7 +52,7 @@ def detect_features(
     corner_ratio: float = CORNER_RATIO,
     workers: int | None = None,
 ) -> Features:
-    """Sharp edges and corners of a cloud (SPEC §4).
+    """Sharp edges and corners of a points (SPEC §4).
 
     Where faces meet at angle φ, the voted tensor has ``λ2/λ1 ≈ tan²(φ/2)``; at a corner of
     three faces ``λ3/λ1`` is large. Candidates form a band a few points wide, thinned by
@@ -61,12 +62,13 @@ def detect_features(
     Parameters
     ----------
     points : (n, 3) array-like, model units
-    field : the cloud's tensor field (:func:`vote`); computed when not given
+    field : the points's tensor field (:func:`vote`); computed when not given
     edge_ratio : edge candidates have ``λ2/λ1 >= edge_ratio`` (default ``tan²(20°)``, 40° edges)
     corner_ratio : corner candidates have ``λ3/λ1 >= corner_ratio``
     """
-    cloud = _validate.points(points, min_count=2)
+    cloud = Cloud.of(points, min_count=2, workers=workers)
     field = checked_field(cloud, field, workers)
+    points = cloud.points
     d = field.spacing
     # The stick field: every point a unit stick along its normal. Measured on Fandisk (20k
     # points): the refined field has λ2/λ1 ≈ 0.10 on flat faces (the refined tokens keep a
@@ -80,7 +82,7 @@ def detect_features(
     elif field.stick_field is not None:
         stick_values, stick_vectors = eigh3(field.stick_field, workers=workers)
     else:
-        sticks = vote(cloud, sigma=field.sigma, normals=field.normals, workers=workers)
+        sticks = vote(points, sigma=field.sigma, normals=field.normals, workers=workers)
         stick_values, stick_vectors = sticks.eigenvalues, sticks.eigenvectors
     values = np.maximum(stick_values, 0.0)
     top = np.where(values[:, 0] > 0, values[:, 0], 1.0)
@@ -89,23 +91,23 @@ def detect_features(
     corner_candidates = np.flatnonzero(rho3 >= corner_ratio)
     edge_candidates = np.flatnonzero((rho2 >= edge_ratio) & (rho3 < corner_ratio))
 
-    edge = np.zeros(len(cloud), dtype=bool)
-    edge[_suppress_across(cloud, edge_candidates, rho2, tangents, radius=field.sigma / 2, spacing=d)] = True
-    corner = np.zeros(len(cloud), dtype=bool)
-    corner[_cluster_peaks(cloud, corner_candidates, rho3, radius=2 * d)] = True
+    edge = np.zeros(len(points), dtype=bool)
+    edge[_suppress_across(points, edge_candidates, rho2, tangents, radius=field.sigma / 2, spacing=d)] = True
+    corner = np.zeros(len(points), dtype=bool)
+    corner[_cluster_peaks(points, corner_candidates, rho3, radius=2 * d)] = True
     # Chained apart from the corners, so that each set is one curve between corners.
     edge_points = np.flatnonzero(edge)
     to_corner = np.full(len(edge_points), np.inf)
     if corner.any() and len(edge_points):
-        to_corner = knn(cloud[corner], 1, cloud[edge_points])[1][:, 0]
+        to_corner = knn(points[corner], 1, points[edge_points])[1][:, 0]
     cut = to_corner <= 2.5 * d
-    sets = _chain(cloud, edge_points[~cut], link=2 * d)
-    sets += _short_edges(cloud, edge_points[cut], to_corner[cut], sets, tangents, d)
+    sets = _chain(points, edge_points[~cut], link=2 * d)
+    sets += _short_edges(points, edge_points[cut], to_corner[cut], sets, tangents, d)
     # Edge points that belong to no set (isolated) are noise, not edges.
-    kept = np.zeros(len(cloud), dtype=bool)
+    kept = np.zeros(len(points), dtype=bool)
     for s in sets:
         kept[s] = True
-    near_corner = np.zeros(len(cloud), dtype=bool)
+    near_corner = np.zeros(len(points), dtype=bool)
     near_corner[edge_points[cut]] = True
     return Features(edge & (kept | near_corner), corner, tangents, sets, rho2, rho3)
 
@@ -154,11 +156,12 @@ def _short_edges(
     return runs
 
 
-def checked_field(cloud: Array, field: TensorField | None, workers: int | None) -> TensorField:
+def checked_field(cloud: Cloud, field: TensorField | None, workers: int | None) -> TensorField:
+    """`field`, checked to be the cloud's; without one, the cloud's field with its stick field."""
     if field is None:
         return vote(cloud, workers=workers, stick_field=True)
     if len(field) != len(cloud):
-        raise ValueError(f"field has {len(field)} tensors but the cloud has {len(cloud)} points")
+        raise InvalidInputError(f"field has {len(field)} tensors but the cloud has {len(cloud)} points")
     return field
 
 

@@ -4,14 +4,17 @@ grown from its own rim (:func:`fill_hole`).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _graph
+from . import _graph, _validate
 from ._geometry import Frame, signed_like, tangent_axes, within
 from ._graph import near_pairs
-from .cloud import knn
+from .cloud import Cloud, knn
 from .curves import FeatureCurve, following, in_hole, reconstruct_features
+from .errors import InvalidInputError, InvalidParameterError
 from .front import KnownSurface, Region, advance, tree_of
 from .holes.classify import Hole
 from .holes.detection import Detection
@@ -22,7 +25,7 @@ Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
 def fill_hole(
-    cloud: Array,
+    points: Any,
     hole: Hole,
     detection: Detection,
     *,
@@ -30,7 +33,8 @@ def fill_hole(
     workers: int | None = None,
     spacing: float | None = None,
 ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
-    """New points for one hole: `(points, normals, confidence, on_feature)`.
+    """New points for one hole of `points` (an array or a :class:`Cloud`, the one `detection`
+    was made of): `(points, normals, confidence, on_feature)`.
 
     Featured holes get their edges rebuilt first and are filled face by face (sub-holes).
     `surface` picks how a new point finds the surface along its normal: ``"quadric"`` (a
@@ -39,7 +43,10 @@ def fill_hole(
     (model units): of the new points; by default that of the points around the hole.
     """
     if surface not in ("quadric", "voting"):
-        raise ValueError(f"surface must be 'quadric' or 'voting', got {surface!r}")
+        raise InvalidParameterError(f"surface must be 'quadric' or 'voting', got {surface!r}")
+    cloud = points.points if isinstance(points, Cloud) else _validate.points(points)
+    if len(cloud) != len(detection.field):
+        raise InvalidInputError(f"points has {len(cloud)} points but the detection is of {len(detection.field)}")
     field = detection.field
     d, sigma = field.spacing, field.sigma
     frame = Frame(hole.centroid, hole.normal, *tangent_axes(hole.normal))

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _validate
+from .errors import FileFormatError, InvalidInputError
 
 _TEXT_SUFFIXES = {".xyz", ".txt", ".csv"}
 #: Every point cloud suffix read and written here.
@@ -66,7 +67,7 @@ def _columns(cloud: PointCloud) -> list[tuple[str, NDArray[Any]]]:
 def _from_columns(columns: dict[str, NDArray[Any]], source: str) -> PointCloud:
     missing = [axis for axis in "xyz" if axis not in columns]
     if missing:
-        raise ValueError(f"{source}: no {', '.join(missing)} coordinate column")
+        raise FileFormatError(f"{source}: no {', '.join(missing)} coordinate column")
     points = np.column_stack([np.asarray(columns.pop(axis), dtype=np.float64) for axis in "xyz"])
     attributes: dict[str, NDArray[Any]] = {}
     if all(n in columns for n in _NORMAL_NAMES):
@@ -88,9 +89,9 @@ def _cloud(points: Any, attributes: dict[str, Any]) -> PointCloud:
     for name, values in merged.items():
         values = np.asarray(values)
         if values.ndim not in (1, 2) or len(values) != len(array):
-            raise ValueError(f"attribute {name!r} must have {len(array)} rows, got shape {values.shape}")
+            raise InvalidInputError(f"attribute {name!r} must have {len(array)} rows, got shape {values.shape}")
         if name == "normals" and values.shape[1:] != (3,):
-            raise ValueError(f"attribute 'normals' must have shape ({len(array)}, 3), got {values.shape}")
+            raise InvalidInputError(f"attribute 'normals' must have shape ({len(array)}, 3), got {values.shape}")
         checked[name] = values
     return PointCloud(array, checked, metadata)
 
@@ -105,7 +106,7 @@ def _format(path: Path) -> str:
         return "las"
     if suffix in _TEXT_SUFFIXES:
         return "csv" if suffix == ".csv" else "text"
-    raise ValueError(f"{path}: unknown point cloud format {suffix!r} (use {', '.join(CLOUD_SUFFIXES)})")
+    raise FileFormatError(f"{path}: unknown point cloud format {suffix!r} (use {', '.join(CLOUD_SUFFIXES)})")
 
 
 def read(path: str | os.PathLike[str]) -> PointCloud:
@@ -114,12 +115,13 @@ def read(path: str | os.PathLike[str]) -> PointCloud:
     Text files hold one point per line (``x y z [nx ny nz] [more...]``, separated by spaces,
     tabs or commas); a first line of names (optionally after ``#``) names the columns,
     otherwise 6 columns are read as points and normals and extra ones as ``column_3, ...``.
-    Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for a malformed one.
+    Raises ``FileNotFoundError`` for a missing file and :class:`FileFormatError` (a
+    ``ValueError``) for a malformed one.
     """
     path = Path(path)
     kind = _format(path)
     if path.is_dir():
-        raise ValueError(f"{path} is a directory, not a point cloud file")
+        raise FileFormatError(f"{path} is a directory, not a point cloud file")
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
     reader = {"ply": _read_ply, "pcd": _read_pcd, "las": _read_las}.get(kind, _read_text)
@@ -127,7 +129,7 @@ def read(path: str | os.PathLike[str]) -> PointCloud:
     finite = np.isfinite(cloud.points).all(axis=1)
     if not finite.all():
         row = int(np.argmin(finite))
-        raise ValueError(f"{path}: coordinates contain NaN or infinite values (first at point {row})")
+        raise FileFormatError(f"{path}: coordinates contain NaN or infinite values (first at point {row})")
     return cloud
 
 
@@ -139,7 +141,7 @@ def _read_ply(path: Path) -> PointCloud:
         vertex = data["vertex"]
         columns = {prop.name: np.asarray(vertex[prop.name]) for prop in vertex.properties}
     except Exception as error:  # plyfile raises many types for a malformed file
-        raise ValueError(f"{path}: not a readable PLY point cloud ({error})") from None
+        raise FileFormatError(f"{path}: not a readable PLY point cloud ({error})") from None
     return _from_columns(columns, str(path))
 
 
@@ -152,7 +154,7 @@ def _read_text(path: Path) -> PointCloud:
         try:
             lines = [line for line in handle if line.strip()]
         except UnicodeDecodeError:
-            raise ValueError(f"{path}: not a text point cloud (not UTF-8 text)") from None
+            raise FileFormatError(f"{path}: not a text point cloud (not UTF-8 text)") from None
     names: list[str] | None = None
     if lines:
         first = _split(lines[0].lstrip("#"))
@@ -164,17 +166,17 @@ def _read_text(path: Path) -> PointCloud:
     width = len(rows[0]) if rows else len(names or "xyz")
     for number, row in enumerate(rows):
         if len(row) != width or width < 3:
-            raise ValueError(f"{path}: every line needs the same number (at least 3) of columns; "
+            raise FileFormatError(f"{path}: every line needs the same number (at least 3) of columns; "
                              f"data line {number + 1} has {len(row)}")
     try:
         table = np.array([[float(t) for t in row] for row in rows], dtype=np.float64).reshape(len(rows), width)
     except ValueError as error:
-        raise ValueError(f"{path}: a line is not all numbers ({error})") from None
+        raise FileFormatError(f"{path}: a line is not all numbers ({error})") from None
     if names is None:
         names = list(("x", "y", "z", *_NORMAL_NAMES)) if table.shape[1] == 6 else ["x", "y", "z"]
         names += [f"column_{i}" for i in range(len(names), table.shape[1])]
     if len(names) != table.shape[1]:
-        raise ValueError(f"{path}: the header names {len(names)} columns but lines have {table.shape[1]}")
+        raise FileFormatError(f"{path}: the header names {len(names)} columns but lines have {table.shape[1]}")
     return _from_columns({name: table[:, i] for i, name in enumerate(names)}, str(path))
 
 
@@ -260,7 +262,7 @@ def _read_pcd(path: Path) -> PointCloud:
     while "DATA" not in header:
         end = raw.find(b"\n", offset)
         if end < 0:
-            raise ValueError(f"{path}: not a PCD file (no DATA line in the header)")
+            raise FileFormatError(f"{path}: not a PCD file (no DATA line in the header)")
         line = raw[offset:end].decode("ascii", errors="replace").strip()
         offset = end + 1
         if line and not line.startswith("#"):
@@ -273,29 +275,29 @@ def _read_pcd(path: Path) -> PointCloud:
         dtype = np.dtype([(n, _PCD_TYPES[(t.upper(), z)], (c,) if c > 1 else ())
                           for n, z, t, c in zip(names, sizes, types, counts, strict=True)])
     except (KeyError, ValueError, IndexError) as error:
-        raise ValueError(f"{path}: malformed PCD header ({error})") from None
+        raise FileFormatError(f"{path}: malformed PCD header ({error})") from None
     data = header["DATA"][0].lower()
     if data == "binary":
         if len(raw) - offset < count * dtype.itemsize:
-            raise ValueError(f"{path}: truncated PCD file: the header claims {count} points, the data "
+            raise FileFormatError(f"{path}: truncated PCD file: the header claims {count} points, the data "
                              f"holds {(len(raw) - offset) // max(dtype.itemsize, 1)}")
         table = np.frombuffer(raw, dtype=dtype, count=count, offset=offset)
     elif data == "ascii":
         lines = raw[offset:].decode("ascii", errors="replace").split("\n")
         rows = [line.split() for line in lines if line.strip()]
         if len(rows) != count:
-            raise ValueError(f"{path}: the header claims {count} points, the data has {len(rows)} lines")
+            raise FileFormatError(f"{path}: the header claims {count} points, the data has {len(rows)} lines")
         table = np.empty(count, dtype=dtype)
         try:
             flat = np.array(rows, dtype=np.float64).reshape(count, -1)
         except ValueError as error:
-            raise ValueError(f"{path}: a data line is not all numbers ({error})") from None
+            raise FileFormatError(f"{path}: a data line is not all numbers ({error})") from None
         column = 0
         for name, c in zip(names, counts, strict=True):
             table[name] = flat[:, column] if c == 1 else flat[:, column : column + c]
             column += c
     else:
-        raise ValueError(f"{path}: PCD data '{data}' is not supported (use ascii or binary)")
+        raise FileFormatError(f"{path}: PCD data '{data}' is not supported (use ascii or binary)")
     columns: dict[str, NDArray[Any]] = {}
     for name, c in zip(names, counts, strict=True):
         values = np.array(table[name])
@@ -315,7 +317,7 @@ def _write_pcd(path: Path, columns: list[tuple[str, NDArray[Any]]], ascii_text: 
     for name, values in columns:
         dtype = np.dtype("u1") if values.dtype == np.bool_ else values.dtype
         if dtype.kind not in "fiu" or dtype.itemsize not in (1, 2, 4, 8):
-            raise ValueError(f"attribute {name!r} of type {dtype} cannot be stored in a PCD file")
+            raise InvalidInputError(f"attribute {name!r} of type {dtype} cannot be stored in a PCD file")
         kinds.append((renamed.get(name, name), dtype))
     n = len(columns[0][1])
     header = "\n".join([
@@ -395,7 +397,7 @@ def _laspy() -> Any:
     try:
         import laspy
     except ImportError:
-        raise ValueError('LAS/LAZ files need laspy: pip install "tvfill-rs[las]"') from None
+        raise FileFormatError('LAS/LAZ files need laspy: pip install "tvfill-rs[las]"') from None
     return laspy
 
 
@@ -404,7 +406,7 @@ def _read_las(path: Path) -> PointCloud:
     try:
         las = laspy.read(str(path))
     except Exception as error:  # laspy raises many types for a malformed file
-        raise ValueError(f"{path}: not a readable LAS/LAZ file ({error})") from None
+        raise FileFormatError(f"{path}: not a readable LAS/LAZ file ({error})") from None
     points = np.column_stack([np.asarray(las.x, np.float64), np.asarray(las.y, np.float64),
                               np.asarray(las.z, np.float64)])
     columns = {name: np.asarray(las[name]) for name in las.point_format.dimension_names

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _validate
-from .cloud import knn
+from .cloud import Cloud, knn
 from .fill import fill_hole, spacing_around
 from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
@@ -62,38 +62,39 @@ def fill_holes(
     progress: bool = False,
     workers: int | None = None,
 ) -> FillResult:
-    """Find every hole of a cloud and fill it (the whole pipeline in one call).
+    """Find every hole of a points and fill it (the whole pipeline in one call).
 
     Parameters
     ----------
-    points : (n, 3) array-like, model units
+    points : (n, 3) array-like, model units, or a :class:`Cloud`
     normals : (n, 3) array-like, optional known normals (any sign); voted otherwise
     sigma : voting scale in model units (default 2.8 d)
     fill_unclosed : also fill notches cut into the scan's border (left alone by default)
     max_hole_radius : leave holes larger than this (model units) unfilled
     progress : show a progress bar on stderr, one step per hole
     """
-    cloud = _validate.points(points, min_count=17)
+    cloud = Cloud.of(points, min_count=17, workers=workers)
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
     limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
     field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
     detection = detect_holes(cloud, field, workers=workers)
+    points = cloud.points
     known_normals = field.normals.copy()
-    all_points, all_normals, all_confidence = [cloud], [known_normals], [np.ones(len(cloud))]
-    filled, count = [], len(cloud)
+    all_points, all_normals, all_confidence = [points], [known_normals], [np.ones(len(points))]
+    filled, count = [], len(points)
     holes = detection.holes
 
     def fill_one(number: int) -> tuple[Array, Array, Array, NDArray[np.bool_]] | None:
         hole = holes[number]
         if (hole.kind == "unclosed" and not fill_unclosed) or (limit is not None and hole.radius > limit):
             return None
-        return _filled_from(cloud, number, detection, workers)
+        return _filled_from(points, number, detection, workers)
 
     # Holes are filled side by side, one per core: most of a hole's work is many small steps
     # (each a few Rust calls on a few thousand points, too small to share among threads), so a
     # hole uses one core. The likely longest go first (the most area and edge ends), so that no
-    # core is left with a long one at the end. Each hole is filled from the input cloud alone
+    # core is left with a long one at the end. Each hole is filled from the input points alone
     # and the results are taken in the holes' order: the same points on any number of threads.
     # Measured on the 100k Fandisk's five holes, two cores: one at a time 0.35 s; side by side
     # in the holes' order 0.276 s, longest first 0.267 s (medians of 20 alternating runs).
@@ -122,7 +123,7 @@ def fill_holes(
             future.cancel()
     merged = np.vstack(all_points)
     is_filled = np.zeros(len(merged), dtype=bool)
-    is_filled[len(cloud):] = True
+    is_filled[len(points):] = True
     return FillResult(
         merged, np.vstack(all_normals), is_filled, np.concatenate(all_confidence), filled, detection, field
     )

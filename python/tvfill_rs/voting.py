@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, _validate
+from .cloud import Cloud
 
 #: Default scale: ``sigma = DEFAULT_SIGMA_PER_SPACING * spacing`` (chosen by measurement, see README).
 DEFAULT_SIGMA_PER_SPACING: float = _core.DEFAULT_SIGMA_PER_SPACING
@@ -95,7 +96,7 @@ def vote(
 
     Parameters
     ----------
-    points : (n, 3) array-like of float, model units, ``n >= 2``
+    points : (n, 3) array-like of float, model units, ``n >= 2``, or a :class:`Cloud`
     sigma : float, optional
         Voting scale in model units; votes decay as ``exp(-l²/σ²)`` and reach ``2.5σ``.
         Default: ``DEFAULT_SIGMA_PER_SPACING`` times the spacing.
@@ -115,30 +116,31 @@ def vote(
         1.8-2.2 s against 2.8-3.3 s; the same stick field to the last bit). Not for filling, whose normals
         and surface strengths come from the refined field.
     """
-    cloud = _validate.points(points, min_count=2)
+    cloud = Cloud.of(points, min_count=2, workers=workers)
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
-    tensors, values, vectors, used_sigma, spacing, area, duplicated, sticks = _core.tensor_field(
-        cloud, chosen, given, _validate.workers(workers), bool(stick_field), bool(first_pass_only)
-    )
-    if stick_field and given is not None:
-        sticks = tensors  # the tokens were unit sticks already
-    return TensorField(tensors, values, vectors, used_sigma, spacing, area, duplicated, sticks)
+    threads = _validate.workers(workers)
+    voted = cloud.index.tensor_field(chosen, given, threads, bool(stick_field), bool(first_pass_only))
+    # With normals given the tokens were unit sticks already: the field is its own stick field.
+    sticks = voted.tensors if stick_field and given is not None else voted.stick_field
+    return TensorField(voted.tensors, voted.eigenvalues, voted.eigenvectors, voted.sigma, cloud.spacing(threads),
+                       cloud.area_per_point, cloud.duplicate_share, sticks)
 
 
 def unit_sticks_near(
-    searched: _core.Cloud, around: Any, reach: float, sigma: float, spacing: float, area_per_point: float,
-    duplicate_share: float, workers: int | None = None,
+    cloud: Cloud, around: Any, reach: float, sigma: float, workers: int | None = None
 ) -> TensorField:
     """The field of unit sticks along the first-pass normals (``vote(points, stick_field=True,
     first_pass_only=True).stick_field``) of the cloud `searched` holds, voted only near the
     points within `reach` of one of the points `around` (indices): there the same tensors to
     the last bit, zero elsewhere. Given as the tensors of a field (as `vote` with normals gives
     them, its own stick field). For hole detection, which reads the features only beside
-    candidate rims; `spacing` and the sampling statistics are the cloud's, known to the caller."""
+    candidate rims."""
     indices = np.ascontiguousarray(around, dtype=np.int64)
-    tensors, values, vectors = searched.stick_field_near(indices, float(reach), float(sigma), _validate.workers(workers))
-    return TensorField(tensors, values, vectors, sigma, spacing, area_per_point, duplicate_share, tensors)
+    threads = _validate.workers(workers)
+    tensors, values, vectors = cloud.index.stick_field_near(indices, float(reach), float(sigma), threads)
+    return TensorField(tensors, values, vectors, sigma, cloud.spacing(threads), cloud.area_per_point,
+                       cloud.duplicate_share, tensors)
 
 
 def vote_at(
@@ -161,11 +163,11 @@ def vote_at(
     -------
     (m, 3, 3) float64 accumulated tensors.
     """
-    voters = _validate.points(points, "points")
+    voters = Cloud.of(points, workers=workers)
     tokens = _validate.tensors(tensors, count=len(voters))
     receivers = _validate.points(queries, "queries", min_count=0)
     threads = _validate.workers(workers)
-    return _core.Cloud(voters, threads).vote_at(receivers, tokens, _validate.positive(sigma, "sigma"), threads)
+    return voters.index.vote_at(receivers, tokens, _validate.positive(sigma, "sigma"), threads)
 
 
 def eigh3(tensors: Any, *, workers: int | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core, _graph, _validate
+from .. import _graph, _validate
 from .._geometry import Frame
 from ..boundary import DEFAULT_WEIGHTS, Boundary, boundary_of, checked_for_k
+from ..cloud import Cloud
 from ..features import (
     CORNER_RATIO,
     EDGE_RATIO,
@@ -69,14 +70,16 @@ def find_holes(points: Any, field: TensorField | None = None, **params: Any) -> 
     # detect_holes' parameters and defaults, in one place.
     options = inspect.signature(detect_holes).bind(points, None, **params)
     options.apply_defaults()
-    detection, sample = _detection(**options.arguments, near_rims=True)
+    arguments = options.arguments
+    arguments["points"], arguments["k"] = checked_for_k(points, arguments["k"], arguments["workers"])
+    detection, sample = _detection(arguments.pop("points"), **arguments, near_rims=True)
     return detection.holes if sample is None else _holes_on_whole(detection.holes, sample)
 
 
-def detection_field(points: Any, *, k: int = 16, workers: int | None = None) -> tuple[Array, TensorField]:
+def detection_field(points: Any, *, k: int = 16, workers: int | None = None) -> tuple[Cloud, TensorField]:
     """The cloud (checked as :func:`detect_holes` checks it) and the field that detection
     reads, voted alone (``vote(..., stick_field=True, first_pass_only=True)``)."""
-    cloud, _ = checked_for_k(points, k)
+    cloud, _ = checked_for_k(points, k, workers)
     return cloud, vote(cloud, workers=workers, stick_field=True, first_pass_only=True)
 
 
@@ -113,11 +116,12 @@ def detect_holes(
     area per point (9 d of a uniformly random sampling) are not told from the sampling's own
     gaps. A cloud in which 5 % of the points or more have a duplicate is searched without them.
     """
-    detection, sample = _detection(points, field, near_rims=False, k=k, weights=weights, threshold=threshold,
+    cloud, k = checked_for_k(points, k, workers)
+    detection, sample = _detection(cloud, field, near_rims=False, k=k, weights=weights, threshold=threshold,
                                    link=link, min_points=min_points, workers=workers)
     if sample is None:
         return detection
-    return _expanded(detection, sample, checked_field(_validate.points(points), field, workers))
+    return _expanded(detection, sample, checked_field(cloud, field, workers))
 
 
 #: Without a field, `find_holes` votes the features only within this many spacings of the
@@ -131,7 +135,7 @@ NEAR_RIMS = 12.0
 
 
 def _detection(
-    points: Any,
+    cloud: Cloud,
     field: TensorField | None,
     *,
     near_rims: bool,
@@ -145,38 +149,35 @@ def _detection(
     """`detect_holes` (its parameters) on the cloud or, if it is irregular (`even_subset`),
     on its even subset; with it that subset's indices (else None). `near_rims`: without a
     field, vote only near the candidate rims (`find_holes`)."""
-    cloud, k = checked_for_k(points, k)
     link = _validate.positive(link, "link")
     min_points = _validate.count(min_points, "min_points", minimum=2)
     if field is not None:
         checked_field(cloud, field, workers)  # checked before the work
-    searched = _core.Cloud(cloud, _validate.workers(workers))  # one kd-tree for the criteria and the votes
     boundary = None
-    sample = clearly_irregular_subset(cloud, searched)
+    sample = clearly_irregular_subset(cloud)
     if sample is None:
-        boundary = boundary_of(searched, cloud, k, weights, threshold, workers)
-        sample = even_subset(cloud, boundary)
+        boundary = boundary_of(cloud, k, weights, threshold, workers)
+        sample = even_subset(cloud.points, boundary)
     if sample is not None and len(sample) > k:
-        cloud = cloud[sample]
-        searched = _core.Cloud(cloud, _validate.workers(workers))
-        boundary = boundary_of(searched, cloud, k, weights, threshold, workers)
+        cloud = Cloud.of(cloud.points[sample], workers=workers)
+        boundary = boundary_of(cloud, k, weights, threshold, workers)
         field = None  # the whole cloud's field is not the subset's
     else:
         sample = None
     if boundary is None:
-        boundary = boundary_of(searched, cloud, k, weights, threshold, workers)
+        boundary = boundary_of(cloud, k, weights, threshold, workers)
     if field is None and near_rims:
-        field = field_near_rims(searched, boundary, threshold, workers)
-    return _detect(cloud, checked_field(cloud, field, workers), boundary, threshold, link, min_points, workers), sample
+        field = field_near_rims(cloud, boundary, threshold, workers)
+    field = checked_field(cloud, field, workers)
+    return _detect(cloud.points, field, boundary, threshold, link, min_points, workers), sample
 
 
-def field_near_rims(searched: _core.Cloud, boundary: Boundary, threshold: float, workers: int | None) -> TensorField:
+def field_near_rims(cloud: Cloud, boundary: Boundary, threshold: float, workers: int | None) -> TensorField:
     """The detection field's unit sticks voted only within NEAR_RIMS spacings of the points
     that could be on a rim, at the default scale; zero elsewhere."""
     could_be = np.flatnonzero((boundary.score >= threshold - 2 * FEATURE_RELIEF) & ~boundary.stray)
     d = boundary.spacing
-    return unit_sticks_near(searched, could_be, NEAR_RIMS * d, DEFAULT_SIGMA_PER_SPACING * d, d,
-                             boundary.area_per_point, boundary.duplicate_share, workers)
+    return unit_sticks_near(cloud, could_be, NEAR_RIMS * d, DEFAULT_SIGMA_PER_SPACING * d, workers)
 
 
 def _expanded(inner: Detection, sample: Indices, field: TensorField) -> Detection:

@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
 from .._geometry import spaced_subset
 from ..boundary import Boundary
+from ..cloud import Cloud
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -44,11 +44,10 @@ DUPLICATED = 0.05
 CLEARLY_IRREGULAR = 0.6
 
 
-def clearly_irregular_subset(cloud: Array, searched: _core.Cloud) -> Indices | None:
+def clearly_irregular_subset(cloud: Cloud) -> Indices | None:
     """`even_subset` of a cloud that is irregular beyond doubt (CLEARLY_IRREGULAR), else None."""
-    area, _, estimate = searched.sampling()
-    unit = np.sqrt(area)
-    return spaced_subset(cloud, THINNING * unit) if estimate < CLEARLY_IRREGULAR * unit else None
+    unit = np.sqrt(cloud.area_per_point)
+    return spaced_subset(cloud.points, THINNING * unit) if cloud.spacing_estimate < CLEARLY_IRREGULAR * unit else None
 
 
 def even_subset(cloud: Array, boundary: Boundary) -> Indices | None:

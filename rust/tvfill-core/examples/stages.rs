@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use glam::DVec3;
-use tvfill_core::{eigh3_batch, knn, spacing, tensor_field, KdTree, VoteParams};
+use tvfill_core::{eigh3_batch, tensor_field, Cloud, KdTree, VoteParams};
 
 fn main() {
     let n = 1_000_000;
@@ -23,10 +23,10 @@ fn main() {
     let tree = KdTree::new(&points).unwrap();
     time("tree", start);
     let start = Instant::now();
-    let d = spacing(&points).unwrap();
+    let d = Cloud::new(&points).and_then(|cloud| cloud.spacing()).unwrap();
     time("spacing (with its own tree)", start);
     let start = Instant::now();
-    let _ = knn(&points, 16, None).unwrap();
+    let _ = Cloud::new(&points).and_then(|cloud| cloud.knn(16, None)).unwrap();
     time("knn 16", start);
     let start = Instant::now();
     let mut count = 0usize;
@@ -37,8 +37,11 @@ fn main() {
     println!("  {} neighbours each", count as f64 / 1e5);
     for s in [0.76, 2.28] {
         let start = Instant::now();
-        let field =
-            tensor_field(&points, None, VoteParams { sigma: Some(s * d), ..Default::default() }).unwrap();
+        let field = Cloud::new(&points)
+            .and_then(|cloud| {
+                tensor_field(&cloud, None, VoteParams { sigma: Some(s * d), ..Default::default() })
+            })
+            .unwrap();
         time(&format!("field sigma {s} d"), start);
         let start = Instant::now();
         let _ = eigh3_batch(&field.tensors);

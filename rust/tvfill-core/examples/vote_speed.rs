@@ -2,7 +2,7 @@
 use std::time::Instant;
 
 use glam::DVec3;
-use tvfill_core::{tensor_field, VoteParams};
+use tvfill_core::{tensor_field, Cloud, VoteParams};
 
 fn main() {
     let side = 1000;
@@ -18,7 +18,10 @@ fn main() {
         .collect();
     for sigma in [2.0, 2.8] {
         let start = Instant::now();
-        let field = tensor_field(&points, None, VoteParams { sigma: Some(sigma), ..Default::default() })
+        let field = Cloud::new(&points)
+            .and_then(|cloud| {
+                tensor_field(&cloud, None, VoteParams { sigma: Some(sigma), ..Default::default() })
+            })
             .expect("valid input");
         println!("sigma {sigma}: {:.2} s for {} points", start.elapsed().as_secs_f64(), field.tensors.len());
     }

@@ -11,8 +11,10 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use glam::DVec3;
 
+use crate::cloud::Cloud;
 use crate::eigen::{any_orthogonal, eigh3_batch, Eigen3};
-use crate::kdtree::{check_points, compute_in_order, nearest_distinct, sampled, KdTree};
+use crate::order::compute_in_order;
+use crate::sampling::nearest_distinct;
 use crate::sym3::Sym3;
 use crate::{Error, Result};
 
@@ -46,7 +48,7 @@ pub struct BoundaryCriteria {
     /// Root-mean-square distance of the neighbours from that plane (`√(η3 / k)`).
     pub roughness: Vec<f64>,
     /// The cloud's spacing `d` (mean nearest-neighbour distance, duplicates aside: see
-    /// [`crate::kdtree::DUPLICATE_FRACTION`]), computed on the way.
+    /// [`crate::sampling::DUPLICATE_FRACTION`]), computed on the way.
     pub spacing: f64,
     /// The surface area per point and the share of points with a duplicate, as
     /// [`crate::TensorField`] has them (from the same points spread over the cloud).
@@ -229,35 +231,39 @@ fn criteria(
     }
 }
 
-fn check_k(points: &[DVec3], k: usize) -> Result<()> {
+fn check_k(points: usize, k: usize) -> Result<()> {
     if k < 3 {
-        return Err(Error::invalid(format!("k must be at least 3, got {k}")));
+        return Err(Error::parameter(format!("k must be at least 3, got {k}")));
     }
-    if points.len() <= k {
-        return Err(Error::invalid(format!(
-            "the boundary criteria need more than k={k} points, got {}",
-            points.len()
+    if points <= k {
+        return Err(Error::too_few(format!(
+            "the boundary criteria need more than k={k} points, got {points}"
         )));
     }
     Ok(())
 }
 
-/// The boundary criteria of every point of `points` over its `k` nearest neighbours.
-pub fn boundary_criteria(points: &[DVec3], k: usize) -> Result<BoundaryCriteria> {
-    check_points(points, "points")?;
-    check_k(points, k)?;
-    boundary_criteria_in(&KdTree::new(points)?, points, k)
-}
-
-/// [`boundary_criteria`] with the kd-tree of `points` built already.
-pub fn boundary_criteria_in(tree: &KdTree, points: &[DVec3], k: usize) -> Result<BoundaryCriteria> {
-    if tree.len() != points.len() {
-        return Err(Error::invalid(format!("a tree of {} points for {} points", tree.len(), points.len())));
-    }
-    check_k(points, k)?;
+/// The boundary criteria of every point of `cloud` over its `k` nearest neighbours (at least 3, and
+/// fewer than the points).
+///
+/// ```
+/// use glam::DVec3;
+/// use tvfill_core::{boundary_criteria, Cloud};
+///
+/// // A 20 x 20 grid: a point on its border has a half turn free of neighbours, one inside a
+/// // quarter turn at most.
+/// let grid: Vec<DVec3> = (0..400).map(|i| DVec3::new((i % 20) as f64, (i / 20) as f64, 0.0)).collect();
+/// let criteria = boundary_criteria(&Cloud::new(&grid)?, 16)?;
+/// assert_eq!(criteria.angle[10], 1.0);
+/// assert!(criteria.angle[210] < 0.2);
+/// # Ok::<(), tvfill_core::Error>(())
+/// ```
+pub fn boundary_criteria(cloud: &Cloud, k: usize) -> Result<BoundaryCriteria> {
+    let (tree, points) = (cloud.tree(), cloud.points());
+    check_k(points.len(), k)?;
     // First the neighbours and covariances of a block of points, then all their
     // decompositions four at a time, then the angles; the spacing comes from the same search.
-    let sampling = sampled(tree);
+    let sampling = cloud.sampling();
     let floor2 = sampling.duplicate_floor2;
     let rows = compute_in_order(tree.original(), 1, 64, (0.0, Row::default()), |first, out| {
         let mut best = vec![(0.0f64, 0u32); k];
@@ -290,6 +296,7 @@ pub fn boundary_criteria_in(tree: &KdTree, points: &[DVec3], k: usize) -> Result
     // Summed in tree order, as `spacing` does, for the same value to the last bit.
     let spacing = tree.original().iter().map(|&i| rows[i as usize].0).sum::<f64>() / points.len() as f64;
     let rows: Vec<Row> = rows.into_iter().map(|(_, row)| row).collect();
+    cloud.remember_spacing(spacing);
     Ok(BoundaryCriteria {
         angle: rows.iter().map(|r| r.angle).collect(),
         half_disc: rows.iter().map(|r| r.half_disc).collect(),

@@ -380,7 +380,7 @@ pub fn eigh3(tensor: &Sym3) -> Eigen3 {
 pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> Result<()> {
     let n = tensors.len() / 9;
     if tensors.len() != 9 * n || values.len() != 3 * n || vectors.len() != 9 * n {
-        return Err(Error::invalid(format!(
+        return Err(Error::mismatch(format!(
             "eigh3: {} tensor values, {} eigenvalue and {} eigenvector slots do not describe (n, 3, 3) \
              tensors",
             tensors.len(),
@@ -415,9 +415,7 @@ pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> R
         })
         .min();
     match first_bad {
-        Some(row) => {
-            Err(Error::invalid(format!("tensors contain NaN or infinite values (first at row {row})")))
-        }
+        Some(row) => Err(Error::NonFinite { name: "tensors".to_string(), row, what: "values" }),
         None => Ok(()),
     }
 }
@@ -450,7 +448,7 @@ fn lane_groups(tensors: &[Sym3]) -> impl Iterator<Item = ([Sym3; LANES], usize)>
 /// `(n, 3, 3)` vectors.
 pub fn eigh3_columns(tensors: &[Sym3], values: &mut [f64], vectors: &mut [f64]) -> Result<()> {
     if values.len() != 3 * tensors.len() || vectors.len() != 9 * tensors.len() {
-        return Err(Error::invalid(format!(
+        return Err(Error::mismatch(format!(
             "eigh3: {} eigenvalue and {} eigenvector slots do not fit {} tensors",
             values.len(),
             vectors.len(),

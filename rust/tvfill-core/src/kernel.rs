@@ -20,7 +20,7 @@ use wide::f64x4;
 
 use crate::simd::{fastest, Lanes3, Simd, Simd4, Work};
 use crate::sym3::Sym3;
-use crate::vote::Token;
+use crate::token::Token;
 
 /// The six upper-triangle entries of four symmetric tensors, one per lane.
 #[derive(Clone, Copy)]

@@ -37,7 +37,7 @@ fn pool(threads: usize) -> Result<Arc<ThreadPool>> {
     let built = ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| Error::invalid(format!("cannot start {threads} worker threads: {e}")))?;
+        .map_err(|e| Error::Threads { message: format!("cannot start {threads} worker threads: {e}") })?;
     let built = Arc::new(built);
     pools.by_size.insert(threads, built.clone());
     Ok(built)
@@ -46,7 +46,7 @@ fn pool(threads: usize) -> Result<Arc<ThreadPool>> {
 /// Runs `work` on `threads` worker threads (`None`: one per core).
 pub fn with_threads<R: Send>(threads: Option<usize>, work: impl FnOnce() -> R + Send) -> Result<R> {
     let threads = match threads {
-        Some(0) => return Err(Error::invalid("workers must be at least 1")),
+        Some(0) => return Err(Error::parameter("workers must be at least 1")),
         Some(n) => n,
         None => cores(),
     };

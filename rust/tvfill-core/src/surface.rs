@@ -14,8 +14,9 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::checks::check_points;
+use crate::cloud::Cloud;
 use crate::eigen::any_orthogonal;
-use crate::kdtree::{check_points, KdTree};
 use crate::{Error, Result};
 
 /// Neighbours of each fit.
@@ -24,26 +25,20 @@ pub const QUADRIC_NEIGHBOURS: usize = 64;
 const MAX_CONDITION: f64 = 1e8;
 
 /// The height (model units, along each direction) of the fitted surface at each guess, fitted
-/// to the `voters` (`tree` is their `KdTree::new(voters)`, built once for many calls).
+/// to the points of `voters` with their `strength`.
 pub fn quadric_heights(
-    tree: &KdTree,
-    voters: &[DVec3],
+    voters: &Cloud,
     strength: &[f64],
     guesses: &[DVec3],
     directions: &[DVec3],
     scale: f64,
     select: Option<f64>,
 ) -> Result<Vec<f64>> {
-    if tree.len() != voters.len() {
-        return Err(Error::invalid("the tree is not that of the voters"));
-    }
+    let (tree, voters) = (voters.tree(), voters.points());
     check_points(guesses, "guesses")?;
     check_points(directions, "directions")?;
-    if voters.is_empty() {
-        return Err(Error::invalid("voters is empty"));
-    }
     if strength.len() != voters.len() || directions.len() != guesses.len() {
-        return Err(Error::invalid(format!(
+        return Err(Error::mismatch(format!(
             "{} voters with {} strengths, {} guesses with {} directions: the counts must match",
             voters.len(),
             strength.len(),
@@ -52,10 +47,10 @@ pub fn quadric_heights(
         )));
     }
     if !strength.iter().all(|s| s.is_finite()) {
-        return Err(Error::invalid("strength contains NaN or infinite values"));
+        return Err(Error::value("strength contains NaN or infinite values"));
     }
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(Error::invalid(format!("scale must be a positive finite number, got {scale}")));
+        return Err(Error::parameter(format!("scale must be a positive finite number, got {scale}")));
     }
     let k = QUADRIC_NEIGHBOURS.min(voters.len());
     Ok(guesses

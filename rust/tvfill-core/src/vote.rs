@@ -27,12 +27,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::eigen::{eigh3, eigh3_batch, Eigen3};
-use crate::kdtree::{
-    check_points, compute_in_order, sampled, spatial_order, to_input_order, tree_spacing, KdTree,
-};
+use crate::checks::{check_distance, check_points, check_sigma};
+use crate::cloud::Cloud;
+use crate::eigen::{eigh3_batch, Eigen3};
 use crate::kernel::{Parts, VoterLanes};
+use crate::order::{compute_in_order, spatial_order, to_input_order};
 use crate::sym3::Sym3;
+use crate::token::Token;
+use crate::tree::KdTree;
 use crate::{Error, Result};
 
 /// Votes reach this many `σ`. Measured against the SPEC's 3: the field 25-30 % faster (a
@@ -49,103 +51,6 @@ pub const DEFAULT_SIGMA_PER_SPACING: f64 = 2.8;
 /// Upper bound on the votes one call may cast (a few minutes of work on two cores):
 /// a `σ` so large that it reaches most of the cloud is a mistake, not a wish to wait hours.
 pub const MAX_VOTES: f64 = 2e10;
-
-/// A voting token, split into its stick, plate and ball parts.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Token {
-    /// Unit normal of the stick part.
-    pub normal: DVec3,
-    /// Strength of the stick part (`λ1 − λ2`).
-    pub stick: f64,
-    /// Unit tangent of the plate part.
-    pub tangent: DVec3,
-    /// Strength of the plate part (`λ2 − λ3`).
-    pub plate: f64,
-    /// Strength of the ball part (`λ3`).
-    pub ball: f64,
-}
-
-impl Token {
-    /// A ball of the given strength (an unoriented point).
-    pub fn ball(strength: f64) -> Token {
-        Token { ball: strength, ..Token::default() }
-    }
-
-    /// A stick along the unit `normal` (a surface point with a known normal).
-    pub fn stick(normal: DVec3, strength: f64) -> Token {
-        Token { normal, stick: strength, ..Token::default() }
-    }
-
-    /// A plate about the unit `tangent` (a curve point with a known tangent).
-    pub fn plate(tangent: DVec3, strength: f64) -> Token {
-        Token { tangent, plate: strength, ..Token::default() }
-    }
-
-    /// The token of a decomposed tensor (negative eigenvalues are read as 0).
-    pub fn from_eigen(eigen: &Eigen3) -> Token {
-        let [l1, l2, l3] = eigen.values.map(|v| v.max(0.0));
-        Token {
-            normal: eigen.vectors[0],
-            stick: l1 - l2,
-            tangent: eigen.vectors[2],
-            plate: l2 - l3,
-            ball: l3,
-        }
-    }
-
-    /// The token of a tensor.
-    pub fn from_tensor(tensor: &Sym3) -> Token {
-        Token::from_eigen(&eigh3(tensor))
-    }
-
-    /// Adds the vote this token, at offset `v = receiver − voter`, casts at the receiver.
-    /// `inv_sigma2 = 1/σ²`; `l2 = ‖v‖² > 0`.
-    #[inline]
-    pub fn cast(&self, v: DVec3, l2: f64, inv_sigma2: f64, into: &mut Sym3) {
-        let c = (-l2 * inv_sigma2).exp();
-        let inv_l2 = 1.0 / l2;
-        if self.stick != 0.0 {
-            let nv = self.normal.dot(v);
-            let across = 1.0 - nv * nv * inv_l2; // 1 − (n·r)²
-            let transported = self.normal - v * (2.0 * nv * inv_l2); // R n
-            into.add_scaled(&Sym3::outer(transported, 1.0), c * self.stick * across);
-        }
-        if self.plate != 0.0 {
-            let t = self.tangent;
-            let tv = t.dot(v);
-            let pv = v - t * tv; // l · p
-            let p2 = pv.length_squared() * inv_l2; // ‖p‖²
-            let alpha = 1.0 - 0.75 * p2;
-            let w = c * self.plate;
-            let mut vote = Sym3::IDENTITY;
-            vote.add_scaled(&Sym3::outer(t, 1.0), -1.0);
-            let mut vote = vote.scale(1.0 - 0.25 * p2);
-            vote.add_scaled(&Sym3::outer(pv, 1.0), -0.5 * inv_l2);
-            vote.add_scaled(&Sym3::sym_outer(v, pv, 1.0), -2.0 * alpha * inv_l2);
-            vote.add_scaled(&Sym3::outer(v, 1.0), 4.0 * alpha * p2 * inv_l2);
-            into.add_scaled(&vote, w);
-        }
-        if self.ball != 0.0 {
-            let w = 0.8 * c * self.ball;
-            let mut vote = Sym3::IDENTITY;
-            vote.add_scaled(&Sym3::outer(v, 1.0), -0.5 * inv_l2);
-            into.add_scaled(&vote, w);
-        }
-    }
-}
-
-/// Tokens of row-major `(n, 3, 3)` tensors (upper triangles read), checked to be finite.
-pub fn tokens_from_rows(rows: &[f64]) -> Result<Vec<Token>> {
-    if !rows.len().is_multiple_of(9) {
-        return Err(Error::invalid(format!("{} values do not form (n, 3, 3) tensors", rows.len())));
-    }
-    if let Some(row) = rows.par_chunks_exact(9).position_first(|m| !m.iter().all(|v| v.is_finite())) {
-        return Err(Error::invalid(format!("tensors contain NaN or infinite values (first at row {row})")));
-    }
-    let tensors: Vec<Sym3> =
-        rows.par_chunks_exact(9).map(|m| Sym3::from_rows(m.try_into().expect("chunks of 9"))).collect();
-    Ok(eigh3_batch(&tensors).iter().map(Token::from_eigen).collect())
-}
 
 /// Settings of the voting passes.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -182,13 +87,6 @@ pub struct TensorField {
     pub duplicate_share: f64,
 }
 
-fn check_sigma(sigma: f64) -> Result<()> {
-    if !(sigma.is_finite() && sigma > 0.0) {
-        return Err(Error::invalid(format!("sigma must be a positive finite number, got {sigma}")));
-    }
-    Ok(())
-}
-
 /// Refuses a `σ` whose votes would take hours: estimates the votes per receiver from a
 /// sample of receivers spread over the tree.
 fn check_workload(voters: &KdTree, receivers: &[DVec3], radius: f64) -> Result<()> {
@@ -205,11 +103,13 @@ fn check_workload(voters: &KdTree, receivers: &[DVec3], radius: f64) -> Result<(
     }
     let per_receiver = counted / samples as f64;
     if per_receiver > cap {
-        return Err(Error::invalid(format!(
-            "sigma is too large for this cloud: each vote would reach about {per_receiver:.0} \
+        return Err(Error::TooMuchWork {
+            message: format!(
+                "sigma is too large for this cloud: each vote would reach about {per_receiver:.0} \
              points ({:.1e} votes in all, limit {MAX_VOTES:.0e}); choose a sigma of a few spacings",
-            per_receiver * receivers.len() as f64
-        )));
+                per_receiver * receivers.len() as f64
+            ),
+        });
     }
     Ok(())
 }
@@ -333,13 +233,14 @@ fn refined_token(eigen: &Eigen3) -> Token {
 /// Unoriented points (`normals = None`) start as unit balls; a second pass re-encodes each
 /// point by the stick and plate parts of its first-pass tensor. Points with normals start as
 /// unit sticks and vote once. Tensors come back in input order.
-pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VoteParams) -> Result<TensorField> {
+pub fn tensor_field(cloud: &Cloud, normals: Option<&[DVec3]>, params: VoteParams) -> Result<TensorField> {
+    let points = cloud.points();
     if points.len() < 2 {
-        return Err(Error::invalid(format!("tensor voting needs at least 2 points, got {}", points.len())));
+        return Err(Error::too_few(format!("tensor voting needs at least 2 points, got {}", points.len())));
     }
     if let Some(normals) = normals {
         if normals.len() != points.len() {
-            return Err(Error::invalid(format!(
+            return Err(Error::mismatch(format!(
                 "normals has {} rows but points has {}",
                 normals.len(),
                 points.len()
@@ -347,31 +248,29 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
         }
         check_points(normals, "normals")?;
         if let Some(row) = normals.iter().position(|n| n.length_squared() == 0.0) {
-            return Err(Error::invalid(format!("normals has a zero vector at row {row}")));
+            return Err(Error::value(format!("normals has a zero vector at row {row}")));
         }
     }
-    let tree = KdTree::new(points)?;
-    let sampling = sampled(&tree);
-    let spacing = tree_spacing(&tree, sampling.duplicate_floor2);
+    let tree = cloud.tree();
+    let sampling = cloud.sampling();
+    let spacing = cloud.spacing()?;
     let sigma = match params.sigma {
         Some(s) => s,
         None if spacing > 0.0 => DEFAULT_SIGMA_PER_SPACING * spacing,
-        None => {
-            return Err(Error::invalid("all points coincide: the spacing is 0, so no scale can be chosen"))
-        }
+        None => return Err(Error::value("all points coincide: the spacing is 0, so no scale can be chosen")),
     };
     check_sigma(sigma)?;
-    check_workload(&tree, tree.points(), REACH * sigma)?;
+    check_workload(tree, tree.points(), REACH * sigma)?;
 
     let (by_position, sticks_by_position) = match normals {
         Some(normals) => {
             let tokens: Vec<Token> =
                 tree.original().iter().map(|&i| Token::stick(normals[i as usize].normalize(), 1.0)).collect();
-            (sparse_pass(&tree, &tokens, sigma, None), None)
+            (sparse_pass(tree, &tokens, sigma, None), None)
         }
         None => {
             let balls = vec![Token::ball(1.0); tree.len()];
-            let first = sparse_pass(&tree, &balls, sigma, None);
+            let first = sparse_pass(tree, &balls, sigma, None);
             // Decomposed in chunks, so that no full-size list of decompositions is ever held.
             let refined = |first: &[Sym3]| -> Vec<Token> {
                 first
@@ -381,19 +280,18 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
             };
             if params.first_pass_only {
                 // The refined tokens only for the unit sticks, when those are asked for.
-                let sticks =
-                    params.stick_field.then(|| unit_stick_pass(&tree, &refined(&first), sigma, None));
+                let sticks = params.stick_field.then(|| unit_stick_pass(tree, &refined(&first), sigma, None));
                 (first, sticks)
             } else if params.stick_field {
                 let tokens = refined(&first);
                 drop(first);
                 // One pass for both: the unit sticks share each pair's decay and transported normal.
-                let (votes, sticks) = sparse_pass_with_unit_sticks(&tree, &tokens, sigma);
+                let (votes, sticks) = sparse_pass_with_unit_sticks(tree, &tokens, sigma);
                 (votes, Some(sticks))
             } else {
                 let tokens = refined(&first);
                 drop(first);
-                (sparse_pass(&tree, &tokens, sigma, None), None)
+                (sparse_pass(tree, &tokens, sigma, None), None)
             }
         }
     };
@@ -416,30 +314,15 @@ pub fn tensor_field(points: &[DVec3], normals: Option<&[DVec3]>, params: VotePar
 /// depend on which other leaves are voted), zero elsewhere; in input order. Hole detection
 /// reads the features only beside its candidate rims: on a 1M-point scan with 20 holes, a
 /// tenth of the cloud.
-pub fn stick_field_near(points: &[DVec3], around: &[u32], reach: f64, sigma: f64) -> Result<Vec<Sym3>> {
-    stick_field_near_in(&KdTree::new(points)?, points, around, reach, sigma)
-}
-
-/// [`stick_field_near`] with the kd-tree of `points` built already.
-pub fn stick_field_near_in(
-    tree: &KdTree,
-    points: &[DVec3],
-    around: &[u32],
-    reach: f64,
-    sigma: f64,
-) -> Result<Vec<Sym3>> {
-    if tree.len() != points.len() {
-        return Err(Error::invalid(format!("a tree of {} points for {} points", tree.len(), points.len())));
-    }
+pub fn stick_field_near(cloud: &Cloud, around: &[u32], reach: f64, sigma: f64) -> Result<Vec<Sym3>> {
+    let (tree, points) = (cloud.tree(), cloud.points());
     if points.len() < 2 {
-        return Err(Error::invalid(format!("tensor voting needs at least 2 points, got {}", points.len())));
+        return Err(Error::too_few(format!("tensor voting needs at least 2 points, got {}", points.len())));
     }
     if let Some(&i) = around.iter().find(|&&i| i as usize >= points.len()) {
-        return Err(Error::invalid(format!("index {i} is out of range for {} points", points.len())));
+        return Err(Error::value(format!("index {i} is out of range for {} points", points.len())));
     }
-    if !(reach.is_finite() && reach >= 0.0) {
-        return Err(Error::invalid(format!("reach must be a finite number >= 0, got {reach}")));
-    }
+    check_distance(reach, "reach")?;
     check_sigma(sigma)?;
     check_workload(tree, tree.points(), REACH * sigma)?;
     let marks: Vec<AtomicBool> = (0..tree.len()).map(|_| AtomicBool::new(false)).collect();
@@ -465,20 +348,10 @@ pub fn stick_field_near_in(
 /// Dense voting: the tensor that `voters` (with their `tokens`) cast at each query location.
 /// Queries receive but do not vote; a voter exactly at a query casts nothing there.
 /// Results are in query order.
-pub fn vote_at(voters: &[DVec3], tokens: &[Token], queries: &[DVec3], sigma: f64) -> Result<Vec<Sym3>> {
-    if voters.is_empty() {
-        return Err(Error::invalid("voters is empty"));
-    }
-    vote_at_in(&KdTree::new(voters)?, tokens, queries, sigma)
-}
-
-/// [`vote_at`] with the voters' tree built already (`tokens` in the voters' input order).
-pub fn vote_at_in(tree: &KdTree, tokens: &[Token], queries: &[DVec3], sigma: f64) -> Result<Vec<Sym3>> {
-    if tree.is_empty() {
-        return Err(Error::invalid("voters is empty"));
-    }
+pub fn vote_at(voters: &Cloud, tokens: &[Token], queries: &[DVec3], sigma: f64) -> Result<Vec<Sym3>> {
+    let tree = voters.tree();
     if tokens.len() != tree.len() {
-        return Err(Error::invalid(format!(
+        return Err(Error::mismatch(format!(
             "tokens has {} entries but voters has {}",
             tokens.len(),
             tree.len()

@@ -4,7 +4,7 @@
 mod common;
 
 use glam::DVec3;
-use tvfill_core::{boundary_criteria, with_threads};
+use tvfill_core::{boundary_criteria, with_threads, Cloud};
 
 /// A jittered grid of spacing 1 on z = 0, 41 x 41, without the points within `radius` of the origin.
 fn holed_plane(radius: f64) -> Vec<DVec3> {
@@ -24,7 +24,7 @@ fn holed_plane(radius: f64) -> Vec<DVec3> {
 #[test]
 fn rim_scores_high_and_interior_low() {
     let points = holed_plane(6.0);
-    let found = boundary_criteria(&points, 16).unwrap();
+    let found = Cloud::new(&points).and_then(|cloud| boundary_criteria(&cloud, 16)).unwrap();
     for (i, p) in points.iter().enumerate() {
         let from_rim = p.length() - 6.0;
         let inside_patch = p.x.abs() < 15.0 && p.y.abs() < 15.0;
@@ -42,11 +42,15 @@ fn rim_scores_high_and_interior_low() {
 #[test]
 fn same_result_in_any_order_and_on_any_thread_count() {
     let points = holed_plane(4.0);
-    let one = with_threads(Some(1), || boundary_criteria(&points, 16)).unwrap().unwrap();
-    let two = with_threads(Some(2), || boundary_criteria(&points, 16)).unwrap().unwrap();
+    let one = with_threads(Some(1), || Cloud::new(&points).and_then(|cloud| boundary_criteria(&cloud, 16)))
+        .unwrap()
+        .unwrap();
+    let two = with_threads(Some(2), || Cloud::new(&points).and_then(|cloud| boundary_criteria(&cloud, 16)))
+        .unwrap()
+        .unwrap();
     assert_eq!(one, two);
     let reversed: Vec<DVec3> = points.iter().rev().copied().collect();
-    let back = boundary_criteria(&reversed, 16).unwrap();
+    let back = Cloud::new(&reversed).and_then(|cloud| boundary_criteria(&cloud, 16)).unwrap();
     let n = points.len();
     for i in 0..n {
         assert_eq!(one.angle[i], back.angle[n - 1 - i]);
@@ -56,11 +60,15 @@ fn same_result_in_any_order_and_on_any_thread_count() {
 
 #[test]
 fn bad_input_is_an_error() {
-    assert!(boundary_criteria(&[DVec3::ZERO; 10], 16).is_err());
-    assert!(boundary_criteria(&holed_plane(3.0), 2).is_err());
+    assert!(Cloud::new(&[DVec3::ZERO; 10]).and_then(|cloud| boundary_criteria(&cloud, 16)).is_err());
+    assert!(Cloud::new(&holed_plane(3.0)).and_then(|cloud| boundary_criteria(&cloud, 2)).is_err());
     let mut points = holed_plane(3.0);
     points[5].x = f64::NAN;
-    assert!(boundary_criteria(&points, 16).unwrap_err().to_string().contains("NaN"));
+    assert!(Cloud::new(&points)
+        .and_then(|cloud| boundary_criteria(&cloud, 16))
+        .unwrap_err()
+        .to_string()
+        .contains("NaN"));
 }
 
 #[test]
@@ -68,7 +76,7 @@ fn a_point_above_the_plane_stands_off_its_neighbours_plane() {
     let mut points = holed_plane(4.0);
     let above = DVec3::new(10.3, -7.6, 2.5);
     points.push(above);
-    let found = boundary_criteria(&points, 16).unwrap();
+    let found = Cloud::new(&points).and_then(|cloud| boundary_criteria(&cloud, 16)).unwrap();
     let last = points.len() - 1;
     // Its neighbours are the plane's points: their plane is z = 0, flat, 2.5 below it.
     assert!((found.height[last] - 2.5).abs() < 1e-9, "height {}", found.height[last]);

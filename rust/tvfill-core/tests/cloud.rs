@@ -3,7 +3,7 @@ mod common;
 
 use common::Rng;
 use glam::DVec3;
-use tvfill_core::{knn, spacing, KdTree};
+use tvfill_core::{Cloud, KdTree};
 
 /// Brute-force k nearest: sorted by (distance², index), `skip` excluded.
 fn brute_knn(points: &[DVec3], query: DVec3, k: usize, skip: Option<usize>) -> Vec<(f64, u32)> {
@@ -33,7 +33,7 @@ fn clouds() -> Vec<Vec<DVec3>> {
 fn knn_matches_brute_force_including_ties_and_duplicates() {
     for points in clouds() {
         for k in [1, 4, points.len() - 1] {
-            let found = knn(&points, k, None).unwrap();
+            let found = Cloud::new(&points).and_then(|cloud| cloud.knn(k, None)).unwrap();
             for (i, &p) in points.iter().enumerate() {
                 let expected = brute_knn(&points, p, k, Some(i));
                 for (slot, &(d2, j)) in expected.iter().enumerate() {
@@ -51,7 +51,7 @@ fn knn_from_external_queries() {
     let mut rng = Rng::new(3);
     let points: Vec<DVec3> = (0..400).map(|_| rng.point()).collect();
     let queries: Vec<DVec3> = (0..100).map(|_| rng.point() * 1.5).collect();
-    let found = knn(&points, 9, Some(&queries)).unwrap();
+    let found = Cloud::new(&points).and_then(|cloud| cloud.knn(9, Some(&queries))).unwrap();
     for (q, &query) in queries.iter().enumerate() {
         let expected = brute_knn(&points, query, 9, None);
         let got: Vec<u32> = found.indices[q * 9..(q + 1) * 9].to_vec();
@@ -94,15 +94,20 @@ fn tree_is_a_function_of_the_point_set() {
 #[test]
 fn bad_input_is_an_error_not_a_panic() {
     let points = vec![DVec3::ZERO, DVec3::X, DVec3::Y];
-    assert!(knn(&[], 1, None).is_err());
-    assert!(knn(&points, 0, None).is_err());
-    assert!(knn(&points, 3, None).is_err()); // only 2 other points
-    assert!(knn(&points, 3, Some(&[DVec3::ZERO])).is_ok());
-    assert!(knn(&points, 4, Some(&[DVec3::ZERO])).is_err());
-    assert!(knn(&[DVec3::ZERO, DVec3::splat(f64::NAN)], 1, None).is_err());
-    assert!(knn(&points, 1, Some(&[DVec3::splat(f64::INFINITY)])).is_err());
-    assert!(spacing(&[DVec3::ZERO]).is_err());
-    let message = knn(&[DVec3::ZERO, DVec3::new(0.0, f64::NAN, 0.0)], 1, None).unwrap_err().to_string();
+    assert!(Cloud::new(&[]).and_then(|cloud| cloud.knn(1, None)).is_err());
+    assert!(Cloud::new(&points).and_then(|cloud| cloud.knn(0, None)).is_err());
+    assert!(Cloud::new(&points).and_then(|cloud| cloud.knn(3, None)).is_err()); // only 2 other points
+    assert!(Cloud::new(&points).and_then(|cloud| cloud.knn(3, Some(&[DVec3::ZERO]))).is_ok());
+    assert!(Cloud::new(&points).and_then(|cloud| cloud.knn(4, Some(&[DVec3::ZERO]))).is_err());
+    assert!(Cloud::new(&[DVec3::ZERO, DVec3::splat(f64::NAN)]).and_then(|cloud| cloud.knn(1, None)).is_err());
+    assert!(Cloud::new(&points)
+        .and_then(|cloud| cloud.knn(1, Some(&[DVec3::splat(f64::INFINITY)])))
+        .is_err());
+    assert!(Cloud::new(&[DVec3::ZERO]).and_then(|cloud| cloud.spacing()).is_err());
+    let message = Cloud::new(&[DVec3::ZERO, DVec3::new(0.0, f64::NAN, 0.0)])
+        .and_then(|cloud| cloud.knn(1, None))
+        .unwrap_err()
+        .to_string();
     assert!(message.contains("row 1"), "{message}");
 }
 
@@ -110,7 +115,7 @@ fn bad_input_is_an_error_not_a_panic() {
 fn spacing_of_a_grid() {
     let grid: Vec<DVec3> =
         (0..100).map(|i| DVec3::new((i % 10) as f64 * 0.5, (i / 10) as f64 * 0.5, 0.0)).collect();
-    assert_eq!(spacing(&grid).unwrap(), 0.5);
+    assert_eq!(Cloud::new(&grid).and_then(|cloud| cloud.spacing()).unwrap(), 0.5);
 }
 
 #[test]
@@ -118,11 +123,16 @@ fn spacing_estimated_from_spread_points() {
     // Up to 1024 points it is every point: the spacing itself.
     let mut rng = Rng::new(41);
     let small: Vec<DVec3> = (0..700).map(|_| rng.point() * DVec3::new(10.0, 10.0, 0.0)).collect();
-    assert_eq!(KdTree::new(&small).unwrap().sampled().spacing_estimate, spacing(&small).unwrap());
+    assert_eq!(
+        Cloud::new(&small).unwrap().sampling().spacing_estimate,
+        Cloud::new(&small).and_then(|cloud| cloud.spacing()).unwrap()
+    );
     // From 1024 of 200,000 uniformly random points: within 5 %.
     let large: Vec<DVec3> = (0..200_000).map(|_| rng.point() * DVec3::new(100.0, 100.0, 0.0)).collect();
-    let (estimate, exact) =
-        (KdTree::new(&large).unwrap().sampled().spacing_estimate, spacing(&large).unwrap());
+    let (estimate, exact) = (
+        Cloud::new(&large).unwrap().sampling().spacing_estimate,
+        Cloud::new(&large).and_then(|cloud| cloud.spacing()).unwrap(),
+    );
     assert!((estimate / exact - 1.0).abs() < 0.05, "{estimate} against {exact}");
 }
 

@@ -5,7 +5,9 @@ mod common;
 use common::Rng;
 use glam::DVec3;
 use tvfill_core::vote::REACH;
-use tvfill_core::{eigh3, stick_field_near, tensor_field, vote_at, with_threads, Sym3, Token, VoteParams};
+use tvfill_core::{
+    eigh3, stick_field_near, tensor_field, vote_at, with_threads, Cloud, Sym3, Token, VoteParams,
+};
 
 const SIGMA: f64 = 1.3;
 
@@ -149,12 +151,18 @@ fn field_is_the_same_on_one_and_two_threads_and_under_permutation() {
     let mut rng = Rng::new(31);
     let points = noisy_plane(&mut rng, 60);
     let params = VoteParams::default();
-    let one = with_threads(Some(1), || tensor_field(&points, None, params)).unwrap().unwrap();
-    let two = with_threads(Some(2), || tensor_field(&points, None, params)).unwrap().unwrap();
+    let one =
+        with_threads(Some(1), || Cloud::new(&points).and_then(|cloud| tensor_field(&cloud, None, params)))
+            .unwrap()
+            .unwrap();
+    let two =
+        with_threads(Some(2), || Cloud::new(&points).and_then(|cloud| tensor_field(&cloud, None, params)))
+            .unwrap()
+            .unwrap();
     assert_eq!(one.tensors, two.tensors);
     let permutation: Vec<usize> = (0..points.len()).map(|i| (i * 7919) % points.len()).collect();
     let permuted: Vec<DVec3> = permutation.iter().map(|&i| points[i]).collect();
-    let field = tensor_field(&permuted, None, params).unwrap();
+    let field = Cloud::new(&permuted).and_then(|cloud| tensor_field(&cloud, None, params)).unwrap();
     for (k, &i) in permutation.iter().enumerate() {
         assert_eq!(field.tensors[k], one.tensors[i]);
     }
@@ -214,7 +222,7 @@ fn lane_kernel_equals_the_reference_formula() {
             .collect()
     };
     for tokens in [mixed.clone(), only(0), only(1), only(2)] {
-        let lanes = vote_at(&voters, &tokens, &queries, 1.7).unwrap();
+        let lanes = Cloud::new(&voters).and_then(|cloud| vote_at(&cloud, &tokens, &queries, 1.7)).unwrap();
         let reference = reference_votes(&voters, &tokens, &queries, 1.7);
         assert!(relative_diff(&lanes, &reference) < 1e-13, "{}", relative_diff(&lanes, &reference));
     }
@@ -225,10 +233,13 @@ fn oriented_pass_equals_dense_votes_of_unit_sticks() {
     let mut rng = Rng::new(32);
     let points = noisy_plane(&mut rng, 30);
     let normals: Vec<DVec3> = points.iter().map(|_| (DVec3::Z + 0.05 * rng.point()).normalize()).collect();
-    let field =
-        tensor_field(&points, Some(&normals), VoteParams { sigma: Some(2.0), ..Default::default() }).unwrap();
+    let field = Cloud::new(&points)
+        .and_then(|cloud| {
+            tensor_field(&cloud, Some(&normals), VoteParams { sigma: Some(2.0), ..Default::default() })
+        })
+        .unwrap();
     let tokens: Vec<Token> = normals.iter().map(|&n| Token::stick(n.normalize(), 1.0)).collect();
-    let dense = vote_at(&points, &tokens, &points, 2.0).unwrap();
+    let dense = Cloud::new(&points).and_then(|cloud| vote_at(&cloud, &tokens, &points, 2.0)).unwrap();
     // The same votes, summed in lanes grouped differently: equal up to rounding.
     assert!(relative_diff(&field.tensors, &dense) < 1e-13);
     assert!(field.stick_field.is_none());
@@ -239,16 +250,22 @@ fn stick_field_is_the_unit_stick_vote_along_first_pass_normals() {
     let mut rng = Rng::new(34);
     let points = noisy_plane(&mut rng, 30);
     let params = VoteParams { sigma: Some(2.0), stick_field: true, ..Default::default() };
-    let field = tensor_field(&points, None, params).unwrap();
-    let first = vote_at(&points, &vec![Token::ball(1.0); points.len()], &points, 2.0).unwrap();
+    let field = Cloud::new(&points).and_then(|cloud| tensor_field(&cloud, None, params)).unwrap();
+    let first = Cloud::new(&points)
+        .and_then(|cloud| vote_at(&cloud, &vec![Token::ball(1.0); points.len()], &points, 2.0))
+        .unwrap();
     let sticks: Vec<Token> = first.iter().map(|t| Token::stick(eigh3(t).vectors[0], 1.0)).collect();
-    let expected = vote_at(&points, &sticks, &points, 2.0).unwrap();
+    let expected = Cloud::new(&points).and_then(|cloud| vote_at(&cloud, &sticks, &points, 2.0)).unwrap();
     assert!(relative_diff(field.stick_field.as_ref().unwrap(), &expected) < 1e-12);
     // Asking for it leaves the field itself unchanged.
-    let plain = tensor_field(&points, None, VoteParams { sigma: Some(2.0), ..Default::default() }).unwrap();
+    let plain = Cloud::new(&points)
+        .and_then(|cloud| tensor_field(&cloud, None, VoteParams { sigma: Some(2.0), ..Default::default() }))
+        .unwrap();
     assert_eq!(plain.tensors, field.tensors);
     // The first pass alone: its own tensors, and the same stick field to the last bit.
-    let detection = tensor_field(&points, None, VoteParams { first_pass_only: true, ..params }).unwrap();
+    let detection = Cloud::new(&points)
+        .and_then(|cloud| tensor_field(&cloud, None, VoteParams { first_pass_only: true, ..params }))
+        .unwrap();
     assert_eq!(detection.stick_field, field.stick_field);
     assert!(relative_diff(&detection.tensors, &first) < 1e-12);
 }
@@ -258,10 +275,14 @@ fn the_stick_field_near_chosen_points_is_the_whole_fields_there_to_the_last_bit(
     let mut rng = Rng::new(35);
     let points = noisy_plane(&mut rng, 120);
     let params = VoteParams { sigma: Some(2.0), stick_field: true, first_pass_only: true };
-    let whole = tensor_field(&points, None, params).unwrap().stick_field.unwrap();
+    let whole = Cloud::new(&points)
+        .and_then(|cloud| tensor_field(&cloud, None, params))
+        .unwrap()
+        .stick_field
+        .unwrap();
     // Around a point in the middle of the plane and one at its edge.
     let around = [60 * 120 + 60, 7];
-    let sticks = stick_field_near(&points, &around, 6.0, 2.0).unwrap();
+    let sticks = Cloud::new(&points).and_then(|cloud| stick_field_near(&cloud, &around, 6.0, 2.0)).unwrap();
     let near = |i: usize| around.iter().any(|&a| points[i].distance(points[a as usize]) <= 6.0);
     assert!((0..points.len()).filter(|&i| near(i)).all(|i| sticks[i] == whole[i]));
     // Voted in a part of the cloud only (the leaves holding those points): zero elsewhere.
@@ -271,30 +292,43 @@ fn the_stick_field_near_chosen_points_is_the_whole_fields_there_to_the_last_bit(
         "{}",
         voted.len()
     );
-    assert!(stick_field_near(&points, &[points.len() as u32], 6.0, 2.0).is_err());
-    assert!(stick_field_near(&points, &around, f64::NAN, 2.0).is_err());
-    assert!(stick_field_near(&points, &around, 6.0, 0.0).is_err());
+    assert!(Cloud::new(&points)
+        .and_then(|cloud| stick_field_near(&cloud, &[points.len() as u32], 6.0, 2.0))
+        .is_err());
+    assert!(Cloud::new(&points).and_then(|cloud| stick_field_near(&cloud, &around, f64::NAN, 2.0)).is_err());
+    assert!(Cloud::new(&points).and_then(|cloud| stick_field_near(&cloud, &around, 6.0, 0.0)).is_err());
 }
 
 #[test]
 fn bad_input_is_an_error_not_a_panic() {
     let points = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::ONE];
     let sigma = |s: f64| VoteParams { sigma: Some(s), ..Default::default() };
-    assert!(tensor_field(&points[..1], None, VoteParams::default()).is_err());
-    assert!(tensor_field(&points, None, sigma(0.0)).is_err());
-    assert!(tensor_field(&points, None, sigma(-1.0)).is_err());
-    assert!(tensor_field(&points, None, sigma(f64::NAN)).is_err());
-    assert!(tensor_field(&points, Some(&points[..2]), VoteParams::default()).is_err());
+    assert!(Cloud::new(&points[..1])
+        .and_then(|cloud| tensor_field(&cloud, None, VoteParams::default()))
+        .is_err());
+    assert!(Cloud::new(&points).and_then(|cloud| tensor_field(&cloud, None, sigma(0.0))).is_err());
+    assert!(Cloud::new(&points).and_then(|cloud| tensor_field(&cloud, None, sigma(-1.0))).is_err());
+    assert!(Cloud::new(&points).and_then(|cloud| tensor_field(&cloud, None, sigma(f64::NAN))).is_err());
+    assert!(Cloud::new(&points)
+        .and_then(|cloud| tensor_field(&cloud, Some(&points[..2]), VoteParams::default()))
+        .is_err());
     let zero_normal = vec![DVec3::Z, DVec3::Z, DVec3::ZERO, DVec3::Z];
-    assert!(tensor_field(&points, Some(&zero_normal), VoteParams::default()).is_err());
-    assert!(tensor_field(&[DVec3::ONE; 5], None, VoteParams::default()).is_err()); // spacing 0
+    assert!(Cloud::new(&points)
+        .and_then(|cloud| tensor_field(&cloud, Some(&zero_normal), VoteParams::default()))
+        .is_err());
+    assert!(Cloud::new(&[DVec3::ONE; 5])
+        .and_then(|cloud| tensor_field(&cloud, None, VoteParams::default()))
+        .is_err()); // spacing 0
     let tokens = vec![Token::ball(1.0); 4];
-    assert!(vote_at(&points, &tokens[..3], &points, 1.0).is_err());
-    assert!(vote_at(&[], &[], &points, 1.0).is_err());
-    assert!(vote_at(&points, &tokens, &[DVec3::splat(f64::NAN)], 1.0).is_err());
+    assert!(Cloud::new(&points).and_then(|cloud| vote_at(&cloud, &tokens[..3], &points, 1.0)).is_err());
+    assert!(Cloud::new(&[]).and_then(|cloud| vote_at(&cloud, &[], &points, 1.0)).is_err());
+    assert!(Cloud::new(&points)
+        .and_then(|cloud| vote_at(&cloud, &tokens, &[DVec3::splat(f64::NAN)], 1.0))
+        .is_err());
     // A sigma that reaches the whole of a large cloud is refused instead of running for hours.
     let mut rng = Rng::new(33);
     let big = noisy_plane(&mut rng, 400);
-    let error = tensor_field(&big, None, sigma(1e4)).unwrap_err().to_string();
+    let error =
+        Cloud::new(&big).and_then(|cloud| tensor_field(&cloud, None, sigma(1e4))).unwrap_err().to_string();
     assert!(error.contains("sigma is too large"), "{error}");
 }

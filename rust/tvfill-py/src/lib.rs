@@ -1,5 +1,5 @@
 //! The `tvfill_rs._core` extension: converts numpy arrays, releases the GIL, calls
-//! `tvfill-core`, converts the result or maps its error to `ValueError`.
+//! `tvfill-core`, converts the result or maps its error to the `TvfillError` family.
 //!
 //! Arrays arrive coerced by the Python layer (`tvfill_rs._validate`): C-contiguous float64
 //! of the right shape, so they are borrowed without copying. Their values (finite, enough
@@ -11,38 +11,71 @@ use numpy::{
     IntoPyArray, PyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyReadonlyArray3, PyUntypedArrayMethods,
 };
+use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 use tvfill_core as core;
 
+create_exception!(
+    tvfill_rs,
+    TvfillError,
+    PyValueError,
+    "Every error tvfill_rs raises for bad input, a bad setting or a bad file (a ValueError)."
+);
+create_exception!(
+    tvfill_rs,
+    InvalidInputError,
+    TvfillError,
+    "The points, normals or tensors given cannot be used: empty, wrong shape, NaN or infinite, too few."
+);
+create_exception!(
+    tvfill_rs,
+    InvalidParameterError,
+    TvfillError,
+    "A parameter is out of its range (k, sigma, weights, threshold, workers, ...) or asks for hours of work."
+);
+create_exception!(
+    tvfill_rs,
+    FileFormatError,
+    TvfillError,
+    "A file cannot be read or written: unknown suffix, malformed or truncated content, missing columns."
+);
+
 type Matrix<'py> = Bound<'py, PyArray2<f64>>;
 type Tensors<'py> = Bound<'py, PyArray3<f64>>;
 type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Matrix<'py>);
 type EigenArrays<'py> = (Matrix<'py>, Tensors<'py>);
-type FieldArrays<'py> = (Tensors<'py>, Matrix<'py>, Tensors<'py>, f64, f64, f64, f64, Option<Tensors<'py>>);
+
+/// The Python exception of a core error: bad data, or a bad setting.
+fn to_python(error: core::Error) -> PyErr {
+    match error {
+        core::Error::Threads { .. } => TvfillError::new_err(error.to_string()),
+        _ if error.is_input() => InvalidInputError::new_err(error.to_string()),
+        _ => InvalidParameterError::new_err(error.to_string()),
+    }
+}
 
 /// Releases the GIL, runs `work` (about `cost` neighbour visits) on `workers` threads, or on
-/// this thread when it is small (`core::with_threads_for`), and maps a core error to
-/// `ValueError`.
+/// this thread when it is small (`core::with_threads_for`), and maps a core error to its
+/// Python exception.
 fn run<T: Send>(
     py: Python<'_>,
     workers: Option<usize>,
     cost: usize,
     work: impl FnOnce() -> core::Result<T> + Send,
 ) -> PyResult<T> {
-    py.detach(|| core::with_threads_for(workers, cost, work).and_then(|result| result))
-        .map_err(|e| PyValueError::new_err(e.to_string()))
+    py.detach(|| core::with_threads_for(workers, cost, work).and_then(|result| result)).map_err(to_python)
 }
 
 fn not_contiguous(name: &str) -> PyErr {
-    PyValueError::new_err(format!("{name} must be C-contiguous"))
+    InvalidInputError::new_err(format!("{name} must be C-contiguous"))
 }
 
 /// Borrows a C-contiguous `(n, 3)` float64 array as points.
 fn as_points<'a>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [DVec3]> {
     if array.shape()[1] != 3 {
-        return Err(PyValueError::new_err(format!("{name} must have shape (n, 3)")));
+        return Err(InvalidInputError::new_err(format!("{name} must have shape (n, 3)")));
     }
     Ok(bytemuck::cast_slice(array.as_slice().map_err(|_| not_contiguous(name))?))
 }
@@ -50,7 +83,7 @@ fn as_points<'a>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&
 /// Borrows a C-contiguous `(n, 3, 3)` float64 array as its flat row-major values.
 fn as_tensor_rows<'a>(array: &'a PyReadonlyArray3<'_, f64>, name: &str) -> PyResult<&'a [f64]> {
     if array.shape()[1..] != [3, 3] {
-        return Err(PyValueError::new_err(format!("{name} must have shape (n, 3, 3)")));
+        return Err(InvalidInputError::new_err(format!("{name} must have shape (n, 3, 3)")));
     }
     array.as_slice().map_err(|_| not_contiguous(name))
 }
@@ -102,28 +135,10 @@ fn vectors<'py>(py: Python<'py>, values: &[DVec3], workers: Option<usize>) -> Py
     Ok(array)
 }
 
-/// k nearest neighbours: `(indices (m, k) int64, distances (m, k) float64)`.
-#[pyfunction]
-#[pyo3(signature = (points, k, queries=None, workers=None))]
-fn knn<'py>(
-    py: Python<'py>,
-    points: PyReadonlyArray2<'py, f64>,
-    k: usize,
-    queries: Option<PyReadonlyArray2<'py, f64>>,
-    workers: Option<usize>,
-) -> PyResult<Neighbours<'py>> {
-    let cloud = as_points(&points, "points")?;
-    let targets = queries.as_ref().map(|q| as_points(q, "queries")).transpose()?;
-    let found = run(py, workers, cloud.len() + targets.map_or(cloud.len(), |q| q.len()) * k, || {
-        core::knn(cloud, k, targets)
-    })?;
-    neighbour_arrays(py, found, k, workers)
-}
-
 /// The core's neighbours as numpy arrays.
 fn neighbour_arrays<'py>(
     py: Python<'py>,
-    found: core::kdtree::Neighbours,
+    found: core::Neighbours,
     k: usize,
     workers: Option<usize>,
 ) -> PyResult<Neighbours<'py>> {
@@ -134,16 +149,8 @@ fn neighbour_arrays<'py>(
     })?;
     // The core's own vector, written already: handed over as it is, not copied.
     let distances = numpy::ndarray::Array2::from_shape_vec((rows, k), found.distances)
-        .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
+        .map_err(|e| TvfillError::new_err(format!("internal shape error: {e}")))?;
     Ok((indices, distances.into_pyarray(py)))
-}
-
-/// Mean nearest-neighbour distance.
-#[pyfunction]
-#[pyo3(signature = (points, workers=None))]
-fn spacing(py: Python<'_>, points: PyReadonlyArray2<'_, f64>, workers: Option<usize>) -> PyResult<f64> {
-    let cloud = as_points(&points, "points")?;
-    run(py, workers, cloud.len(), || core::spacing(cloud))
 }
 
 /// Greedy thinning in input order: `(m,)` int64 indices of the kept points.
@@ -186,62 +193,43 @@ fn eigh3<'py>(
     decomposed(py, rows.len() / 9, workers, |values, vectors| core::eigh3_rows(rows, values, vectors))
 }
 
-/// Sparse tensor voting: `(tensors, eigenvalues, eigenvectors, sigma, spacing, area_per_point,
-/// duplicate_share, stick_field)`,
-/// the last `None` unless asked for and the points are unoriented.
-#[pyfunction]
-#[pyo3(signature = (points, sigma=None, normals=None, workers=None, stick_field=false, first_pass_only=false))]
-fn tensor_field<'py>(
-    py: Python<'py>,
-    points: PyReadonlyArray2<'py, f64>,
-    sigma: Option<f64>,
-    normals: Option<PyReadonlyArray2<'py, f64>>,
-    workers: Option<usize>,
-    stick_field: bool,
-    first_pass_only: bool,
-) -> PyResult<FieldArrays<'py>> {
-    let cloud = as_points(&points, "points")?;
-    let normals = normals.as_ref().map(|n| as_points(n, "normals")).transpose()?;
-    let field = run(py, workers, 300 * cloud.len(), || {
-        core::tensor_field(cloud, normals, core::VoteParams { sigma, stick_field, first_pass_only })
-    })?;
-    let (values, vectors) = decomposed(py, field.tensors.len(), workers, |values, vectors| {
-        core::eigh3_columns(&field.tensors, values, vectors)
-    })?;
-    Ok((
-        expand(py, &field.tensors, workers)?,
-        values,
-        vectors,
-        field.sigma,
-        field.spacing,
-        field.area_per_point,
-        field.duplicate_share,
-        field.stick_field.map(|sticks| expand(py, &sticks, workers)).transpose()?,
-    ))
+/// The tensor field of a cloud (`tvfill_core::TensorField`), as numpy arrays.
+#[pyclass(frozen, get_all, module = "tvfill_rs._core")]
+struct VotedField {
+    tensors: Py<PyArray3<f64>>,
+    eigenvalues: Py<PyArray2<f64>>,
+    eigenvectors: Py<PyArray3<f64>>,
+    stick_field: Option<Py<PyArray3<f64>>>,
+    sigma: f64,
 }
 
-type BoundaryArrays<'py> = (
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    Matrix<'py>,
-    Matrix<'py>,
-    Bound<'py, PyArray2<i64>>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    f64,
-    f64,
-    f64,
-);
+/// The boundary criteria of every point (`tvfill_core::BoundaryCriteria`), as numpy arrays.
+#[pyclass(frozen, get_all, module = "tvfill_rs._core")]
+struct Criteria {
+    angle: Py<PyArray1<f64>>,
+    half_disc: Py<PyArray1<f64>>,
+    shape: Py<PyArray1<f64>>,
+    mean_radius: Py<PyArray1<f64>>,
+    gap_direction: Py<PyArray2<f64>>,
+    normal: Py<PyArray2<f64>>,
+    gap_neighbours: Py<PyArray2<i64>>,
+    height: Py<PyArray1<f64>>,
+    roughness: Py<PyArray1<f64>>,
+}
 
-/// A cloud with its kd-tree, built once for the stages that search it (hole detection: the
-/// boundary criteria, then the stick field near the candidate rims; filling: the searches,
-/// fits and votes of each step among the same known points).
-#[pyclass(frozen)]
+/// What points spread over a cloud tell of its sampling (`tvfill_core::Sampling`).
+#[pyclass(frozen, get_all, module = "tvfill_rs._core")]
+struct Sampling {
+    area_per_point: f64,
+    duplicate_share: f64,
+    spacing_estimate: f64,
+}
+
+/// A cloud with its kd-tree and sampling statistics (`tvfill_core::Cloud`), built once for
+/// every stage that searches it.
+#[pyclass(frozen, module = "tvfill_rs._core")]
 struct Cloud {
-    points: Vec<DVec3>,
-    tree: core::KdTree,
+    cloud: core::Cloud,
 }
 
 #[pymethods]
@@ -249,25 +237,79 @@ impl Cloud {
     #[new]
     #[pyo3(signature = (points, workers=None))]
     fn new(py: Python<'_>, points: PyReadonlyArray2<'_, f64>, workers: Option<usize>) -> PyResult<Cloud> {
-        let cloud = as_points(&points, "points")?;
+        let points = as_points(&points, "points")?;
         // A build visits each point a few times: small trees (those of the many small searches
         // of filling) are built on the calling thread, not handed to the pool.
-        let tree = run(py, workers, cloud.len(), || core::KdTree::new(cloud))?;
-        Ok(Cloud { points: cloud.to_vec(), tree })
+        let cloud = run(py, workers, points.len(), || core::Cloud::new(points))?;
+        Ok(Cloud { cloud })
     }
 
-    /// The `k` nearest of the cloud's points to each query (as the module's `knn`).
+    fn __len__(&self) -> usize {
+        self.cloud.len()
+    }
+
+    /// The cloud's spacing `d` (computed once).
+    #[pyo3(signature = (workers=None))]
+    fn spacing(&self, py: Python<'_>, workers: Option<usize>) -> PyResult<f64> {
+        run(py, workers, self.cloud.len(), || self.cloud.spacing())
+    }
+
+    /// What up to 1024 points spread over the cloud tell of its sampling (computed once).
+    fn sampling(&self, py: Python<'_>) -> Sampling {
+        let sampled = py.detach(|| self.cloud.sampling());
+        Sampling {
+            area_per_point: sampled.area_per_point,
+            duplicate_share: sampled.duplicate_share,
+            spacing_estimate: sampled.spacing_estimate,
+        }
+    }
+
+    /// The `k` nearest of the cloud's points to each query, or to each point (itself left out)
+    /// when `queries` is None: `(indices (m, k) int64, distances (m, k) float64)`.
     #[pyo3(signature = (queries, k, workers=None))]
     fn knn<'py>(
         &self,
         py: Python<'py>,
-        queries: PyReadonlyArray2<'py, f64>,
+        queries: Option<PyReadonlyArray2<'py, f64>>,
         k: usize,
         workers: Option<usize>,
     ) -> PyResult<Neighbours<'py>> {
-        let targets = as_points(&queries, "queries")?;
-        let found = run(py, workers, targets.len() * k, || core::knn_in(&self.tree, k, Some(targets)))?;
+        let targets = queries.as_ref().map(|q| as_points(q, "queries")).transpose()?;
+        let cost = targets.map_or(self.cloud.len(), |q| q.len()) * k;
+        let found = run(py, workers, cost, || self.cloud.knn(k, targets))?;
         neighbour_arrays(py, found, k, workers)
+    }
+
+    /// Sparse tensor voting among the cloud's points (`tvfill_core::tensor_field`); the stick
+    /// field is None unless asked for and the points are unoriented.
+    #[pyo3(signature = (sigma=None, normals=None, workers=None, stick_field=false, first_pass_only=false))]
+    fn tensor_field<'py>(
+        &self,
+        py: Python<'py>,
+        sigma: Option<f64>,
+        normals: Option<PyReadonlyArray2<'py, f64>>,
+        workers: Option<usize>,
+        stick_field: bool,
+        first_pass_only: bool,
+    ) -> PyResult<VotedField> {
+        let normals = normals.as_ref().map(|n| as_points(n, "normals")).transpose()?;
+        let params = core::VoteParams { sigma, stick_field, first_pass_only };
+        let field =
+            run(py, workers, 300 * self.cloud.len(), || core::tensor_field(&self.cloud, normals, params))?;
+        let (values, vectors) = decomposed(py, field.tensors.len(), workers, |values, vectors| {
+            core::eigh3_columns(&field.tensors, values, vectors)
+        })?;
+        Ok(VotedField {
+            tensors: expand(py, &field.tensors, workers)?.unbind(),
+            eigenvalues: values.unbind(),
+            eigenvectors: vectors.unbind(),
+            stick_field: field
+                .stick_field
+                .map(|sticks| expand(py, &sticks, workers))
+                .transpose()?
+                .map(Bound::unbind),
+            sigma: field.sigma,
+        })
     }
 
     /// Heights along `directions` of the quadric fits at `guesses` to the cloud's points with
@@ -287,7 +329,7 @@ impl Cloud {
         let (guesses, directions) = (as_points(&guesses, "guesses")?, as_points(&directions, "directions")?);
         let strength = strength.as_slice().map_err(|_| not_contiguous("strength"))?;
         let heights = run(py, workers, 30 * guesses.len(), || {
-            core::quadric_heights(&self.tree, &self.points, strength, guesses, directions, scale, select)
+            core::quadric_heights(&self.cloud, strength, guesses, directions, scale, select)
         })?;
         Ok(PyArray1::from_vec(py, heights))
     }
@@ -305,32 +347,17 @@ impl Cloud {
         let targets = as_points(&queries, "queries")?;
         let rows = as_tensor_rows(&tensors, "tensors")?;
         let votes = run(py, workers, 150 * targets.len(), || {
-            let tokens = core::vote::tokens_from_rows(rows)?;
-            core::vote_at_in(&self.tree, &tokens, targets, sigma)
+            let tokens = core::tokens_from_rows(rows)?;
+            core::vote_at(&self.cloud, &tokens, targets, sigma)
         })?;
         expand(py, &votes, workers)
     }
 
-    /// What up to 1024 points spread over the cloud tell of its sampling: `(area_per_point,
-    /// duplicate_share, spacing_estimate)` (see `kdtree::Sampled`).
-    fn sampling(&self) -> (f64, f64, f64) {
-        let sampled = self.tree.sampled();
-        (sampled.area_per_point, sampled.duplicate_share, sampled.spacing_estimate)
-    }
-
-    /// Hole-boundary criteria over the `k` nearest neighbours: `(angle, half_disc, shape,
-    /// mean_radius, gap_direction, normal, gap_neighbours, height, roughness, spacing,
-    /// area_per_point, duplicate_share)`.
+    /// Hole-boundary criteria over the `k` nearest neighbours (the cloud's spacing is kept on
+    /// the way, from the same search).
     #[pyo3(signature = (k, workers=None))]
-    fn boundary_criteria<'py>(
-        &self,
-        py: Python<'py>,
-        k: usize,
-        workers: Option<usize>,
-    ) -> PyResult<BoundaryArrays<'py>> {
-        let found = run(py, workers, self.points.len() * k, || {
-            core::boundary_criteria_in(&self.tree, &self.points, k)
-        })?;
+    fn boundary_criteria(&self, py: Python<'_>, k: usize, workers: Option<usize>) -> PyResult<Criteria> {
+        let found = run(py, workers, self.cloud.len() * k, || core::boundary_criteria(&self.cloud, k))?;
         let (gaps, ()) = filled(
             py,
             [found.gap_neighbours.len(), 2],
@@ -343,24 +370,22 @@ impl Cloud {
                 Ok(())
             },
         )?;
-        Ok((
-            found.angle.into_pyarray(py),
-            found.half_disc.into_pyarray(py),
-            found.shape.into_pyarray(py),
-            found.mean_radius.into_pyarray(py),
-            vectors(py, &found.gap_direction, workers)?,
-            vectors(py, &found.normal, workers)?,
-            gaps,
-            found.height.into_pyarray(py),
-            found.roughness.into_pyarray(py),
-            found.spacing,
-            found.area_per_point,
-            found.duplicate_share,
-        ))
+        Ok(Criteria {
+            angle: found.angle.into_pyarray(py).unbind(),
+            half_disc: found.half_disc.into_pyarray(py).unbind(),
+            shape: found.shape.into_pyarray(py).unbind(),
+            mean_radius: found.mean_radius.into_pyarray(py).unbind(),
+            gap_direction: vectors(py, &found.gap_direction, workers)?.unbind(),
+            normal: vectors(py, &found.normal, workers)?.unbind(),
+            gap_neighbours: gaps.unbind(),
+            height: found.height.into_pyarray(py).unbind(),
+            roughness: found.roughness.into_pyarray(py).unbind(),
+        })
     }
 
     /// The detection field's unit sticks voted near the points `around` (see
-    /// `core::stick_field_near`): `(tensors, eigenvalues, eigenvectors)`, zero where not voted.
+    /// `tvfill_core::stick_field_near`): `(tensors, eigenvalues, eigenvectors)`, zero where not
+    /// voted.
     #[pyo3(signature = (around, reach, sigma, workers=None))]
     fn stick_field_near<'py>(
         &self,
@@ -374,11 +399,11 @@ impl Cloud {
         let around: Vec<u32> = around
             .iter()
             .map(|&i| {
-                u32::try_from(i).map_err(|_| PyValueError::new_err(format!("index {i} is out of range")))
+                u32::try_from(i).map_err(|_| InvalidInputError::new_err(format!("index {i} is out of range")))
             })
             .collect::<PyResult<_>>()?;
-        let sticks = run(py, workers, 300 * self.points.len(), || {
-            core::stick_field_near_in(&self.tree, &self.points, &around, reach, sigma)
+        let sticks = run(py, workers, 300 * self.cloud.len(), || {
+            core::stick_field_near(&self.cloud, &around, reach, sigma)
         })?;
         let (values, vectors) = decomposed(py, sticks.len(), workers, |values, vectors| {
             core::eigh3_columns(&sticks, values, vectors)
@@ -389,12 +414,17 @@ impl Cloud {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(knn, m)?)?;
-    m.add_function(wrap_pyfunction!(spacing, m)?)?;
     m.add_function(wrap_pyfunction!(spaced_subset, m)?)?;
     m.add_function(wrap_pyfunction!(eigh3, m)?)?;
-    m.add_function(wrap_pyfunction!(tensor_field, m)?)?;
     m.add_class::<Cloud>()?;
+    m.add_class::<VotedField>()?;
+    m.add_class::<Criteria>()?;
+    m.add_class::<Sampling>()?;
+    let py = m.py();
+    m.add("TvfillError", py.get_type::<TvfillError>())?;
+    m.add("InvalidInputError", py.get_type::<InvalidInputError>())?;
+    m.add("InvalidParameterError", py.get_type::<InvalidParameterError>())?;
+    m.add("FileFormatError", py.get_type::<FileFormatError>())?;
     m.add("DEFAULT_SIGMA_PER_SPACING", core::vote::DEFAULT_SIGMA_PER_SPACING)?;
     m.add("VOTE_REACH", core::vote::REACH)?;
     Ok(())
