@@ -14,13 +14,13 @@ from numpy.typing import NDArray
 
 from . import _core
 from ._geometry import Frame, inside_polygon, spaced_subset, tangent_axes
-from .cloud import knn
 from .surface import quadric_height, saliency_peak, voted_normals
 
 if TYPE_CHECKING:  # sub-holes use the front's spacing: imported for the annotation only
     from .subholes import SubHoles
 
 Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
 
 #: New points are grown this many `step`s apart (the hexagon spacing of `advance`) and keep
 #: `ROOM` of that spacing from every known point (measured there).
@@ -75,11 +75,15 @@ class KnownSurface:
         self.strength = np.concatenate([self.strength, strength])
         self._everything_tree = self._voters_tree = None
 
-    def room(self, points: Array) -> Array:
-        """Each point's distance to the nearest known point."""
+    def nearest(self, points: Array, k: int) -> tuple[Indices, Array]:
+        """The `k` known points nearest each of `points` (indices into `everything`, distances)."""
         if self._everything_tree is None:
             self._everything_tree = tree_of(self.everything)
-        return self._everything_tree.knn(np.ascontiguousarray(points), 1)[1][:, 0]
+        return self._everything_tree.knn(np.ascontiguousarray(points), k)
+
+    def room(self, points: Array) -> Array:
+        """Each point's distance to the nearest known point."""
+        return self.nearest(points, 1)[1][:, 0]
 
     def voting(self) -> _core.Cloud:
         """The voters with their kd-tree."""
@@ -129,7 +133,7 @@ def advance(
     for _ in range(3):  # rarely does a second pass add anything
         points = np.vstack([rim, *(p for p, _, _ in placed)])
         normals = np.vstack([rim_normals, *(n for _, n, _ in placed)])
-        grown = _grow(*_void_guesses(points, normals, known.everything, spacing), known, region, side, spacing,
+        grown = _grow(*_void_guesses(points, normals, known, spacing), known, region, side, spacing,
                       spacing, sigma, surface, workers)
         if grown is None:
             break
@@ -148,14 +152,15 @@ def _hexagon_guesses(front: Array, normals: Array, spacing: float) -> tuple[Arra
     return (front[:, None, :] + spacing * directions).reshape(-1, 3), np.repeat(normals, len(_STEPS), axis=0)
 
 
-def _void_guesses(points: Array, normals: Array, known: Array, spacing: float) -> tuple[Array, Array]:
+def _void_guesses(points: Array, normals: Array, surface: KnownSurface, spacing: float) -> tuple[Array, Array]:
     """Guesses in the voids among `points`: a point whose eight nearest known points leave a
     gap wider than 90° around it (60° in a hexagonal pattern) proposes one spacing into the
     gap's middle, and the proposal is pushed away from its three nearest known points, in its
     tangent plane, toward the void's middle (a few relaxation steps; pushed by the points
     within 1.5 spacings: with 1, at a cube corner cut to 3.1 d, a face's one void guess stayed
     0.92 spacings from its nearest points, one spacing needed, and the face got no point)."""
-    index = knn(known, min(9, len(known)), points)[0][:, 1:]  # the point itself first
+    known = surface.everything
+    index = surface.nearest(points, min(9, len(known)))[0][:, 1:]  # the point itself first
     a, b = tangent_axes(normals)
     offsets = known[index] - points[:, None, :]
     angles = np.sort(np.arctan2(np.einsum("nkc,nc->nk", offsets, b), np.einsum("nkc,nc->nk", offsets, a)), axis=1)
@@ -168,7 +173,7 @@ def _void_guesses(points: Array, normals: Array, known: Array, spacing: float) -
     if len(guess) == 0:
         return guess, search
     for _ in range(6):
-        nearest, distance = knn(known, 3, guess)
+        nearest, distance = surface.nearest(guess, 3)
         away = (guess[:, None, :] - known[nearest]) / np.maximum(distance, 1e-12)[..., None]
         push = np.sum(away * np.maximum(1.5 * spacing - distance, 0.0)[..., None], axis=1)
         push -= np.sum(push * search, axis=1, keepdims=True) * search

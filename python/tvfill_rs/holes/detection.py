@@ -169,7 +169,7 @@ def _detection(
     if field is None and near_rims:
         field = field_near_rims(cloud, boundary, threshold, workers)
     field = checked_field(cloud, field, workers)
-    return _detect(cloud.points, field, boundary, threshold, link, min_points, workers), sample
+    return _detect(cloud, field, boundary, threshold, link, min_points, workers), sample
 
 
 def field_near_rims(cloud: Cloud, boundary: Boundary, threshold: float, workers: int | None) -> TensorField:
@@ -210,7 +210,7 @@ def _holes_on_whole(holes: list[Hole], sample: Indices) -> list[Hole]:
 
 
 def _detect(
-    cloud: Array,
+    prepared: Cloud,
     field: TensorField,
     boundary: Boundary,
     threshold: float,
@@ -219,7 +219,8 @@ def _detect(
     workers: int | None,
 ) -> Detection:
     """`detect_holes` on a cloud sampled evenly, its boundary criteria given."""
-    features = features_without(detect_features(cloud, field, workers=workers), boundary.stray)
+    cloud = prepared.points
+    features = features_without(detect_features(prepared, field, workers=workers), boundary.stray)
     boundary = _relieved_beside_features(cloud, boundary, features, threshold)
     d = boundary.spacing
     members = np.flatnonzero(boundary.mask)
