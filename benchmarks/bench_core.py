@@ -63,7 +63,9 @@ def numpy_votes(points, tokens, sigma, chunk=4_000_000):
     tokens: dict with per-point arrays normal (n,3), stick (n,), tangent (n,3), plate (n,), ball (n,)
     """
     n = len(points)
-    pairs = cKDTree(points).sparse_distance_matrix(cKDTree(points), tv.VOTE_REACH * sigma, output_type="coo_matrix")
+    pairs = cKDTree(points).sparse_distance_matrix(
+        cKDTree(points), tv.VOTE_REACH * sigma, output_type="coo_matrix"
+    )
     apart = pairs.data > 0  # a voter at the receiver (itself) casts nothing
     receivers, voters = pairs.row[apart], pairs.col[apart]
     out = np.zeros((n, 3, 3))
@@ -87,8 +89,12 @@ def numpy_votes(points, tokens, sigma, chunk=4_000_000):
         alpha = 1 - 0.75 * p2
         pt = eye - t[:, :, None] * t[:, None, :]
         rp = r[:, :, None] * p[:, None, :]
-        plate = ((1 - p2 / 4)[:, None, None] * pt - 0.5 * p[:, :, None] * p[:, None, :]
-                 - 2 * alpha[:, None, None] * (rp + np.swapaxes(rp, 1, 2)) + (4 * alpha * p2)[:, None, None] * rr)
+        plate = (
+            (1 - p2 / 4)[:, None, None] * pt
+            - 0.5 * p[:, :, None] * p[:, None, :]
+            - 2 * alpha[:, None, None] * (rp + np.swapaxes(rp, 1, 2))
+            + (4 * alpha * p2)[:, None, None] * rr
+        )
         vote += (c * tokens["plate"][j])[:, None, None] * plate
         for a in range(3):
             for b in range(3):
@@ -98,15 +104,25 @@ def numpy_votes(points, tokens, sigma, chunk=4_000_000):
 
 def numpy_field(points, sigma):
     n = len(points)
-    balls = {"normal": np.zeros((n, 3)), "stick": np.zeros(n), "tangent": np.zeros((n, 3)),
-             "plate": np.zeros(n), "ball": np.ones(n)}
+    balls = {
+        "normal": np.zeros((n, 3)),
+        "stick": np.zeros(n),
+        "tangent": np.zeros((n, 3)),
+        "plate": np.zeros(n),
+        "ball": np.ones(n),
+    }
     first = numpy_votes(points, balls, sigma)
     lam, vec = np.linalg.eigh(first)  # ascending
     lam = np.maximum(lam[:, ::-1], 0)
     vec = vec[:, :, ::-1]
     l1 = np.where(lam[:, 0] > 0, lam[:, 0], 1.0)
-    refined = {"normal": vec[:, :, 0], "stick": (lam[:, 0] - lam[:, 1]) / l1, "tangent": vec[:, :, 2],
-               "plate": (lam[:, 1] - lam[:, 2]) / l1, "ball": np.zeros(n)}
+    refined = {
+        "normal": vec[:, :, 0],
+        "stick": (lam[:, 0] - lam[:, 1]) / l1,
+        "tangent": vec[:, :, 2],
+        "plate": (lam[:, 1] - lam[:, 2]) / l1,
+        "ball": np.zeros(n),
+    }
     return numpy_votes(points, refined, sigma)
 
 
@@ -127,7 +143,9 @@ before = status('VmRSS:')
 field = tv.vote(points)
 print((status('VmHWM:') - before) / {n})
 """
-    return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    return float(
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    )
 
 
 def edge_normals(rng: np.random.Generator) -> None:
@@ -141,14 +159,19 @@ def edge_normals(rng: np.random.Generator) -> None:
         points = points + rng.normal(0.0, 0.01, points.shape)
         distance = np.linalg.norm(points[:, 1:], axis=1)  # the edge is the x axis
         middle = ~on_edge & (np.abs(points[:, 0]) < 20) & (distance < 20)  # away from the ends
-        for name, field in [("refined", tv.vote(points)), ("ball pass", tv.vote(points, first_pass_only=True))]:
+        for name, field in [
+            ("refined", tv.vote(points)),
+            ("ball pass", tv.vote(points, first_pass_only=True)),
+        ]:
             error = shapes.angle_deg(field.normals[middle], normals[middle])
             means = [error[(distance[middle] >= a) & (distance[middle] < b)].mean() for a, b in bands]
             print(f"  {angle:3.0f} deg, {name:<13}" + "".join(f"{m:9.3f}" for m in means))
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--n", type=int, default=1_000_000, help="points per cloud (default 1M)")
     parser.add_argument("--numpy-n", type=int, default=50_000, help="points for the numpy vote reference")
     parser.add_argument("--repeat", type=int, default=3)
@@ -182,8 +205,10 @@ def main() -> None:
         print(f"  {name:<34} 1 thread {one:7.3f} s   2 threads {two:7.3f} s   speed-up {one / two:5.2f}x")
 
     print(f"\nvote against the vectorised numpy reference above, {args.numpy_n:,} points")
-    for name, cloud in [("sphere", fibonacci_sphere(args.numpy_n, rng, 0.01)[0]),
-                        ("plane", jittered_plane(args.numpy_n, rng))]:
+    for name, cloud in [
+        ("sphere", fibonacci_sphere(args.numpy_n, rng, 0.01)[0]),
+        ("plane", jittered_plane(args.numpy_n, rng)),
+    ]:
         sigma = tv.DEFAULT_SIGMA_PER_SPACING * tv.spacing(cloud)
         ours, result = best_of(args.repeat, lambda: tv.vote(cloud, sigma=sigma))
         theirs, reference = best_of(1, lambda: numpy_field(cloud, sigma))
@@ -212,9 +237,14 @@ def main() -> None:
                 ours, field = best_of(args.repeat, lambda: tv.vote(cloud_points, sigma=sigma))
                 # The ball pass alone (`first_pass_only`): its normals are PCA-like, without the
                 # refinement's stick votes, which double the effect of noise (see the README).
-                ball, first = best_of(args.repeat, lambda: tv.vote(cloud_points, sigma=sigma, first_pass_only=True))
-                for name, estimate in [("Open3D", normals), ("refined", field.normals),
-                                       ("ball pass", first.normals)]:
+                ball, first = best_of(
+                    args.repeat, lambda: tv.vote(cloud_points, sigma=sigma, first_pass_only=True)
+                )
+                for name, estimate in [
+                    ("Open3D", normals),
+                    ("refined", field.normals),
+                    ("ball pass", first.normals),
+                ]:
                     cos = np.clip(np.abs(np.sum(estimate * sphere_normals, axis=1)), 0, 1)
                     angle = np.degrees(np.arccos(cos))
                     print(f"  {name:<10} angle error mean {angle.mean():.3f} deg, max {angle.max():.3f} deg")

@@ -45,11 +45,15 @@ def main() -> None:
     timed("boundary criteria", lambda: tv.detect_boundary(points))
     found = timed("find_holes, field given", lambda: tv.detect_holes(points, field))
     total = timed("find_holes, everything", lambda: tv.find_holes(points))
-    print(f"found {len(total)} holes ({sum(h.kind == 'closed' for h in found.holes)} closed), "
-          f"{len(found.borders)} border(s)")
+    print(
+        f"found {len(total)} holes ({sum(h.kind == 'closed' for h in found.holes)} closed), "
+        f"{len(found.borders)} border(s)"
+    )
     result = timed("fill_holes, everything", lambda: tv.fill_holes(points))
-    print(f"added {int(result.is_filled.sum())} points; max |z - 100| of the new points: "
-          f"{np.abs(result.new_points[:, 2] - 100.0).max() / result.field.spacing:.2e} d")
+    print(
+        f"added {int(result.is_filled.sum())} points; max |z - 100| of the new points: "
+        f"{np.abs(result.new_points[:, 2] - 100.0).max() / result.field.spacing:.2e} d"
+    )
 
 
 if __name__ == "__main__":

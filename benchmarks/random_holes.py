@@ -45,7 +45,10 @@ def run(name: str, count: int, rounds: int) -> list[tuple[float, float, bool]]:
     to_edge = distance_to_segments(points, sharp_edges(vertices, faces))
     rows = []
     print(f"\n{name}: {len(points)} points, d = {d:.4f}")
-    print("| round | radius (d) | from an edge (d) | featured, ends | new points | max error (d) | covered | right |")
+    print(
+        "| round | radius (d) | from an edge (d) | featured, "
+        "ends | new points | max error (d) | covered | right |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for round_ in range(rounds):
         holes = holes_for(points, to_edge, d, np.random.default_rng(round_))
@@ -62,15 +65,19 @@ def run(name: str, count: int, rounds: int) -> list[tuple[float, float, bool]]:
             filled = min(found, key=lambda h: np.linalg.norm(h.hole.centroid - centre))
             new = result.points[filled.new_points]
             removed = truth[np.linalg.norm(truth - centre, axis=1) <= radius]
-            covered = np.mean(tv.knn(np.vstack([cut, new]), 1, removed)[1][:, 0] <= d) if len(removed) else 1.0
+            covered = (
+                np.mean(tv.knn(np.vstack([cut, new]), 1, removed)[1][:, 0] <= d) if len(removed) else 1.0
+            )
             error = distance_to_mesh(new, vertices, faces).max() / d if len(new) else 0.0
             right = error <= 0.5 and covered >= 0.97
             rows.append((error, covered, right))
             edge = distance_to_segments(centre[None], sharp_edges(vertices, faces))[0] / d
             hole = filled.hole
             kind = f"{'yes' if hole.featured else 'no'}, {len(hole.feature_ends)}"
-            print(f"| {round_} | {radius / d:.1f} | {edge:.1f} | {kind} | {len(new)} | {error:.3f} | "
-                  f"{100 * covered:.0f} % | {'yes' if right else 'no'} |")
+            print(
+                f"| {round_} | {radius / d:.1f} | {edge:.1f} | {kind} | {len(new)} | {error:.3f} | "
+                f"{100 * covered:.0f} % | {'yes' if right else 'no'} |"
+            )
     return rows
 
 
@@ -86,8 +93,10 @@ def main() -> None:
         rows = run(name, args.points, args.rounds)
         errors = np.array([e for e, _, _ in rows])
         right = sum(r for _, _, r in rows)
-        print(f"\n{name}: {right} of {len(rows)} holes right; max error median {np.median(errors):.3f} d, "
-              f"worst {errors.max():.3f} d; covered median {100 * np.median([c for _, c, _ in rows]):.0f} %")
+        print(
+            f"\n{name}: {right} of {len(rows)} holes right; max error median {np.median(errors):.3f} d, "
+            f"worst {errors.max():.3f} d; covered median {100 * np.median([c for _, c, _ in rows]):.0f} %"
+        )
 
 
 if __name__ == "__main__":

@@ -27,8 +27,10 @@ def main() -> None:
     wedge, _, on_edge = shapes.wedge(40 * h, h, rng)
     corner = shapes.cube_corner(30 * h, h, rng)
     big = shapes.plane(700 * h, h, rng)[0]
-    print(f"{'sigma':>7} {'sphere':>8} {'cylinder':>9} {'edge l2/l1':>11} {'corner l3/l1':>13} "
-          f"{'vote, ' + format(len(big), ',') + ' points':>24}")
+    print(
+        f"{'sigma':>7} {'sphere':>8} {'cylinder':>9} {'edge l2/l1':>11} {'corner l3/l1':>13} "
+        f"{'vote, ' + format(len(big), ',') + ' points':>24}"
+    )
     for factor in (1.5, 2.0, 2.5, 2.8, 3.5):
         row = [f"{factor:5.1f} d"]
         for cloud, normals in ((sphere, sphere_normals), (cylinder, cylinder_normals)):

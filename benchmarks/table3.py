@@ -58,7 +58,9 @@ def ours(points, vertices, faces, sigma=None, turn=None):
 def worst_coverage(output, d, vertices, faces):
     """The least share, over the five holes, of the removed surface (an even sample of the mesh
     with 20 points per d², inside the cut) that lies within 1 d of a point of `output`."""
-    truth = sample_evenly(vertices, faces, int(20 * _mesh_area(vertices, faces) / d**2), np.random.default_rng(3))
+    truth = sample_evenly(
+        vertices, faces, int(20 * _mesh_area(vertices, faces) / d**2), np.random.default_rng(3)
+    )
     shares = []
     for centre, _ in FANDISK_HOLES.values():
         removed = truth[np.linalg.norm(truth - centre, axis=1) <= RADIUS]
@@ -93,24 +95,36 @@ def table(label, points, vertices, faces):
     print(f"{label}: {len(points)} points after cutting holes I-V (radius {RADIUS}); spacing d = {d:.4f}\n")
     mine, result, _ = ours(points, vertices, faces)
     theirs = poisson(points, vertices, faces)
-    print("| hole | found | ours max | ours mean | ours max (d) | Poisson max | Poisson mean | Poisson max (d) | max ratio |")
+    print(
+        "| hole | found | ours max | ours mean | ours max (d) | "
+        "Poisson max | Poisson mean | Poisson max (d) | max ratio |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for name, (centre, _) in FANDISK_HOLES.items():
         hole = min(result.holes, key=lambda h: np.linalg.norm(h.hole.centroid - centre)).hole
         (m1, a1, _), (m2, a2, _) = mine[name], theirs[name]
         kind = ("featured" if hole.featured else "plain") + f", {len(hole.feature_ends)} ends"
         ratio = f"{m2 / m1:.1f}x" if m1 > 1e-3 * m2 else "> 1000x"
-        print(f"| {name} | {kind} | {m1:.4f} | {a1:.4f} | {m1 / d:.3f} | {m2:.4f} | {a2:.4f} | {m2 / d:.3f} | {ratio} |")
+        print(
+            f"| {name} | {kind} | {m1:.4f} | {a1:.4f} | {m1 / d:.3f} "
+            f"| {m2:.4f} | {a2:.4f} | {m2 / d:.3f} | {ratio} |"
+        )
     print()
     return d
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--time-only", action="store_true", help="only the timings on the 100k sample")
     parser.add_argument("--repeat", type=int, default=3, help="timed runs of each (best kept)")
-    parser.add_argument("--rotations", type=int, default=0,
-                        help="only ours, each cloud turned this many ways (the first: as in the file)")
+    parser.add_argument(
+        "--rotations",
+        type=int,
+        default=0,
+        help="only ours, each cloud turned this many ways (the first: as in the file)",
+    )
     args = parser.parse_args()
     vertices, faces = read_mesh(FANDISK)
     if args.time_only:
@@ -118,7 +132,9 @@ def main() -> None:
         return
     if args.rotations:
         for label, count in (("vertex cloud", None), ("20k sample", 20000), ("100k sample", 100_000)):
-            cloud = vertices if count is None else sample_evenly(vertices, faces, count, np.random.default_rng(0))
+            cloud = (
+                vertices if count is None else sample_evenly(vertices, faces, count, np.random.default_rng(0))
+            )
             turned(label, cut_holes(cloud), vertices, faces, args.rotations)
         return
     points = cut_holes(vertices)
@@ -128,7 +144,10 @@ def main() -> None:
     # The same holes are 2.2x larger in units of d here (18 d in radius).
     dense = cut_holes(sample_evenly(vertices, faces, 100_000, np.random.default_rng(0)))
     table("Fandisk sampled evenly (about 100k points)", dense, vertices, faces)
-    print("σ sweep on the vertex cloud (paper Fig. 16): max and mean error over the new points of the five holes")
+    print(
+        "σ sweep on the vertex cloud (paper Fig. 16): max "
+        "and mean error over the new points of the five holes"
+    )
     print("| σ | σ/d | max | mean | max (d) | holes with new points | worst coverage |")
     print("|---|---|---|---|---|---|---|")
     for sigma in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 0.9):
@@ -137,8 +156,11 @@ def main() -> None:
         worst = max(r[0] for r in filled)
         mean = np.mean([r[1] for r in filled])
         covered = worst_coverage(output, result.field.spacing, vertices, faces)
-        print(f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | {mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 "
-              f"| {100 * covered:.0f} % |")
+        print(
+            f"| {sigma:.2f} | {sigma / d:.1f} | {worst:.4f} | "
+            f"{mean:.4f} | {worst / d:.3f} | {len(filled)} of 5 "
+            f"| {100 * covered:.0f} % |"
+        )
 
     print()
     time_only(dense, args.repeat)
@@ -157,11 +179,17 @@ def turned(label, points, vertices, faces, rotations) -> None:
         for name in FANDISK_HOLES:
             errors[name].append(rows[name][0] / d)
         covered.append(worst_coverage(output, d, vertices, faces))
-        print(f"  rotation {seed}: " + "  ".join(f"{name} {errors[name][-1]:.3f}" for name in FANDISK_HOLES)
-              + f"   worst coverage {100 * covered[-1]:.0f} %")
+        print(
+            f"  rotation {seed}: "
+            + "  ".join(f"{name} {errors[name][-1]:.3f}" for name in FANDISK_HOLES)
+            + f"   worst coverage {100 * covered[-1]:.0f} %"
+        )
     print("  median:     " + "  ".join(f"{name} {np.median(e):.3f}" for name, e in errors.items()))
-    print("  worst:      " + "  ".join(f"{name} {np.max(e):.3f}" for name, e in errors.items())
-          + f"   worst coverage {100 * min(covered):.0f} %\n")
+    print(
+        "  worst:      "
+        + "  ".join(f"{name} {np.max(e):.3f}" for name, e in errors.items())
+        + f"   worst coverage {100 * min(covered):.0f} %\n"
+    )
 
 
 def time_only(dense, repeat) -> None:
@@ -171,16 +199,25 @@ def time_only(dense, repeat) -> None:
 
     tv.fill_holes(dense)  # warm up: imports, thread pools
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(dense))
-    orient = _timed(lambda: (cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16)),
-                             cloud.orient_normals_consistent_tangent_plane(16)))
+    orient = _timed(
+        lambda: (
+            cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16)),
+            cloud.orient_normals_consistent_tangent_plane(16),
+        )
+    )
     ours, alone = [], []
     for _ in range(repeat):
         ours.append(_timed(lambda: tv.fill_holes(dense)))
-        alone.append(_timed(lambda: o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=9)))
-    print(f"{len(dense)} points, best of {repeat}: ours {min(ours):.2f} s (everything from raw points; runs "
-          f"{', '.join(f'{t:.2f}' for t in ours)}); Open3D Poisson depth 9: {min(alone):.2f} s for the "
-          f"reconstruction alone (runs {', '.join(f'{t:.2f}' for t in alone)}; ratio {min(alone) / min(ours):.1f}x), "
-          f"{orient:.1f} s more for the normals and their orientation")
+        alone.append(
+            _timed(lambda: o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=9))
+        )
+    print(
+        f"{len(dense)} points, best of {repeat}: ours {min(ours):.2f} s (everything from raw points; runs "
+        f"{', '.join(f'{t:.2f}' for t in ours)}); Open3D Poisson depth 9: {min(alone):.2f} s for the "
+        f"reconstruction alone (runs {', '.join(f'{t:.2f}' for t in alone)}; "
+        f"ratio {min(alone) / min(ours):.1f}x), "
+        f"{orient:.1f} s more for the normals and their orientation"
+    )
 
 
 def _timed(work) -> float:

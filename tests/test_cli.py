@@ -12,8 +12,9 @@ from tests.support import shapes
 
 
 def tvfill(*args):
-    return subprocess.run([sys.executable, "-m", "tvfill_rs.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "tvfill_rs.cli", *map(str, args)], capture_output=True, text=True, timeout=300
+    )
 
 
 @pytest.fixture
@@ -55,7 +56,9 @@ def test_detect_on_an_irregular_scan_says_so(tmp_path):
 
 
 @pytest.mark.parametrize("command", ["detect", "fill"])
-@pytest.mark.parametrize("case", ["missing", "same", "directory", "empty", "nan", "text", "truncated", "huge"])
+@pytest.mark.parametrize(
+    "case", ["missing", "same", "directory", "empty", "nan", "text", "truncated", "huge"]
+)
 def test_bad_input(holed_plane, tmp_path, case, command):
     scan, _ = holed_plane
     out = tmp_path / "out.ply"
@@ -132,7 +135,7 @@ def test_xyz_round_trip_through_fill(tmp_path):
     assert tvfill("fill", source, "-o", out, "--quiet").returncode == 0
     cloud = tv.read(out)
     np.testing.assert_array_equal(cloud.points[: len(points)], points)
-    assert np.abs(cloud.points[len(points):, 2] - 10.0).max() < 1e-6
+    assert np.abs(cloud.points[len(points) :, 2] - 10.0).max() < 1e-6
 
 
 def test_demo(tmp_path):
@@ -179,11 +182,17 @@ def test_eval_matches_brute_force(tmp_path):
     np.testing.assert_allclose(distance_to_mesh(queries, vertices, faces), expected, rtol=0, atol=1e-9)
     # The command line reports the same numbers.
     mesh = tmp_path / "mesh.off"
-    mesh.write_text("OFF\n30 40 0\n" + "\n".join(" ".join(f"{x:.17g}" for x in v) for v in vertices) + "\n"
-                    + "\n".join("3 " + " ".join(map(str, f)) for f in faces) + "\n")
+    mesh.write_text(
+        "OFF\n30 40 0\n"
+        + "\n".join(" ".join(f"{x:.17g}" for x in v) for v in vertices)
+        + "\n"
+        + "\n".join("3 " + " ".join(map(str, f)) for f in faces)
+        + "\n"
+    )
     cloud = tmp_path / "cloud.ply"
-    tv.write(cloud, np.vstack([vertices, queries]),
-             is_filled=np.r_[np.zeros(30), np.ones(200)].astype(np.uint8))
+    tv.write(
+        cloud, np.vstack([vertices, queries]), is_filled=np.r_[np.zeros(30), np.ones(200)].astype(np.uint8)
+    )
     result = tvfill("eval", cloud, "--reference", mesh, "--json")
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
@@ -220,12 +229,18 @@ def test_fill_a_batch_goes_on_past_a_bad_scan(holed_plane, tmp_path):
     before = [p.read_bytes() for p in (scan, other, bad)]
     result = tvfill("fill", scan, bad, other, "-o", folder, "--quiet", "--report", report)
     assert result.returncode == 2
-    assert result.stderr.count("error") == 1 and "bad.xyz" in result.stderr and "Traceback" not in result.stderr
+    assert (
+        result.stderr.count("error") == 1 and "bad.xyz" in result.stderr and "Traceback" not in result.stderr
+    )
     assert "2 of 3 scans done, 1 failed" in result.stdout
     assert sorted(p.name for p in folder.iterdir()) == ["other_filled.xyz", "scan_filled.ply"]
     np.testing.assert_array_equal(tv.read(folder / "scan_filled.ply").points[: len(points)], points)
     scans = json.loads(report.read_text())["scans"]
-    assert [("error" in s, s["input"]) for s in scans] == [(False, str(scan)), (True, str(bad)), (False, str(other))]
+    assert [("error" in s, s["input"]) for s in scans] == [
+        (False, str(scan)),
+        (True, str(bad)),
+        (False, str(other)),
+    ]
     assert scans[0]["new_points"] > 20 and scans[2]["new_points"] > 20
     assert [p.read_bytes() for p in (scan, other, bad)] == before
 

@@ -22,8 +22,14 @@ def summary(holes):
     return sorted((h.kind, h.featured, len(h.feature_ends), len(h.islands)) for h in holes)
 
 
-@given(seed=seeds, radius=st.floats(3, 15), cx=st.floats(-6, 6), cy=st.floats(-6, 6),
-       noise=st.floats(0, 0.01), offset=offsets)
+@given(
+    seed=seeds,
+    radius=st.floats(3, 15),
+    cx=st.floats(-6, 6),
+    cy=st.floats(-6, 6),
+    noise=st.floats(0, 0.01),
+    offset=offsets,
+)
 def test_one_round_hole_in_a_plane(seed, radius, cx, cy, noise, offset):
     rng = np.random.default_rng(seed)
     plane, _ = shapes.plane(50.0, 1.0, rng)
@@ -148,7 +154,7 @@ def test_stray_points_are_found_and_make_no_hole(seed, count, offset):
     scattered = strays(rng, count, 24.0)
     points = np.vstack([plane, scattered[np.linalg.norm(scattered[:, :2], axis=1) > 6]])
     found = tv.detect_holes(place(points, seed, offset, 0.0))
-    assert found.boundary.stray[len(plane):].all() and not found.boundary.stray[: len(plane)].any()
+    assert found.boundary.stray[len(plane) :].all() and not found.boundary.stray[: len(plane)].any()
     assert summary(found.holes) == [("closed", False, 0, 0)]
     assert (found.holes[0].boundary < len(plane)).all()
 
@@ -162,8 +168,11 @@ def test_find_holes_votes_less_and_finds_the_same():
         cube = shapes.cut(cube, centre, radius)
     quick, full = tv.find_holes(cube), tv.detect_holes(cube).holes
     assert summary(tv.detect_holes(*tv.detection_field(cube)).holes) == summary(full)
-    assert summary(quick) == summary(full) == [("closed", False, 0, 0), ("closed", True, 2, 0),
-                                               ("closed", True, 3, 0)]
+    assert (
+        summary(quick)
+        == summary(full)
+        == [("closed", False, 0, 0), ("closed", True, 2, 0), ("closed", True, 3, 0)]
+    )
     for a, b in zip(quick, full):
         np.testing.assert_array_equal(a.boundary, b.boundary)
         np.testing.assert_array_equal(a.feature_ends, b.feature_ends)
@@ -209,8 +218,13 @@ def test_cube_features():
         assert np.mean(np.diff(along) > -1.0) > 0.9
 
 
-@given(seed=seeds, offset=offsets, noise=st.floats(0, 0.01),
-       where=st.sampled_from(["edge", "corner", "face"]), radius=st.floats(3, 7))
+@given(
+    seed=seeds,
+    offset=offsets,
+    noise=st.floats(0, 0.01),
+    where=st.sampled_from(["edge", "corner", "face"]),
+    radius=st.floats(3, 7),
+)
 def test_featured_holes_on_a_cube(seed, offset, noise, where, radius):
     assume(where != "corner" or radius >= 2.85)  # smaller corner holes: see test_fill
     rng = np.random.default_rng(seed)

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 import tvfill_rs as tv
-
 from tests.support import shapes
 
 

@@ -142,7 +142,9 @@ def test_randomly_sampled_cube_edge_hole(seed):
     assert len(new) and off_faces.max() <= 0.2 * d and np.all(new[:, 1:] >= -0.2 * d)
 
 
-@given(seed=seeds, radius=st.floats(3, 8), twice=st.sampled_from([1.0, 0.5]), jitter=st.sampled_from([0.0, 1e-3]))
+@given(
+    seed=seeds, radius=st.floats(3, 8), twice=st.sampled_from([1.0, 0.5]), jitter=st.sampled_from([0.0, 1e-3])
+)
 @example(seed=86, radius=5.0625, twice=1.0, jitter=0.0)  # the rim read as two open chains
 def test_duplicated_points_change_nothing_but_the_density(seed, radius, twice, jitter):
     """Merged scans repeat points (all or some, exactly or nearly): still one hole, filled on
@@ -169,8 +171,12 @@ def test_stray_points_do_not_bend_the_fill(seed, radius, offset):
     plane, _ = shapes.plane(50.0, 1.0, rng)
     centre = [rng.uniform(-5, 5), rng.uniform(-5, 5), 0.0]
     kept, removed = shapes.cut(plane, centre, radius), plane[np.linalg.norm(plane - centre, axis=1) <= radius]
-    stray = np.column_stack([rng.uniform(-24, 24, (len(kept) // 200, 2)),
-                             rng.uniform(0.5, 5, len(kept) // 200) * rng.choice([-1, 1], len(kept) // 200)])
+    stray = np.column_stack(
+        [
+            rng.uniform(-24, 24, (len(kept) // 200, 2)),
+            rng.uniform(0.5, 5, len(kept) // 200) * rng.choice([-1, 1], len(kept) // 200),
+        ]
+    )
     stray = stray[np.linalg.norm(stray[:, :2] - centre[:2], axis=1) > radius]  # none over the hole itself
     result, new, d = filled(np.vstack([kept, stray]), removed, seed, offset)
     assert len(result.holes) == 1
@@ -184,7 +190,10 @@ def test_sphere(seed, radius, big, noise, offset):
     sphere, normals = shapes.sphere(big, 1.0)
     sphere = noisy(sphere, normals, seed, noise * 0.93)
     centre = sphere[np.random.default_rng(seed).integers(len(sphere))]
-    kept, removed = shapes.cut(sphere, centre, radius), sphere[np.linalg.norm(sphere - centre, axis=1) <= radius]
+    kept, removed = (
+        shapes.cut(sphere, centre, radius),
+        sphere[np.linalg.norm(sphere - centre, axis=1) <= radius],
+    )
     _, new, d = filled(kept, removed, seed, offset)
     error = np.abs(np.linalg.norm(new, axis=1) - big) / d
     assert error.max() <= 0.15 and error.mean() <= 0.05
@@ -196,7 +205,10 @@ def test_cylinder(seed, radius, big, noise, offset):
     cylinder, normals = shapes.cylinder(big, 50.0, 1.0, np.random.default_rng(seed))
     cylinder = noisy(cylinder, normals, seed, noise * 0.93)
     centre = np.array([big, 0.0, 0.0])
-    kept, removed = shapes.cut(cylinder, centre, radius), cylinder[np.linalg.norm(cylinder - centre, axis=1) <= radius]
+    kept, removed = (
+        shapes.cut(cylinder, centre, radius),
+        cylinder[np.linalg.norm(cylinder - centre, axis=1) <= radius],
+    )
     _, new, d = filled(kept, removed, seed, offset)
     error = np.abs(np.linalg.norm(new[:, :2], axis=1) - big) / d
     assert error.max() <= 0.15 and error.mean() <= 0.05
@@ -218,7 +230,10 @@ def test_large_holes_fill_to_the_centre(seed, radius, shape):
         sample = lambda h: shapes.cylinder(15.0, 80.0, h, rng)[0]  # noqa: E731
         centre, surface = np.array([15.0, 0, 0]), lambda q: np.abs(np.linalg.norm(q[:, :2], axis=1) - 15)
     points = sample(1.0)
-    kept, removed = shapes.cut(points, centre, radius), points[np.linalg.norm(points - centre, axis=1) <= radius]
+    kept, removed = (
+        shapes.cut(points, centre, radius),
+        points[np.linalg.norm(points - centre, axis=1) <= radius],
+    )
     _, new, d = filled(kept, removed, seed)
     assert surface(new).max() <= 0.5 * d
     middle = removed[np.argmin(np.linalg.norm(removed - centre, axis=1))]
@@ -240,16 +255,27 @@ def on_faces_error(points, faces):
 # threshold relief (their neighbourhoods fold onto the other face): before, with the relief on
 # the edge's band only, 8 of 100 holes of radius 3.0 were missed. Measured since: 2.75-3.2,
 # 0 of 30; 2.75-8, 0 of 40.
-@given(seed=seeds, radius=st.floats(2.75, 8), angle=st.sampled_from([90.0, 120.0]), shift=st.floats(-5, 5),
-       offset=offsets, noise=st.floats(0, 0.01))
+@given(
+    seed=seeds,
+    radius=st.floats(2.75, 8),
+    angle=st.sampled_from([90.0, 120.0]),
+    shift=st.floats(-5, 5),
+    offset=offsets,
+    noise=st.floats(0, 0.01),
+)
 def test_hole_across_a_sharp_edge(seed, radius, angle, shift, offset, noise):
     points, _, _ = shapes.wedge(50.0, 1.0, np.random.default_rng(seed), angle_deg=angle)
     theta = np.radians(angle)
-    faces = [(np.array([0, 0, 1.0]), np.array([0, 1.0, 0])),
-             (np.array([0, -np.sin(theta), np.cos(theta)]), np.array([0, np.cos(theta), np.sin(theta)]))]
+    faces = [
+        (np.array([0, 0, 1.0]), np.array([0, 1.0, 0])),
+        (np.array([0, -np.sin(theta), np.cos(theta)]), np.array([0, np.cos(theta), np.sin(theta)])),
+    ]
     points = points + np.random.default_rng(seed + 1).uniform(-noise, noise, points.shape) * 0.93
     centre = np.array([shift, 0.0, 0.0])
-    kept, removed = shapes.cut(points, centre, radius), points[np.linalg.norm(points - centre, axis=1) <= radius]
+    kept, removed = (
+        shapes.cut(points, centre, radius),
+        points[np.linalg.norm(points - centre, axis=1) <= radius],
+    )
     result, new, d = filled(kept, removed, seed, offset)
     assert len(result.holes) == 1 and result.holes[0].hole.featured
     edge = new[np.isin(np.flatnonzero(result.is_filled), result.holes[0].feature_points)]
@@ -284,7 +310,9 @@ def test_hole_at_a_cube_corner(seed, radius, offset):
     assert len(result.holes) == 1 and len(result.holes[0].hole.feature_ends) == 3
     assert tv.knn(new, 1, centre[None])[1][0, 0] <= 0.25 * d  # the corner is rebuilt
     assert box_face_error(new, (30.0, 30.0, 30.0)).max() <= 0.3 * d
-    check_quality(kept, new, removed, d, inside(shapes.cube(30.0, 0.25, np.random.default_rng(seed)), centre, radius))
+    check_quality(
+        kept, new, removed, d, inside(shapes.cube(30.0, 0.25, np.random.default_rng(seed)), centre, radius)
+    )
 
 
 @given(seed=seeds, radius=st.floats(4, 7), gap=st.floats(1.5, 6), offset=offsets)
@@ -301,7 +329,9 @@ def test_hole_across_an_edge_beside_a_corner(seed, radius, gap, offset):
     result, new, d = filled(kept, removed, seed, offset)
     assert len(result.holes) == 1 and result.holes[0].hole.featured
     assert box_face_error(new, (30.0, 30.0, 30.0)).max() <= 0.2 * d
-    check_quality(kept, new, removed, d, inside(shapes.cube(30.0, 0.25, np.random.default_rng(seed)), centre, radius))
+    check_quality(
+        kept, new, removed, d, inside(shapes.cube(30.0, 0.25, np.random.default_rng(seed)), centre, radius)
+    )
 
 
 # Slabs from 8 d (measured: 30 of 30 random cases at 8-10 d pass; at 5-8 d one of 20 failed,
@@ -342,7 +372,9 @@ def test_hole_bitten_out_of_a_plate_edge(seed, width, shift, extra, offset):
     result, new, d = filled(kept, removed, seed, offset)
     assert len(result.holes) == 1 and len(result.holes[0].hole.feature_ends) == 4
     edge = new[np.isin(np.flatnonzero(result.is_filled), result.holes[0].feature_points)]
-    off_edges = np.minimum(np.hypot(edge[:, 0] - 40, edge[:, 1]), np.hypot(edge[:, 0] - 40, edge[:, 1] - width))
+    off_edges = np.minimum(
+        np.hypot(edge[:, 0] - 40, edge[:, 1]), np.hypot(edge[:, 0] - 40, edge[:, 1] - width)
+    )
     assert len(edge) >= 4 and off_edges.max() <= 0.1 * d  # on the two edge lines
     assert box_face_error(new, sizes).max() <= 0.2 * d  # no rounding
     fine = shapes.box(sizes, 0.25, np.random.default_rng(seed))
@@ -390,7 +422,9 @@ def test_result_fields_and_limits():
     assert np.allclose(np.linalg.norm(result.normals, axis=1), 1)
     assert np.all((result.confidence[n:] > 0.5) & (result.confidence[n:] <= 1))
     assert sorted(len(h.new_points) > 0 for h in result.holes) == [True, True]
-    assert np.array_equal(np.sort(np.concatenate([h.new_points for h in result.holes])), np.arange(n, len(result.points)))
+    assert np.array_equal(
+        np.sort(np.concatenate([h.new_points for h in result.holes])), np.arange(n, len(result.points))
+    )
     small_only = tv.fill_holes(points, max_hole_radius=6.0)
     assert sorted(len(h.new_points) > 0 for h in small_only.holes) == [False, True]
 
@@ -452,7 +486,10 @@ def test_an_error_filling_one_hole_reaches_the_caller(monkeypatch):
         (lambda: tv.fill_holes(np.full((50, 3), np.inf)), "infinite"),
         (lambda: tv.fill_holes(np.zeros((50, 3)), sigma=-1), "sigma"),
         (lambda: tv.fill_holes(np.random.default_rng(0).random((50, 3)), normals=np.ones((3, 3))), "normals"),
-        (lambda: tv.fill_holes(np.random.default_rng(0).random((50, 3)), max_hole_radius=0), "max_hole_radius"),
+        (
+            lambda: tv.fill_holes(np.random.default_rng(0).random((50, 3)), max_hole_radius=0),
+            "max_hole_radius",
+        ),
     ],
 )
 def test_bad_input(call, message):
@@ -478,15 +515,18 @@ def numpy_quadric_height(guess, search, voters, strength, d):
 def test_quadric_fit_in_rust_equals_numpy(seed, curvature, noise, offset):
     rng = np.random.default_rng(seed)
     uv = rng.uniform(-8, 8, (300, 2))
-    surface = np.column_stack([uv, curvature * (uv[:, 0] ** 2 - 0.5 * uv[:, 0] * uv[:, 1]) + rng.normal(0, noise, 300)])
+    surface = np.column_stack(
+        [uv, curvature * (uv[:, 0] ** 2 - 0.5 * uv[:, 0] * uv[:, 1]) + rng.normal(0, noise, 300)]
+    )
     rotation, translation = motion(seed, offset)
     voters = surface @ rotation.T + translation
     guess = voters[:40] + rotation[:, 2] * rng.uniform(-1, 1, (40, 1))
     search = np.tile(rotation[:, 2], (40, 1))
     strength = rng.uniform(0.2, 1.0, 300)
     ours = quadric_height(guess, search, _core.Cloud(voters), strength, 1.0)
-    np.testing.assert_allclose(ours - guess, numpy_quadric_height(guess, search, voters, strength, 1.0) - guess,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        ours - guess, numpy_quadric_height(guess, search, voters, strength, 1.0) - guess, atol=1e-9
+    )
 
 
 def test_an_edge_end_line_follows_the_edge_before_it_steps_aside():
@@ -525,9 +565,14 @@ def test_faces_filled_across_a_hole_are_trimmed_where_they_meet(convex):
     top = np.column_stack([a, b, 0 * a])  # z = 0
     wall = np.column_stack([0 * a, b, a])  # x = 0
     top_seeds, wall_seeds = top[far & (a * side > 0)], wall[far & (a * side > 0)]
-    faces = [(top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1))), (wall_seeds, np.tile([1.0, 0, 0], (len(wall_seeds), 1)))]
+    faces = [
+        (top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1))),
+        (wall_seeds, np.tile([1.0, 0, 0], (len(wall_seeds), 1))),
+    ]
     fills = [(top, np.tile([0.0, 0, 1], (len(top), 1))), (wall, np.tile([1.0, 0, 0], (len(wall), 1)))]
-    results = [(points, normals, np.ones(len(points)), np.zeros(len(points), bool)) for points, normals in fills]
+    results = [
+        (points, normals, np.ones(len(points)), np.zeros(len(points), bool)) for points, normals in fills
+    ]
     (top_kept, *_), (wall_kept, *_) = trimmed_faces(results, faces, 1.0)
     # Each keeps what lies on its own side of the other (to 0.3 of a step), and all of it.
     assert np.all(top_kept[:, 0] * side >= -0.3) and np.all(wall_kept[:, 2] * side >= -0.3)
@@ -547,8 +592,9 @@ def test_a_surface_that_is_no_face_still_trims_and_an_empty_face_is_no_error():
     top_seeds = top[a == -4]
     wall_surface = (wall, np.tile([1.0, 0, 0], (len(wall), 1)))
     fill = (top, np.tile([0.0, 0, 1], (len(top), 1)), np.ones(len(top)), np.zeros(len(top), bool))
-    (kept, *_), = trimmed_faces([fill], [(top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))], 1.0,
-                           [wall_surface])
+    ((kept, *_),) = trimmed_faces(
+        [fill], [(top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))], 1.0, [wall_surface]
+    )
     assert np.all(kept[:, 0] <= 0.3) and np.count_nonzero(kept[:, 0] <= 0) == np.count_nonzero(top[:, 0] <= 0)
     empty = (np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool))
     faces = [wall_surface, (top_seeds, np.tile([0.0, 0, 1], (len(top_seeds), 1)))]
@@ -570,8 +616,8 @@ def test_a_narrow_face_whose_rim_points_are_all_beside_its_edges_is_a_face():
     to_edge = np.concatenate([np.minimum(-wall[:, 2], wall[:, 2] + 6), -top[:, 0]])
     on_rim = np.concatenate([(wall[:, 1] == 10) & (wall[:, 2] != -3), (top[:, 1] == 10) & (top[:, 0] <= -3)])
     labels, others = faces_apart(cloud, normals, np.arange(len(cloud)), to_edge > 2, on_rim, 1.0)
-    assert labels[len(wall):].max() == labels[len(wall):].min() >= 0  # the top: one face
-    assert len(set(labels[:len(wall)][wall[:, 2] == -3])) == 1 and labels[0] >= 0  # the wall: another
+    assert labels[len(wall) :].max() == labels[len(wall) :].min() >= 0  # the top: one face
+    assert len(set(labels[: len(wall)][wall[:, 2] == -3])) == 1 and labels[0] >= 0  # the wall: another
     assert labels[0] != labels[-1] and others == []
 
 
@@ -579,9 +625,11 @@ def test_a_face_keeps_only_the_sets_that_face_its_way():
     """Three sets with rim points all labelled face 0: two pieces of the plane z = 0 (5 d
     apart) and a wall at 90° (linked to neither). The pieces stay face 0; the wall, another
     face whose edge was not rebuilt, belongs to none (it faced 90° from the face's largest set)."""
+
     def grid(xs, ys):
         x, y = np.meshgrid(xs, ys, indexing="ij")
         return x.ravel(), y.ravel()
+
     x, y = grid(np.arange(-10.0, -1.0), np.arange(0.0, 11.0))
     big = np.column_stack([x, y, 0 * x])
     x, y = grid(np.arange(3.0, 7.0), np.arange(0.0, 11.0))
@@ -589,11 +637,13 @@ def test_a_face_keeps_only_the_sets_that_face_its_way():
     y, z = grid(np.arange(0.0, 11.0), np.arange(-8.0, -3.0))
     wall = np.column_stack([0 * y + 1, y, z])
     cloud = np.vstack([big, piece, wall])
-    normals = np.vstack([np.tile([0.0, 0, 1], (len(big) + len(piece), 1)), np.tile([1.0, 0, 0], (len(wall), 1))])
+    normals = np.vstack(
+        [np.tile([0.0, 0, 1], (len(big) + len(piece), 1)), np.tile([1.0, 0, 0], (len(wall), 1))]
+    )
     on_rim = cloud[:, 1] == 5
     labels = by_face(cloud, normals, np.arange(len(cloud)), np.zeros(len(cloud), np.int64), on_rim, 1.0)
     assert np.all(labels[: len(big) + len(piece)] == 0)
-    assert np.all(labels[len(big) + len(piece):] == -1)
+    assert np.all(labels[len(big) + len(piece) :] == -1)
 
 
 def test_the_demo_part_is_filled_on_its_surface():

@@ -79,12 +79,26 @@ def test_write_is_atomic_and_leaves_no_partial_file(tmp_path):
 @pytest.mark.parametrize(
     "name, content, error, message",
     [
-        ("bad.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\n"
-         b"property float y\nproperty float z\nend_header\n\x00\x00", ValueError, "not a readable PLY"),
-        ("huge.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n"
-         b"property double x\nproperty double y\nproperty double z\nend_header\n", ValueError, "PLY"),
-        ("noxyz.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float a\nend_header\n1\n",
-         ValueError, "no x, y, z"),
+        (
+            "bad.ply",
+            b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\n"
+            b"property float y\nproperty float z\nend_header\n\x00\x00",
+            ValueError,
+            "not a readable PLY",
+        ),
+        (
+            "huge.ply",
+            b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n"
+            b"property double x\nproperty double y\nproperty double z\nend_header\n",
+            ValueError,
+            "PLY",
+        ),
+        (
+            "noxyz.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float a\nend_header\n1\n",
+            ValueError,
+            "no x, y, z",
+        ),
         ("words.xyz", b"1 2 3\n4 five 6\n", ValueError, "not all numbers"),
         ("ragged.xyz", b"1 2 3\n4 5\n", ValueError, "same number"),
         ("nan.xyz", b"1 2 3\nnan 5 6\n", ValueError, "NaN"),

@@ -104,7 +104,9 @@ def test_spacing_sets_duplicates_aside():
     assert tv.detect_boundary(twice).spacing == pytest.approx(tv.spacing(twice), rel=1e-12)
     # Repeated points weigh twice in the mean, so these change it a little.
     assert tv.spacing(np.vstack([points, points[::3]])) == pytest.approx(d, rel=0.01)
-    assert tv.spacing(np.vstack([points, points + rng.normal(0, 1e-3 * d, points.shape)])) == pytest.approx(d, rel=0.01)
+    assert tv.spacing(np.vstack([points, points + rng.normal(0, 1e-3 * d, points.shape)])) == pytest.approx(
+        d, rel=0.01
+    )
 
 
 @pytest.mark.parametrize(

@@ -52,8 +52,10 @@ def test_fandisk_holes_of_the_paper():
         assert np.linalg.norm(hole.centroid - centre) < 0.35, name
         assert hole.kind == "closed", name
         assert hole.featured == featured, name
-    ends = {name: len(min(holes, key=lambda h: np.linalg.norm(h.centroid - c)).feature_ends)
-            for name, (c, _) in FANDISK_HOLES.items()}
+    ends = {
+        name: len(min(holes, key=lambda h: np.linalg.norm(h.centroid - c)).feature_ends)
+        for name, (c, _) in FANDISK_HOLES.items()
+    }
     # Three edges run into the corner hole V; a short fragment of an edge may add a fourth end.
     assert {k: v for k, v in ends.items() if k != "V"} == {"I": 0, "II": 0, "III": 2, "IV": 2}
     assert ends["V"] in (3, 4)
@@ -70,7 +72,11 @@ def test_fandisk_holes_of_the_paper_filled_on_the_surface(sampling):
     random, hole V of the vertex cloud came out 0.379 d off in 5 of 8 orientations (README,
     "Turned"); the even samples alike in all."""
     vertices, faces = read_mesh(FANDISK)
-    points = vertices if sampling == "vertices" else sample_evenly(vertices, faces, 20000, np.random.default_rng(0))
+    points = (
+        vertices
+        if sampling == "vertices"
+        else sample_evenly(vertices, faces, 20000, np.random.default_rng(0))
+    )
     for centre, _ in FANDISK_HOLES.values():
         points = shapes.cut(points, centre, 0.35)
     result = tv.fill_holes(points)

@@ -199,13 +199,25 @@ def test_dense_votes_at_receiver_only_points():
         (lambda: tv.vote(np.random.rand(10, 3), sigma=-1.0), "sigma must be a positive"),
         (lambda: tv.vote(np.random.rand(10, 3), sigma=np.inf), "sigma must be a positive"),
         (lambda: tv.vote(np.random.rand(10, 3), sigma="wide"), "sigma must be a number"),
-        (lambda: tv.vote(np.random.rand(10, 3), normals=np.ones((9, 3))), r"normals must have shape \(10, 3\)"),
-        (lambda: tv.vote(np.random.rand(3, 3), normals=[[1, 0, 0], [0, 0, 0], [0, 1, 0]]), "zero vector at row 1"),
+        (
+            lambda: tv.vote(np.random.rand(10, 3), normals=np.ones((9, 3))),
+            r"normals must have shape \(10, 3\)",
+        ),
+        (
+            lambda: tv.vote(np.random.rand(3, 3), normals=[[1, 0, 0], [0, 0, 0], [0, 1, 0]]),
+            "zero vector at row 1",
+        ),
         (lambda: tv.vote(np.random.rand(2, 3), normals=[[1, 0, 0], [np.nan, 0, 0]]), "normals.*NaN"),
         (lambda: tv.vote(np.ones((10, 3))), "all points coincide"),
         (lambda: tv.vote(np.random.rand(200_000, 3), sigma=10.0), "sigma is too large"),
-        (lambda: tv.vote_at(np.zeros((1, 3)), np.zeros((2, 3)), np.zeros((3, 3, 3)), sigma=1.0), "2 are needed"),
-        (lambda: tv.vote_at(np.zeros((1, 3)), np.zeros((1, 3)), np.full((1, 3, 3), np.nan), sigma=1.0), "NaN"),
+        (
+            lambda: tv.vote_at(np.zeros((1, 3)), np.zeros((2, 3)), np.zeros((3, 3, 3)), sigma=1.0),
+            "2 are needed",
+        ),
+        (
+            lambda: tv.vote_at(np.zeros((1, 3)), np.zeros((1, 3)), np.full((1, 3, 3), np.nan), sigma=1.0),
+            "NaN",
+        ),
         (lambda: tv.vote_at(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3, 3)), sigma=0.0), "sigma"),
     ],
 )
@@ -220,5 +232,7 @@ def test_votes_from_a_cloud_searched_again_are_those_of_a_fresh_vote():
     unit = rng.normal(size=(300, 3))
     unit /= np.linalg.norm(unit, axis=1, keepdims=True)
     sticks = unit[:, :, None] * unit[:, None, :]
-    np.testing.assert_array_equal(tv.vote_at(queries, tv.Cloud.of(points), sticks, sigma=1.5),
-                                  tv.vote_at(queries, points, sticks, sigma=1.5))
+    np.testing.assert_array_equal(
+        tv.vote_at(queries, tv.Cloud.of(points), sticks, sigma=1.5),
+        tv.vote_at(queries, points, sticks, sigma=1.5),
+    )

@@ -1,4 +1,4 @@
-"""Type stubs of the Rust extension module (see tvfill_rs for documented wrappers)."""
+"""Type stubs of the Rust extension module (see tvfill_rs for the documented wrappers)."""
 
 import numpy as np
 from numpy.typing import NDArray
@@ -6,37 +6,55 @@ from numpy.typing import NDArray
 DEFAULT_SIGMA_PER_SPACING: float
 VOTE_REACH: float
 
-def knn(
-    points: NDArray[np.float64], k: int, queries: NDArray[np.float64] | None = None, workers: int | None = None
-) -> tuple[NDArray[np.int64], NDArray[np.float64]]: ...
-def spacing(points: NDArray[np.float64], workers: int | None = None) -> float: ...
+class TvfillError(ValueError): ...
+class InvalidInputError(TvfillError): ...
+class InvalidParameterError(TvfillError): ...
+class FileFormatError(TvfillError): ...
+
 def eigh3(
     tensors: NDArray[np.float64], workers: int | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 def spaced_subset(points: NDArray[np.float64], distance: float) -> NDArray[np.int64]: ...
-def tensor_field(
-    points: NDArray[np.float64],
-    sigma: float | None = None,
-    normals: NDArray[np.float64] | None = None,
-    workers: int | None = None,
-    stick_field: bool = False,
-    first_pass_only: bool = False,
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    float,
-    float,
-    float,
-    float,
-    NDArray[np.float64] | None,
-]: ...
+
+class VotedField:
+    tensors: NDArray[np.float64]
+    eigenvalues: NDArray[np.float64]
+    eigenvectors: NDArray[np.float64]
+    stick_field: NDArray[np.float64] | None
+    sigma: float
+
+class Criteria:
+    angle: NDArray[np.float64]
+    half_disc: NDArray[np.float64]
+    shape: NDArray[np.float64]
+    mean_radius: NDArray[np.float64]
+    gap_direction: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    gap_neighbours: NDArray[np.int64]
+    height: NDArray[np.float64]
+    roughness: NDArray[np.float64]
+
+class Sampling:
+    area_per_point: float
+    duplicate_share: float
+    spacing_estimate: float
+
 class Cloud:
     def __init__(self, points: NDArray[np.float64], workers: int | None = None) -> None: ...
-    def sampling(self) -> tuple[float, float, float]: ...
+    def __len__(self) -> int: ...
+    def spacing(self, workers: int | None = None) -> float: ...
+    def sampling(self) -> Sampling: ...
     def knn(
-        self, queries: NDArray[np.float64], k: int, workers: int | None = None
+        self, queries: NDArray[np.float64] | None, k: int, workers: int | None = None
     ) -> tuple[NDArray[np.int64], NDArray[np.float64]]: ...
+    def tensor_field(
+        self,
+        sigma: float | None = None,
+        normals: NDArray[np.float64] | None = None,
+        workers: int | None = None,
+        stick_field: bool = False,
+        first_pass_only: bool = False,
+    ) -> VotedField: ...
     def quadric_heights(
         self,
         strength: NDArray[np.float64],
@@ -47,24 +65,13 @@ class Cloud:
         workers: int | None = None,
     ) -> NDArray[np.float64]: ...
     def vote_at(
-        self, queries: NDArray[np.float64], tensors: NDArray[np.float64], sigma: float, workers: int | None = None
+        self,
+        queries: NDArray[np.float64],
+        tensors: NDArray[np.float64],
+        sigma: float,
+        workers: int | None = None,
     ) -> NDArray[np.float64]: ...
-    def boundary_criteria(
-        self, k: int, workers: int | None = None
-    ) -> tuple[
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.int64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        float,
-        float,
-        float,
-    ]: ...
+    def boundary_criteria(self, k: int, workers: int | None = None) -> Criteria: ...
     def stick_field_near(
         self, around: NDArray[np.int64], reach: float, sigma: float, workers: int | None = None
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...

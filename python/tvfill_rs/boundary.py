@@ -106,9 +106,21 @@ def boundary_of(cloud: Cloud, k: int, weights: Any, threshold: Any, workers: int
     # corner hole V: 24 rim points with it, 28 without; a cube-corner hole of radius 4.4 d was
     # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
     mask = _front_row(points, (score >= threshold) & ~stray, gap_dir, d)
-    return Boundary(criteria.angle, criteria.half_disc, criteria.shape, score, mask, criteria.normal, gap_dir,
-                    criteria.gap_neighbours, criteria.mean_radius, d, stray, cloud.area_per_point,
-                    cloud.duplicate_share)
+    return Boundary(
+        criteria.angle,
+        criteria.half_disc,
+        criteria.shape,
+        score,
+        mask,
+        criteria.normal,
+        gap_dir,
+        criteria.gap_neighbours,
+        criteria.mean_radius,
+        d,
+        stray,
+        cloud.area_per_point,
+        cloud.duplicate_share,
+    )
 
 
 def checked_for_k(points: Any, k: Any, workers: int | None = None) -> tuple[Cloud, int]:
@@ -166,7 +178,10 @@ def _strays(
         # side, 5 d over a plane, each saw the other and a disc of the plane 2.3 d across, and
         # that other point stood so far off the disc that their least-squares plane was upright.
         found = np.zeros(len(suspects), dtype=bool)
-        for kept_offsets in (np.take_along_axis(offsets, closest[:, :, None], axis=1), offsets[:, STRAY_TRIM:]):
+        for kept_offsets in (
+            np.take_along_axis(offsets, closest[:, :, None], axis=1),
+            offsets[:, STRAY_TRIM:],
+        ):
             mean, rms, normal = _plane_fit(kept_offsets)
             again = np.abs(np.sum(mean * normal, axis=1))
             found |= (again >= STRAY_HEIGHT * d) & (again >= STRAY_SIGNIFICANCE * rms)
@@ -196,7 +211,9 @@ def _front_row(cloud: Array, mask: NDArray[np.bool_], gap_directions: Array, d: 
     if len(members) < 2:
         return mask
     neighbours, distances = knn(cloud[members], min(8, len(members) - 1))
-    ahead = np.einsum("ikj,ij->ik", cloud[members[neighbours]] - cloud[members][:, None, :], gap_directions[members])
+    ahead = np.einsum(
+        "ikj,ij->ik", cloud[members[neighbours]] - cloud[members][:, None, :], gap_directions[members]
+    )
     behind = np.any((distances <= 1.6 * d) & (ahead >= 0.8 * d), axis=1)
     kept = mask.copy()
     kept[members[behind]] = False
@@ -209,6 +226,8 @@ def _weights(weights: Any) -> tuple[float, float, float]:
     except (TypeError, ValueError):
         raise InvalidParameterError(f"weights must be three numbers, got {weights!r}") from None
     if len(w) != 3 or not all(np.isfinite(x) and x >= 0 for x in w) or sum(w) <= 0:
-        raise InvalidParameterError(f"weights must be three non-negative numbers with a positive sum, got {weights!r}")
+        raise InvalidParameterError(
+            f"weights must be three non-negative numbers with a positive sum, got {weights!r}"
+        )
     total = sum(w)
     return (w[0] / total, w[1] / total, w[2] / total)

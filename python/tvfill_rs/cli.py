@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from . import io
 from .cloud import knn, spacing
@@ -51,7 +52,9 @@ def _targets(inputs: Sequence[Path], output: str, tag: str) -> list[Path]:
     folder = Path(output)
     if len(inputs) == 1 and not folder.is_dir() and not output.endswith(("/", os.sep)):
         return [_output_path(folder, inputs)]
-    if (folder.exists() and not folder.is_dir()) or (not folder.exists() and folder.suffix.lower() in io.CLOUD_SUFFIXES):
+    if (folder.exists() and not folder.is_dir()) or (
+        not folder.exists() and folder.suffix.lower() in io.CLOUD_SUFFIXES
+    ):
         raise UsageError(f"{folder} is a file name; with several inputs, give a folder for the outputs")
     targets = [folder / f"{source.stem}_{tag}{source.suffix}" for source in inputs]
     seen: dict[Path, Path] = {}
@@ -64,7 +67,9 @@ def _targets(inputs: Sequence[Path], output: str, tag: str) -> list[Path]:
     return targets
 
 
-def _each(command: str, inputs: Sequence[Path], work: Callable[[int], dict[str, Any]], report: Path | None) -> None:
+def _each(
+    command: str, inputs: Sequence[Path], work: Callable[[int], dict[str, Any]], report: Path | None
+) -> None:
     """`work(i)` for every input, then the JSON report of them all (if asked). With several
     inputs, one that fails is reported (one line, and in the JSON) and the others go on; the
     command then ends with status 2."""
@@ -82,7 +87,9 @@ def _each(command: str, inputs: Sequence[Path], work: Callable[[int], dict[str, 
                 reports.append({"input": str(source), "error": message})
     failed = sum("error" in r for r in reports)
     if len(inputs) > 1:
-        print(f"{len(inputs) - failed} of {len(inputs)} scans done" + (f", {failed} failed" if failed else ""))
+        print(
+            f"{len(inputs) - failed} of {len(inputs)} scans done" + (f", {failed} failed" if failed else "")
+        )
     if report:
         _write_json(report, reports[0] if len(reports) == 1 else {"scans": reports})
     if failed:
@@ -121,13 +128,22 @@ def hole_table(found: Detection) -> list[dict[str, Any]]:
 
 
 def _print_table(rows: list[dict[str, Any]], found: Detection) -> None:
-    print(f"{len(rows)} hole(s), {len(found.borders)} border(s) of the scan; spacing d = {found.boundary.spacing:.6g}")
+    print(
+        f"{len(rows)} hole(s), {len(found.borders)} border(s) "
+        f"of the scan; spacing d = {found.boundary.spacing:.6g}"
+    )
     if found.sample is not None:
-        print(f"(sampled irregularly or with duplicated points: searched on an even subset of {len(found.sample)} "
-              "of its points, whose spacing d is)")
+        print(
+            "(sampled irregularly or with duplicated points: "
+            f"searched on an even subset of {len(found.sample)} "
+            "of its points, whose spacing d is)"
+        )
     if not rows:
         return
-    print(f"{'id':>3}  {'kind':<9} {'featured':<9} {'ends':>4} {'islands':>7} {'rim pts':>7} {'radius':>10} {'(d)':>6}")
+    print(
+        f"{'id':>3}  {'kind':<9} {'featured':<9} {'ends':>4} "
+        f"{'islands':>7} {'rim pts':>7} {'radius':>10} {'(d)':>6}"
+    )
     for r in rows:
         print(
             f"{r['id']:>3}  {r['kind']:<9} {'yes' if r['featured'] else 'no':<9} {r['feature_ends']:>4} "
@@ -146,20 +162,26 @@ def _detect(args: argparse.Namespace) -> None:
         feature = np.zeros(len(cloud), dtype=np.uint8)
         feature[found.features.edge] = 1
         feature[found.features.corner] = 2
-        attributes = {
+        attributes: dict[str, NDArray[Any]] = {
             "boundary": found.boundary.mask.astype(np.uint8),
             "feature": feature,
             "hole_id": found.hole_ids().astype(np.int32),
             "stray": found.boundary.stray.astype(np.uint8),
         }
-        io.write(outputs[i], cloud, **attributes)
+        io.write(outputs[i], cloud, text=False, **attributes)
         rows = hole_table(found)
         if len(sources) > 1:
             print(f"{sources[i]} -> {outputs[i]}: ", end="")
         _print_table(rows, found)
-        return {"input": str(sources[i]), "output": str(outputs[i]), "points": len(cloud),
-                "spacing": found.boundary.spacing, "even_subset": None if found.sample is None else len(found.sample),
-                "holes": rows, "borders": [len(b) for b in found.borders]}
+        return {
+            "input": str(sources[i]),
+            "output": str(outputs[i]),
+            "points": len(cloud),
+            "spacing": found.boundary.spacing,
+            "even_subset": None if found.sample is None else len(found.sample),
+            "holes": rows,
+            "borders": [len(b) for b in found.borders],
+        }
 
     _each("detect", sources, detect_one, report_path)
 
@@ -173,7 +195,7 @@ def _filled_cloud(cloud: io.PointCloud, result: FillResult) -> io.PointCloud:
         pad = np.zeros((added, *values.shape[1:]), dtype=values.dtype)
         attributes[name] = np.concatenate([values, pad])
     if cloud.normals is not None:
-        attributes["normals"][len(cloud):] = result.normals[len(cloud):]
+        attributes["normals"][len(cloud) :] = result.normals[len(cloud) :]
     else:
         attributes["normals"] = result.normals
     attributes["is_filled"] = result.is_filled.astype(np.uint8)
@@ -196,8 +218,13 @@ def _fill(args: argparse.Namespace) -> None:
 
     def fill_one(i: int) -> dict[str, Any]:
         cloud = io.read(sources[i])
-        result = fill_holes(cloud.points, sigma=args.sigma, fill_unclosed=args.fill_unclosed,
-                            max_hole_radius=args.max_hole_radius, progress=not args.quiet)
+        result = fill_holes(
+            cloud.points,
+            sigma=args.sigma,
+            fill_unclosed=args.fill_unclosed,
+            max_hole_radius=args.max_hole_radius,
+            progress=not args.quiet,
+        )
         io.write(outputs[i], _filled_cloud(cloud, result))
         rows = hole_table(result.detection)
         for row, hole in zip(rows, result.holes):
@@ -209,8 +236,13 @@ def _fill(args: argparse.Namespace) -> None:
             from .render import render_holes
 
             render_holes(result, args.png)
-        return {"input": str(sources[i]), "output": str(outputs[i]), "points": len(cloud),
-                "new_points": int(result.is_filled.sum()), "holes": rows}
+        return {
+            "input": str(sources[i]),
+            "output": str(outputs[i]),
+            "points": len(cloud),
+            "new_points": int(result.is_filled.sum()),
+            "holes": rows,
+        }
 
     _each("fill", sources, fill_one, report)
 
@@ -226,20 +258,32 @@ def _demo(args: argparse.Namespace) -> None:
     start = time.perf_counter()
     part = demo.sample_part()
     cut, removed = demo.cut(part)
-    print(f"demo part: {len(part)} points; cut the paper's five holes ({len(part) - len(cut)} points removed)")
+    print(
+        f"demo part: {len(part)} points; cut the paper's five holes ({len(part) - len(cut)} points removed)"
+    )
     result = fill_holes(cut)
     d = result.field.spacing
-    print(f"spacing d = {d:.4f}; found {len(result.holes)} holes; filled in {time.perf_counter() - start:.1f} s\n")
-    print(f"{'hole':<5} {'what':<30} {'found':<22} {'new':>4} {'max err':>9} {'mean err':>9} {'max (d)':>8} {'coverage':>9}")
+    print(
+        f"spacing d = {d:.4f}; found {len(result.holes)} holes; "
+        f"filled in {time.perf_counter() - start:.1f} s\n"
+    )
+    print(
+        f"{'hole':<5} {'what':<30} {'found':<22} {'new':>4} "
+        f"{'max err':>9} {'mean err':>9} {'max (d)':>8} {'coverage':>9}"
+    )
     names: dict[int, str] = {}  # id of a filled hole -> its demo name
     for (name, what, centre, _), lost in zip(demo.HOLES, removed):
         filled = min(result.holes, key=lambda h: float(np.linalg.norm(h.hole.centroid - np.array(centre))))
         new = result.points[filled.new_points]
         error = demo.surface_distance(new) if len(new) else np.array([np.nan])
         coverage = float(np.mean(knn(result.points, 1, lost)[1][:, 0] <= d))
-        found = f"{filled.hole.kind}, " + (f"{len(filled.hole.feature_ends)} edges in" if filled.hole.featured else "no edge")
-        print(f"{name:<5} {what:<30} {found:<22} {len(new):>4} {error.max():>9.4f} {error.mean():>9.4f} "
-              f"{error.max() / d:>8.3f} {coverage:>9.1%}")
+        found = f"{filled.hole.kind}, " + (
+            f"{len(filled.hole.feature_ends)} edges in" if filled.hole.featured else "no edge"
+        )
+        print(
+            f"{name:<5} {what:<30} {found:<22} {len(new):>4} {error.max():>9.4f} {error.mean():>9.4f} "
+            f"{error.max() / d:>8.3f} {coverage:>9.1%}"
+        )
         names[id(filled)] = f"{name} ({what})"
     cloud_path, picture = out / "demo_filled.ply", out / "demo.png"
     io.write(cloud_path, _filled_cloud(io.PointCloud(cut), result))
@@ -274,11 +318,17 @@ def _eval(args: argparse.Namespace) -> None:
         reach = np.linalg.norm(members - centre, axis=1).max() + d
         in_holes |= np.linalg.norm(missing - centre, axis=1) <= reach
     missing = missing[in_holes]
-    coverage = float(np.mean(knn(new, 1, missing)[1][:, 0] <= d)) if len(missing) and len(new) else float("nan")
-    report = {
-        "filled": str(args.filled), "reference": str(args.reference), "new_points": int(len(new)),
-        "spacing": d, "max_error": float(error.max()) if len(error) else 0.0,
-        "mean_error": float(error.mean()) if len(error) else 0.0, "coverage": coverage,
+    coverage = (
+        float(np.mean(knn(new, 1, missing)[1][:, 0] <= d)) if len(missing) and len(new) else float("nan")
+    )
+    report: dict[str, Any] = {
+        "filled": str(args.filled),
+        "reference": str(args.reference),
+        "new_points": int(len(new)),
+        "spacing": d,
+        "max_error": float(error.max()) if len(error) else 0.0,
+        "mean_error": float(error.mean()) if len(error) else 0.0,
+        "coverage": coverage,
     }
     if args.json:
         print(json.dumps(report, indent=2))
@@ -293,22 +343,39 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tvfill", description="Find and fill holes in 3-D scans.")
     commands = parser.add_subparsers(dest="command", required=True)
     detect = commands.add_parser("detect", help="find and classify the holes of a scan")
-    detect.add_argument("scan", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
-    detect.add_argument("-o", "--output", required=True,
-                        help="output cloud with per-point boundary, feature, hole_id and stray; with several "
-                             "inputs, a folder (each output named <stem>_holes<suffix>)")
+    detect.add_argument(
+        "scan", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)"
+    )
+    detect.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        help="output cloud with per-point boundary, feature, hole_id and stray; with several "
+        "inputs, a folder (each output named <stem>_holes<suffix>)",
+    )
     detect.add_argument("--json", help="also write a JSON report of the holes")
     detect.set_defaults(run=_detect)
 
     fill = commands.add_parser("fill", help="find the holes of a scan and fill them")
-    fill.add_argument("input", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)")
-    fill.add_argument("-o", "--output", required=True,
-                      help="output cloud: input points, then the new ones; with several inputs, a folder "
-                           "(each output named <stem>_filled<suffix>)")
+    fill.add_argument(
+        "input", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)"
+    )
+    fill.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        help="output cloud: input points, then the new ones; with several inputs, a folder "
+        "(each output named <stem>_filled<suffix>)",
+    )
     fill.add_argument("--sigma", type=float, help="voting scale in model units (default 2.8 d)")
-    fill.add_argument("--fill-unclosed", action="store_true", help="also fill notches cut into the scan's border")
-    fill.add_argument("--max-hole-radius", type=float,
-                      help="leave holes larger than this (model units) unfilled, e.g. openings that belong to the part")
+    fill.add_argument(
+        "--fill-unclosed", action="store_true", help="also fill notches cut into the scan's border"
+    )
+    fill.add_argument(
+        "--max-hole-radius",
+        type=float,
+        help="leave holes larger than this (model units) unfilled, e.g. openings that belong to the part",
+    )
     fill.add_argument("--report", help="write a JSON report of the holes (of every scan)")
     fill.add_argument("--png", help="write a picture of every hole before and after")
     fill.add_argument("--quiet", action="store_true", help="print nothing but errors")

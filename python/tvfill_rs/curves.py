@@ -18,6 +18,7 @@ from .holes.detection import Detection
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
+
 @dataclass(frozen=True)
 class FeatureCurve:
     """The sharp edges rebuilt inside a hole: new points, and the polylines that split it."""
@@ -32,9 +33,16 @@ class FeatureCurve:
     @property
     def polylines(self) -> list[Array]:
         """Each edge's polyline through the hole, its existing parts and corners included."""
-        return [np.vstack([head if start is None else self.corners[start][None], piece,
-                           tail if stop is None else self.corners[stop][None]])
-                for piece, head, tail, (start, stop) in zip(self.pieces, self.heads, self.tails, self.joints)]
+        return [
+            np.vstack(
+                [
+                    head if start is None else self.corners[start][None],
+                    piece,
+                    tail if stop is None else self.corners[stop][None],
+                ]
+            )
+            for piece, head, tail, (start, stop) in zip(self.pieces, self.heads, self.tails, self.joints)
+        ]
 
     def legs(self, corner: int) -> list[int]:
         """The pieces that leave corner `corner`."""
@@ -58,9 +66,7 @@ class _FeatureEnd:
     approach: Array  #: the set's points leading to the end, ordered towards it
 
 
-def _feature_end(
-    cloud: Array, members: Indices, end: int, hole: Hole, detection: Detection
-) -> _FeatureEnd:
+def _feature_end(cloud: Array, members: Indices, end: int, hole: Hole, detection: Detection) -> _FeatureEnd:
     """Where an edge enters the hole: the line where the two faces beside it meet.
 
     The thinned edge points themselves drift off the true edge near a rim (the field there is
@@ -88,11 +94,16 @@ def _feature_end(
     # rim, 3-4 points 1 d apart ran 50° off the edge). Not the end itself: where a set drifts
     # off its edge to the rim, the end is a drifted point (on a slab, 2.3 d off the faces'
     # line, which was right; the set's own line turned 36° and a corner was not rebuilt).
-    on_line = closest[[off_line(cloud[i], line) <= 1.5 * d for i in closest]] if line is not None else closest[:0]
+    on_line = (
+        closest[[off_line(cloud[i], line) <= 1.5 * d for i in closest]] if line is not None else closest[:0]
+    )
     agreeing = line_through(cloud[on_line]) if len(on_line) >= 2 else fitted
     span = np.ptp((cloud[on_line] - agreeing[0]) @ agreeing[1]) if len(on_line) >= 2 else 0.0
-    if line is None or 2 * len(on_line) < len(closest) or (
-            span >= 3 * d and abs(line[1] @ agreeing[1]) < np.cos(np.radians(20.0))):
+    if (
+        line is None
+        or 2 * len(on_line) < len(closest)
+        or (span >= 3 * d and abs(line[1] @ agreeing[1]) < np.cos(np.radians(20.0)))
+    ):
         # The straight run where it stays within 30° of the set's line: on Fandisk's vertex
         # cloud (hole V) the run was right and the set's line 22° off, where the set stepped
         # aside; on a slab, where the set drifted off the edge towards the rim, the run through
@@ -105,7 +116,11 @@ def _feature_end(
     # The end: the set point near the end (within 3σ) farthest into the hole, dropped onto
     # the line; the line is only good near the end (the edge may curve further away).
     local = members[np.linalg.norm(cloud[members] - approx, axis=1) <= 3 * field.sigma]
-    local = local[~detection.boundary.mask[local]] if np.count_nonzero(~detection.boundary.mask[local]) >= 3 else local
+    local = (
+        local[~detection.boundary.mask[local]]
+        if np.count_nonzero(~detection.boundary.mask[local]) >= 3
+        else local
+    )
     along = (cloud[local] - origin) @ tangent
     position = origin + along.max() * tangent
     # The edge as found, towards the end (raw points: on a curved edge the line is only a
@@ -202,7 +217,7 @@ def _normal_groups(normals: Array, count: int) -> Indices | None:
     different ones), or None if one has fewer than 3."""
     outer = np.abs(normals @ normals.T)
     i, j = np.unravel_index(np.argmin(outer), outer.shape)
-    seeds = [i, j]
+    seeds = [int(i), int(j)]
     while len(seeds) < count:  # the normal least like every seed
         seeds.append(int(np.argmin(np.max(outer[:, seeds], axis=1))))
     centres = normals[seeds]
@@ -219,8 +234,9 @@ def _edge_between(a: _FeatureEnd, b: _FeatureEnd, spacing: float) -> Array:
 
     A cubic (in chord length) fitted by least squares to the edge points leading to both ends
     follows a curved edge; where both ends lie on one line (within 10° and 1 d) the chord
-    between them; with fewer than 4 points on a side, the Hermite curve of the end tangents. (The end tangents of a curved edge are 20° or more off; measured on the demo's
-    cap-fillet edge the Hermite curve bulged 1 d off the edge.)"""
+    between them; with fewer than 4 points on a side, the Hermite curve of the end tangents
+    (the end tangents of a curved edge are 20° or more off the edge, and the Hermite curve
+    through them bulges off it)."""
     offset = b.position - a.position
     lateral = np.linalg.norm(offset - (offset @ a.tangent) * a.tangent)
     straight = -a.tangent @ b.tangent >= np.cos(np.radians(10.0)) and lateral <= spacing
@@ -283,11 +299,18 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
             u = offset / length
             if a.tangent @ u < limit or -b.tangent @ u < limit:
                 continue
-            if len(ends) == 2 and np.degrees(np.arccos(np.clip(a.tangent @ u, -1, 1))
-                                             + np.arccos(np.clip(-b.tangent @ u, -1, 1))) > 120.0:
+            if (
+                len(ends) == 2
+                and np.degrees(
+                    np.arccos(np.clip(a.tangent @ u, -1, 1)) + np.arccos(np.clip(-b.tangent @ u, -1, 1))
+                )
+                > 120.0
+            ):
                 continue
-            lateral = max(np.linalg.norm(offset - (offset @ a.tangent) * a.tangent),
-                          np.linalg.norm(offset - (offset @ b.tangent) * b.tangent))
+            lateral = max(
+                np.linalg.norm(offset - (offset @ a.tangent) * a.tangent),
+                np.linalg.norm(offset - (offset @ b.tangent) * b.tangent),
+            )
             if lateral > max(2 * d, 0.25 * length) and len(ends) > 2:
                 continue
             score = 2 * lateral / length + (1 - a.tangent @ u) + (1 + b.tangent @ u)

@@ -20,11 +20,19 @@ _ARC_CENTRE = np.array([LENGTH - FILLET, HEIGHT - FILLET])  # in the (x, z) prof
 #: The five holes of the paper's Table 3: name, what it crosses, centre, radius.
 HOLES = [
     ("I", "plane", (15.0, 15.0, HEIGHT), 4.0),
-    ("II", "smooth fillet", (_ARC_CENTRE[0] + FILLET * np.cos(np.pi / 4), 15.0,
-                             _ARC_CENTRE[1] + FILLET * np.sin(np.pi / 4)), 4.0),
+    (
+        "II",
+        "smooth fillet",
+        (_ARC_CENTRE[0] + FILLET * np.cos(np.pi / 4), 15.0, _ARC_CENTRE[1] + FILLET * np.sin(np.pi / 4)),
+        4.0,
+    ),
     ("III", "edge between planes", (0.0, 15.0, HEIGHT), 4.0),
-    ("IV", "edge between plane and fillet", (_ARC_CENTRE[0] + FILLET * np.cos(np.pi / 3), 0.0,
-                                             _ARC_CENTRE[1] + FILLET * np.sin(np.pi / 3)), 4.0),
+    (
+        "IV",
+        "edge between plane and fillet",
+        (_ARC_CENTRE[0] + FILLET * np.cos(np.pi / 3), 0.0, _ARC_CENTRE[1] + FILLET * np.sin(np.pi / 3)),
+        4.0,
+    ),
     ("V", "corner of three planes", (0.0, 0.0, HEIGHT), 4.0),
 ]
 
@@ -60,11 +68,15 @@ def _inside_profile(xz: Array) -> NDArray[np.bool_]:
 
 def _profile_distance(xz: Array) -> Array:
     """Distance in the (x, z) plane from every point to the profile's outline."""
-    segments = [((0, 0), (LENGTH, 0)), ((LENGTH, 0), (LENGTH, HEIGHT - FILLET)),
-                ((LENGTH - FILLET, HEIGHT), (0, HEIGHT)), ((0, HEIGHT), (0, 0))]
+    segments = [
+        ((0, 0), (LENGTH, 0)),
+        ((LENGTH, 0), (LENGTH, HEIGHT - FILLET)),
+        ((LENGTH - FILLET, HEIGHT), (0, HEIGHT)),
+        ((0, HEIGHT), (0, 0)),
+    ]
     best = np.full(len(xz), np.inf)
-    for a, b in segments:
-        a, b = np.array(a, float), np.array(b, float)
+    for start, stop in segments:
+        a, b = np.array(start, float), np.array(stop, float)
         t = np.clip((xz - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)
         best = np.minimum(best, np.linalg.norm(xz - (a + t[:, None] * (b - a)), axis=1))
     offset = xz - _ARC_CENTRE
@@ -93,8 +105,12 @@ def sample_part(spacing: float = 1.0, seed: int = 0) -> Array:
     wall_y = np.repeat(y[None], len(walk), axis=0)
     inner = (wall_y > 0) & (wall_y < WIDTH)
     wall_y = wall_y + inner * rng.uniform(-0.1, 0.1, wall_y.shape) * spacing
-    walls = np.column_stack([np.repeat(walk[:, 0], rows + 1), wall_y.ravel(), np.repeat(walk[:, 1], rows + 1)])
-    grid = np.stack(np.meshgrid(np.arange(0, LENGTH, spacing), np.arange(0, HEIGHT, spacing), indexing="ij"), -1)
+    walls = np.column_stack(
+        [np.repeat(walk[:, 0], rows + 1), wall_y.ravel(), np.repeat(walk[:, 1], rows + 1)]
+    )
+    grid = np.stack(
+        np.meshgrid(np.arange(0, LENGTH, spacing), np.arange(0, HEIGHT, spacing), indexing="ij"), -1
+    )
     grid = grid.reshape(-1, 2) + rng.uniform(-0.1, 0.1, (grid.size // 2, 2)) * spacing
     grid = grid[_inside_profile(grid) & (_profile_distance(grid) > 0.6 * spacing)]
     caps = [np.column_stack([grid[:, 0], np.full(len(grid), c), grid[:, 1]]) for c in (0.0, WIDTH)]

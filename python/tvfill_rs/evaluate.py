@@ -65,7 +65,11 @@ def distance_to_mesh(points: Any, vertices: Any, faces: Any, *, chunk: int = 2_0
     triangles = np.asarray(faces)
     if triangles.ndim != 2 or triangles.shape[1] != 3 or triangles.size == 0:
         raise InvalidInputError(f"faces must have shape (t, 3) with t >= 1, got {triangles.shape}")
-    if not np.issubdtype(triangles.dtype, np.integer) or triangles.min() < 0 or triangles.max() >= len(corners):
+    if (
+        not np.issubdtype(triangles.dtype, np.integer)
+        or triangles.min() < 0
+        or triangles.max() >= len(corners)
+    ):
         raise InvalidInputError("faces must hold vertex indices in range")
     origin = corners.mean(axis=0)  # work near the origin: full precision for large coordinates
     a, b, c = (corners[triangles[:, i]] - origin for i in range(3))
@@ -94,9 +98,10 @@ def read_mesh(path: str | os.PathLike[str]) -> tuple[Array, NDArray[np.int64]]:
             vertices = np.column_stack([np.asarray(vertex[a], dtype=np.float64) for a in "xyz"])
             face = data["face"]
             name = face.properties[0].name
-            polygons = [list(p) for p in face[name]]
+            polygons: list[list[int]] = [list(p) for p in face[name]]
         elif suffix in (".obj", ".off"):
-            vertices, polygons = _read_text_mesh(path, suffix)
+            rows, polygons = _read_text_mesh(path, suffix)
+            vertices = np.asarray(rows, dtype=np.float64)
         else:
             raise FileFormatError(f"unknown mesh format {suffix!r} (use .ply, .obj or .off)")
     except (KeyError, IndexError, ValueError) as error:
@@ -114,7 +119,9 @@ def _read_text_mesh(path: Path, suffix: str) -> tuple[list[list[float]], list[li
         start = 1 if rows[0][0].upper() == "OFF" else 0
         nv, nf = int(rows[start][0]), int(rows[start][1])
         vertices = [[float(x) for x in r[:3]] for r in rows[start + 1 : start + 1 + nv]]
-        polygons = [[int(x) for x in r[1 : 1 + int(r[0])]] for r in rows[start + 1 + nv : start + 1 + nv + nf]]
+        polygons = [
+            [int(x) for x in r[1 : 1 + int(r[0])]] for r in rows[start + 1 + nv : start + 1 + nv + nf]
+        ]
         return vertices, polygons
     vertices, polygons = [], []
     for line in lines:

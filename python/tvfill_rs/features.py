@@ -145,7 +145,9 @@ def _short_edges(
     runs = []
     for group in _graph.groups(_graph.components(len(cut), i[straight], j[straight]), min_size=2):
         members = cut[group]
-        members = members[np.argsort((cloud[members] - cloud[members[0]]) @ tangents[members[0]], kind="stable")]
+        members = members[
+            np.argsort((cloud[members] - cloud[members[0]]) @ tangents[members[0]], kind="stable")
+        ]
         direction = cloud[members[-1]] - cloud[members[0]]
         direction /= np.linalg.norm(direction)
         offsets = others - cloud[members].mean(axis=0)
@@ -215,8 +217,12 @@ def features_without(features: Features, stray: NDArray[np.bool_]) -> Features:
     if not stray.any():
         return features
     sets = [s[~stray[s]] for s in features.sets]
-    return replace(features, edge=features.edge & ~stray, corner=features.corner & ~stray,
-                   sets=[s for s in sets if len(s) >= 2])
+    return replace(
+        features,
+        edge=features.edge & ~stray,
+        corner=features.corner & ~stray,
+        sets=[s for s in sets if len(s) >= 2],
+    )
 
 
 def beside_features(cloud: Array, which: Indices, features: Features, d: float) -> NDArray[np.bool_]:

@@ -24,6 +24,7 @@ from .surface import quadric_height, surface_share
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
+
 def fill_hole(
     points: Any,
     hole: Hole,
@@ -46,7 +47,9 @@ def fill_hole(
         raise InvalidParameterError(f"surface must be 'quadric' or 'voting', got {surface!r}")
     cloud = points.points if isinstance(points, Cloud) else _validate.points(points)
     if len(cloud) != len(detection.field):
-        raise InvalidInputError(f"points has {len(cloud)} points but the detection is of {len(detection.field)}")
+        raise InvalidInputError(
+            f"points has {len(cloud)} points but the detection is of {len(detection.field)}"
+        )
     field = detection.field
     d, sigma = field.spacing, field.sigma
     frame = Frame(hole.centroid, hole.normal, *tangent_axes(hole.normal))
@@ -74,8 +77,9 @@ def fill_hole(
         faces = []
         for side in range(count):
             own = (sides == side) & ~is_feature
-            faces.append((own, cloud[around[own]], signed_like(field.normals[around[own]], hole.normal),
-                          strength[own]))
+            faces.append(
+                (own, cloud[around[own]], signed_like(field.normals[around[own]], hole.normal), strength[own])
+            )
         return faces
 
     curve_points = np.empty((0, 3))
@@ -90,7 +94,9 @@ def fill_hole(
             # voted normals turn a little from point to point, and most such holes came out
             # as one face.
             edges = cloud[detection.features.mask]
-            apart = knn(edges, 1, cloud[around])[1][:, 0] > 2 * d if len(edges) else np.ones(len(around), bool)
+            apart = (
+                knn(edges, 1, cloud[around])[1][:, 0] > 2 * d if len(edges) else np.ones(len(around), bool)
+            )
             clean = np.flatnonzero(~is_feature)
             labels, others = faces_apart(cloud, field.normals, around[clean], apart[clean], on_rim[clean], d)
             if len(labels) and labels.max() >= 0:  # one face or more; else one face of every point
@@ -101,14 +107,22 @@ def fill_hole(
         faces = faces_of(sides, max(int(sides.max()) + 1, 1))
     else:
         sides = sub_holes.labels(cloud, around)
-        clean = ~is_feature
-        sides[clean] = by_face(cloud, field.normals, around[clean], sides[clean], on_rim[clean], d)
+        featureless = ~is_feature
+        sides[featureless] = by_face(
+            cloud, field.normals, around[featureless], sides[featureless], on_rim[featureless], d
+        )
         faces = faces_of(sides, sub_holes.count)
         curve = _refine_curve(curve, sub_holes, faces, step, workers)
         curve_points = curve.new_points[knn(cloud[nearby], 1, curve.new_points)[1][:, 0] >= 0.7 * step]
         sub_holes = sub_holes.drawn(cloud, curve, [normals for _, _, normals, _ in faces])
-    region = Region(frame, frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands],
-                     hole.centroid, hole.radius, sub_holes)
+    region = Region(
+        frame,
+        frame.project(cloud[hole.boundary]),
+        [frame.project(cloud[i]) for i in hole.islands],
+        hole.centroid,
+        hole.radius,
+        sub_holes,
+    )
 
     heights = (cloud[rims] - hole.centroid) @ hole.normal  # the rim's, along the hole's normal
     results = []
@@ -139,19 +153,23 @@ def fill_hole(
             grown = tuple(values[keep] for values in grown)
         results.append(grown)
     if curve is None and (len(results) > 1 or bystanders):
-        results = trimmed_faces(results, [(seeds, normals) for _, seeds, normals, _ in faces if len(seeds) >= 3], step,
-                           bystanders)
+        results = trimmed_faces(
+            results, [(seeds, normals) for _, seeds, normals, _ in faces if len(seeds) >= 3], step, bystanders
+        )
     if curve is not None:
         feature_normals = np.tile(hole.normal, (len(curve_points), 1))
-        results.append((curve_points, feature_normals, np.ones(len(curve_points)), np.ones(len(curve_points), bool)))
+        results.append(
+            (curve_points, feature_normals, np.ones(len(curve_points)), np.ones(len(curve_points), bool))
+        )
     if not results:
         return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
     points, normals, confidence, on_feature = (np.concatenate(parts) for parts in zip(*results))
     return points, normals, confidence, on_feature
 
 
-def _refine_curve(curve: FeatureCurve, sub_holes: SubHoles, faces: list, step: float,
-                  workers: int | None = None) -> FeatureCurve:
+def _refine_curve(
+    curve: FeatureCurve, sub_holes: SubHoles, faces: list, step: float, workers: int | None = None
+) -> FeatureCurve:
     """Rebuilt edge points moved onto the edge: projected in turn onto the surfaces (quadric
     fits) of the two faces either side, which converges to where the faces intersect. The
     Hermite curve between the ends only follows the edge as well as the end tangents allow;
@@ -174,8 +192,9 @@ def _refine_curve(curve: FeatureCurve, sub_holes: SubHoles, faces: list, step: f
             for side in sides:
                 _, _, normals, strength = faces[side]
                 direction = normals[seeds_of[side].knn(np.ascontiguousarray(points), 1)[0][:, 0]]
-                points = quadric_height(points, direction, seeds_of[side], strength, step, select=True,
-                                         workers=workers)
+                points = quadric_height(
+                    points, direction, seeds_of[side], strength, step, select=True, workers=workers
+                )
         # A projection that went far did not converge (faces told apart wrongly): the points
         # stay where they were rebuilt. Measured on Fandisk (vertex cloud and 20k sample,
         # sigma 0.15-0.9): points and corners moved up to 1.2 spacings, except on two

@@ -102,8 +102,15 @@ _STEPS = np.radians(np.arange(0, 360, 60))
 
 
 def advance(
-    front: Array, front_normals: Array, known: KnownSurface, region: Region, side: int, step: float,
-    sigma: float, surface: str, workers: int | None,
+    front: Array,
+    front_normals: Array,
+    known: KnownSurface,
+    region: Region,
+    side: int,
+    step: float,
+    sigma: float,
+    surface: str,
+    workers: int | None,
 ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
     """Grow new points into the hole from its rim, front by front (an advancing front).
 
@@ -124,8 +131,17 @@ def advance(
     rim, rim_normals = front, front_normals
     placed: list[tuple[Array, Array, Array]] = []  # (points, normals, confidence) of each step
     for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
-        grown = _grow(*_hexagon_guesses(front, front_normals, spacing), known, region, side, spacing,
-                      ROOM * spacing, sigma, surface, workers)
+        grown = _grow(
+            *_hexagon_guesses(front, front_normals, spacing),
+            known,
+            region,
+            side,
+            spacing,
+            ROOM * spacing,
+            sigma,
+            surface,
+            workers,
+        )
         if grown is None:
             break
         placed.append(grown)
@@ -133,8 +149,17 @@ def advance(
     for _ in range(3):  # rarely does a second pass add anything
         points = np.vstack([rim, *(p for p, _, _ in placed)])
         normals = np.vstack([rim_normals, *(n for _, n, _ in placed)])
-        grown = _grow(*_void_guesses(points, normals, known, spacing), known, region, side, spacing,
-                      spacing, sigma, surface, workers)
+        grown = _grow(
+            *_void_guesses(points, normals, known, spacing),
+            known,
+            region,
+            side,
+            spacing,
+            spacing,
+            sigma,
+            surface,
+            workers,
+        )
         if grown is None:
             break
         placed.append(grown)
@@ -152,7 +177,9 @@ def _hexagon_guesses(front: Array, normals: Array, spacing: float) -> tuple[Arra
     return (front[:, None, :] + spacing * directions).reshape(-1, 3), np.repeat(normals, len(_STEPS), axis=0)
 
 
-def _void_guesses(points: Array, normals: Array, surface: KnownSurface, spacing: float) -> tuple[Array, Array]:
+def _void_guesses(
+    points: Array, normals: Array, surface: KnownSurface, spacing: float
+) -> tuple[Array, Array]:
     """Guesses in the voids among `points`: a point whose eight nearest known points leave a
     gap wider than 90° around it (60° in a hexagonal pattern) proposes one spacing into the
     gap's middle, and the proposal is pushed away from its three nearest known points, in its
@@ -163,7 +190,9 @@ def _void_guesses(points: Array, normals: Array, surface: KnownSurface, spacing:
     index = surface.nearest(points, min(9, len(known)))[0][:, 1:]  # the point itself first
     a, b = tangent_axes(normals)
     offsets = known[index] - points[:, None, :]
-    angles = np.sort(np.arctan2(np.einsum("nkc,nc->nk", offsets, b), np.einsum("nkc,nc->nk", offsets, a)), axis=1)
+    angles = np.sort(
+        np.arctan2(np.einsum("nkc,nc->nk", offsets, b), np.einsum("nkc,nc->nk", offsets, a)), axis=1
+    )
     gaps = np.diff(np.concatenate([angles, angles[:, :1] + 2 * np.pi], axis=1), axis=1)
     widest = np.argmax(gaps, axis=1)
     rows = np.flatnonzero(gaps[np.arange(len(gaps)), widest] > np.radians(90.0))
@@ -182,8 +211,16 @@ def _void_guesses(points: Array, normals: Array, surface: KnownSurface, spacing:
 
 
 def _grow(
-    guess: Array, search: Array, known: KnownSurface, region: Region, side: int, spacing: float, room: float,
-    sigma: float, surface: str, workers: int | None,
+    guess: Array,
+    search: Array,
+    known: KnownSurface,
+    region: Region,
+    side: int,
+    spacing: float,
+    room: float,
+    sigma: float,
+    surface: str,
+    workers: int | None,
 ) -> tuple[Array, Array, Array] | None:
     """The guesses that become new points `(points, normals, confidence)`: moved along
     `search` onto the surface, in the region, with no known point nearer than `room`, spaced
@@ -193,7 +230,9 @@ def _grow(
     if len(guess) == 0:
         return None
     if surface == "voting":
-        points = saliency_peak(guess, search, known.voting(), known.normals, known.strength, sigma, spacing, workers)
+        points = saliency_peak(
+            guess, search, known.voting(), known.normals, known.strength, sigma, spacing, workers
+        )
     else:
         points = quadric_height(guess, search, known.voting(), known.strength, spacing, workers=workers)
     # A guess is one spacing from a known point, on its tangent plane: the surface lies
@@ -210,6 +249,8 @@ def _grow(
     points, search = points[kept], search[kept]
     if len(points) == 0:
         return None
-    normals, confidence = voted_normals(points, search, known.voting(), known.normals, known.strength, sigma, workers)
+    normals, confidence = voted_normals(
+        points, search, known.voting(), known.normals, known.strength, sigma, workers
+    )
     known.add(points, normals, confidence)
     return points, normals, confidence

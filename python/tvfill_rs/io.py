@@ -71,7 +71,9 @@ def _from_columns(columns: dict[str, NDArray[Any]], source: str) -> PointCloud:
     points = np.column_stack([np.asarray(columns.pop(axis), dtype=np.float64) for axis in "xyz"])
     attributes: dict[str, NDArray[Any]] = {}
     if all(n in columns for n in _NORMAL_NAMES):
-        attributes["normals"] = np.column_stack([np.asarray(columns.pop(n), np.float64) for n in _NORMAL_NAMES])
+        attributes["normals"] = np.column_stack(
+            [np.asarray(columns.pop(n), np.float64) for n in _NORMAL_NAMES]
+        )
     attributes.update(columns)
     return PointCloud(points, attributes)
 
@@ -89,9 +91,13 @@ def _cloud(points: Any, attributes: dict[str, Any]) -> PointCloud:
     for name, values in merged.items():
         values = np.asarray(values)
         if values.ndim not in (1, 2) or len(values) != len(array):
-            raise InvalidInputError(f"attribute {name!r} must have {len(array)} rows, got shape {values.shape}")
+            raise InvalidInputError(
+                f"attribute {name!r} must have {len(array)} rows, got shape {values.shape}"
+            )
         if name == "normals" and values.shape[1:] != (3,):
-            raise InvalidInputError(f"attribute 'normals' must have shape ({len(array)}, 3), got {values.shape}")
+            raise InvalidInputError(
+                f"attribute 'normals' must have shape ({len(array)}, 3), got {values.shape}"
+            )
         checked[name] = values
     return PointCloud(array, checked, metadata)
 
@@ -166,17 +172,23 @@ def _read_text(path: Path) -> PointCloud:
     width = len(rows[0]) if rows else len(names or "xyz")
     for number, row in enumerate(rows):
         if len(row) != width or width < 3:
-            raise FileFormatError(f"{path}: every line needs the same number (at least 3) of columns; "
-                             f"data line {number + 1} has {len(row)}")
+            raise FileFormatError(
+                f"{path}: every line needs the same number (at least 3) of columns; "
+                f"data line {number + 1} has {len(row)}"
+            )
     try:
-        table = np.array([[float(t) for t in row] for row in rows], dtype=np.float64).reshape(len(rows), width)
+        table = np.array([[float(t) for t in row] for row in rows], dtype=np.float64).reshape(
+            len(rows), width
+        )
     except ValueError as error:
         raise FileFormatError(f"{path}: a line is not all numbers ({error})") from None
     if names is None:
         names = list(("x", "y", "z", *_NORMAL_NAMES)) if table.shape[1] == 6 else ["x", "y", "z"]
         names += [f"column_{i}" for i in range(len(names), table.shape[1])]
     if len(names) != table.shape[1]:
-        raise FileFormatError(f"{path}: the header names {len(names)} columns but lines have {table.shape[1]}")
+        raise FileFormatError(
+            f"{path}: the header names {len(names)} columns but lines have {table.shape[1]}"
+        )
     return _from_columns({name: table[:, i] for i, name in enumerate(names)}, str(path))
 
 
@@ -186,7 +198,9 @@ def atomic_file(path: Path, mode: str) -> Iterator[IO[Any]]:
     where tvfill_rs writes files). The new file gets the usual permissions (0666 less the
     umask), not the temporary file's private 0600."""
     folder = path.parent if str(path.parent) else Path(".")
-    handle = tempfile.NamedTemporaryFile(mode, dir=folder, prefix=f".{path.name}.", suffix=".part", delete=False)
+    handle = tempfile.NamedTemporaryFile(
+        mode, dir=folder, prefix=f".{path.name}.", suffix=".part", delete=False
+    )
     try:
         with handle:
             yield handle
@@ -251,8 +265,18 @@ def _write_text(path: Path, columns: list[tuple[str, NDArray[Any]]], sep: str, c
 
 # PCD (the Point Cloud Library's format). Normals are stored under PCL's names.
 _PCD_NORMALS = ("normal_x", "normal_y", "normal_z")
-_PCD_TYPES = {("F", 4): "<f4", ("F", 8): "<f8", ("I", 1): "i1", ("I", 2): "<i2", ("I", 4): "<i4",
-              ("I", 8): "<i8", ("U", 1): "u1", ("U", 2): "<u2", ("U", 4): "<u4", ("U", 8): "<u8"}
+_PCD_TYPES = {
+    ("F", 4): "<f4",
+    ("F", 8): "<f8",
+    ("I", 1): "i1",
+    ("I", 2): "<i2",
+    ("I", 4): "<i4",
+    ("I", 8): "<i8",
+    ("U", 1): "u1",
+    ("U", 2): "<u2",
+    ("U", 4): "<u4",
+    ("U", 8): "<u8",
+}
 
 
 def _read_pcd(path: Path) -> PointCloud:
@@ -266,21 +290,31 @@ def _read_pcd(path: Path) -> PointCloud:
         line = raw[offset:end].decode("ascii", errors="replace").strip()
         offset = end + 1
         if line and not line.startswith("#"):
-            key, *values = line.split()
-            header[key.upper()] = values
+            key, *words = line.split()
+            header[key.upper()] = words
     try:
         names, sizes, types = header["FIELDS"], [int(v) for v in header["SIZE"]], header["TYPE"]
         counts = [int(v) for v in header.get("COUNT", ["1"] * len(names))]
-        count = int(header["POINTS"][0]) if "POINTS" in header else int(header["WIDTH"][0]) * int(header["HEIGHT"][0])
-        dtype = np.dtype([(n, _PCD_TYPES[(t.upper(), z)], (c,) if c > 1 else ())
-                          for n, z, t, c in zip(names, sizes, types, counts, strict=True)])
+        count = (
+            int(header["POINTS"][0])
+            if "POINTS" in header
+            else int(header["WIDTH"][0]) * int(header["HEIGHT"][0])
+        )
+        dtype = np.dtype(
+            [
+                (n, _PCD_TYPES[(t.upper(), z)], (c,) if c > 1 else ())
+                for n, z, t, c in zip(names, sizes, types, counts, strict=True)
+            ]
+        )
     except (KeyError, ValueError, IndexError) as error:
         raise FileFormatError(f"{path}: malformed PCD header ({error})") from None
     data = header["DATA"][0].lower()
     if data == "binary":
         if len(raw) - offset < count * dtype.itemsize:
-            raise FileFormatError(f"{path}: truncated PCD file: the header claims {count} points, the data "
-                             f"holds {(len(raw) - offset) // max(dtype.itemsize, 1)}")
+            raise FileFormatError(
+                f"{path}: truncated PCD file: the header claims {count} points, the data "
+                f"holds {(len(raw) - offset) // max(dtype.itemsize, 1)}"
+            )
         table = np.frombuffer(raw, dtype=dtype, count=count, offset=offset)
     elif data == "ascii":
         lines = raw[offset:].decode("ascii", errors="replace").split("\n")
@@ -300,7 +334,7 @@ def _read_pcd(path: Path) -> PointCloud:
         raise FileFormatError(f"{path}: PCD data '{data}' is not supported (use ascii or binary)")
     columns: dict[str, NDArray[Any]] = {}
     for name, c in zip(names, counts, strict=True):
-        values = np.array(table[name])
+        values: NDArray[Any] = np.array(table[name])
         if c == 1:
             columns[name] = values
         else:
@@ -320,16 +354,24 @@ def _write_pcd(path: Path, columns: list[tuple[str, NDArray[Any]]], ascii_text: 
             raise InvalidInputError(f"attribute {name!r} of type {dtype} cannot be stored in a PCD file")
         kinds.append((renamed.get(name, name), dtype))
     n = len(columns[0][1])
-    header = "\n".join([
-        "# .PCD v0.7 - written by tvfill_rs",
-        "VERSION 0.7",
-        "FIELDS " + " ".join(name for name, _ in kinds),
-        "SIZE " + " ".join(str(d.itemsize) for _, d in kinds),
-        "TYPE " + " ".join("F" if d.kind == "f" else d.kind.upper() for _, d in kinds),
-        "COUNT " + " ".join("1" for _ in kinds),
-        f"WIDTH {n}", "HEIGHT 1", "VIEWPOINT 0 0 0 1 0 0 0", f"POINTS {n}",
-        f"DATA {'ascii' if ascii_text else 'binary'}",
-    ]) + "\n"
+    header = (
+        "\n".join(
+            [
+                "# .PCD v0.7 - written by tvfill_rs",
+                "VERSION 0.7",
+                "FIELDS " + " ".join(name for name, _ in kinds),
+                "SIZE " + " ".join(str(d.itemsize) for _, d in kinds),
+                "TYPE " + " ".join("F" if d.kind == "f" else d.kind.upper() for _, d in kinds),
+                "COUNT " + " ".join("1" for _ in kinds),
+                f"WIDTH {n}",
+                "HEIGHT 1",
+                "VIEWPOINT 0 0 0 1 0 0 0",
+                f"POINTS {n}",
+                f"DATA {'ascii' if ascii_text else 'binary'}",
+            ]
+        )
+        + "\n"
+    )
     table = np.empty(n, dtype=[(name, d.newbyteorder("<")) for name, d in kinds])
     for (name, _), (_, values) in zip(kinds, columns, strict=True):
         table[name] = values
@@ -371,7 +413,9 @@ def to_trimesh(cloud: PointCloud) -> Any:
     """A ``trimesh.PointCloud`` with the points; every attribute goes to its ``metadata``."""
     import trimesh
 
-    return trimesh.PointCloud(cloud.points, metadata={name: np.asarray(v) for name, v in cloud.attributes.items()})
+    return trimesh.PointCloud(
+        cloud.points, metadata={name: np.asarray(v) for name, v in cloud.attributes.items()}
+    )
 
 
 def from_trimesh(geometry: Any) -> PointCloud:
@@ -407,14 +451,20 @@ def _read_las(path: Path) -> PointCloud:
         las = laspy.read(str(path))
     except Exception as error:  # laspy raises many types for a malformed file
         raise FileFormatError(f"{path}: not a readable LAS/LAZ file ({error})") from None
-    points = np.column_stack([np.asarray(las.x, np.float64), np.asarray(las.y, np.float64),
-                              np.asarray(las.z, np.float64)])
-    columns = {name: np.asarray(las[name]) for name in las.point_format.dimension_names
-               if name not in _LAS_COORDINATES}
+    points = np.column_stack(
+        [np.asarray(las.x, np.float64), np.asarray(las.y, np.float64), np.asarray(las.z, np.float64)]
+    )
+    columns = {
+        name: np.asarray(las[name])
+        for name in las.point_format.dimension_names
+        if name not in _LAS_COORDINATES
+    }
     cloud = _from_columns({"x": points[:, 0], "y": points[:, 1], "z": points[:, 2], **columns}, str(path))
     cloud.metadata["las"] = {
-        "point_format": las.header.point_format.id, "version": str(las.header.version),
-        "scales": np.asarray(las.header.scales).tolist(), "offsets": np.asarray(las.header.offsets).tolist(),
+        "point_format": las.header.point_format.id,
+        "version": str(las.header.version),
+        "scales": np.asarray(las.header.scales).tolist(),
+        "offsets": np.asarray(las.header.offsets).tolist(),
     }
     return cloud
 
@@ -432,8 +482,12 @@ def _write_las(path: Path, cloud: PointCloud) -> None:
     standard = set(header.point_format.dimension_names)
     columns = [(name, values) for name, values in _columns(cloud) if name not in "xyz"]
     extra = [(name, values) for name, values in columns if name not in standard]
-    header.add_extra_dims([laspy.ExtraBytesParams(name=name, type=(np.uint8 if v.dtype == np.bool_ else v.dtype))
-                           for name, v in extra])
+    header.add_extra_dims(
+        [
+            laspy.ExtraBytesParams(name=name, type=(np.uint8 if v.dtype == np.bool_ else v.dtype))
+            for name, v in extra
+        ]
+    )
     las = laspy.LasData(header)
     las.x, las.y, las.z = (np.ascontiguousarray(cloud.points[:, i]) for i in range(3))
     for name, values in columns:

@@ -26,6 +26,7 @@ from .voting import TensorField, vote
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
+
 @dataclass(frozen=True, eq=False)
 class FilledHole:
     """A hole and the points that filled it."""
@@ -98,7 +99,9 @@ def fill_holes(
     # and the results are taken in the holes' order: the same points on any number of threads.
     # Measured on the 100k Fandisk's five holes, two cores: one at a time 0.35 s; side by side
     # in the holes' order 0.276 s, longest first 0.267 s (medians of 20 alternating runs).
-    longest_first = sorted(range(len(holes)), key=lambda n: -holes[n].radius**2 * (1 + len(holes[n].feature_ends)))
+    longest_first = sorted(
+        range(len(holes)), key=lambda n: -(holes[n].radius ** 2) * (1 + len(holes[n].feature_ends))
+    )
     pool = _hole_pool(workers, len(holes))
     futures = {number: pool.submit(fill_one, number) for number in longest_first}
     try:
@@ -123,7 +126,7 @@ def fill_holes(
             future.cancel()
     merged = np.vstack(all_points)
     is_filled = np.zeros(len(merged), dtype=bool)
-    is_filled[len(points):] = True
+    is_filled[len(points) :] = True
     return FillResult(
         merged, np.vstack(all_normals), is_filled, np.concatenate(all_confidence), filled, detection, field
     )
@@ -198,8 +201,8 @@ def _filled_from(
     room = np.ones(len(found[0]), dtype=bool)
     if len(found[0]):
         room = knn(nearby, 1, found[0])[1][:, 0] >= ROOM * FRONT_SPACING * step
-    added, added_normals, confidence, on_features = (part[room] for part in found)
-    return added, added_normals, confidence, on_features
+    added, added_normals, confidence, on_features = found
+    return added[room], added_normals[room], confidence[room], on_features[room]
 
 
 def _show_progress(done: int, total: int, kind: str, added: int) -> None:

@@ -12,8 +12,9 @@ from .io import atomic_file
 from .pipeline import FillResult
 
 
-def render_holes(result: FillResult, path: str | os.PathLike[str], *, names: list[str] | None = None,
-                 max_holes: int = 8) -> None:
+def render_holes(
+    result: FillResult, path: str | os.PathLike[str], *, names: list[str] | None = None, max_holes: int = 8
+) -> None:
     """A PNG with one column per hole: the points around it before (top) and after (bottom)
     filling, new points in red. Written atomically."""
     import matplotlib

@@ -62,7 +62,9 @@ class SubHoles:
         """The sub-holes, or None where the edges do not leave the rim in a consistent way."""
         loop = hole.boundary
         exits = [(i, end) for i, joint in enumerate(curve.joints) for end in (0, 1) if joint[end] is None]
-        leaving = [curve.pieces[i] if end == 0 else curve.pieces[i][::-1] for i, end in exits]  # from the exit
+        leaving = [
+            curve.pieces[i] if end == 0 else curve.pieces[i][::-1] for i, end in exits
+        ]  # from the exit
         at = [_crossing(cloud[loop], piece, d) for piece in leaving]
         if len(exits) < 2 or len(set(at)) < len(at):
             return None
@@ -83,8 +85,10 @@ class SubHoles:
                 arcs.append(_cyclic_range(at[m], at[t], len(loop)))
                 # Along the edges from exit t to the exit of the same edges met first going
                 # back along the rim: the next stretch of this face starts there.
-                back = next((j % count for j in range(t - 1, t - count, -1) if component[j % count] == component[t]),
-                            None)
+                back = next(
+                    (j % count for j in range(t - 1, t - count, -1) if component[j % count] == component[t]),
+                    None,
+                )
                 if back is None:
                     return None
                 paths.append(graph.path(("exit", *exits[t]), ("exit", *exits[back])))
@@ -152,8 +156,10 @@ class SubHoles:
 
     def bounding(self, side: int) -> Array:
         """The new points on the edges (and corners) that bound face `side`."""
-        return np.vstack(_walked(self.curve, [step for path in self.faces[side].paths for step in path])
-                         or [np.empty((0, 3))])
+        return np.vstack(
+            _walked(self.curve, [step for path in self.faces[side].paths for step in path])
+            or [np.empty((0, 3))]
+        )
 
 
 def _crossing(rim: Array, piece: Array, d: float) -> int:
@@ -274,8 +280,9 @@ def _walked(curve: FeatureCurve, path: list[_Step]) -> list[Array]:
     return parts
 
 
-def by_face(cloud: Array, normals: Array, members: Indices, labels: Indices, on_rim: NDArray[np.bool_],
-             d: float) -> Indices:
+def by_face(
+    cloud: Array, normals: Array, members: Indices, labels: Indices, on_rim: NDArray[np.bool_], d: float
+) -> Indices:
     """`labels` made one per face: each set of points linked by neighbours within 2 d whose
     normals agree within 20° (one face: a sharp edge between them breaks the links) takes the
     label most of its rim points have, where at least half of them, and more than any other
@@ -335,8 +342,14 @@ def _face_sets(cloud: Array, normals: Array, members: Indices, d: float) -> Indi
     return _graph.components(len(members), sources[linked], targets[linked])
 
 
-def faces_apart(cloud: Array, normals: Array, members: Indices, apart: NDArray[np.bool_],
-                 on_rim: NDArray[np.bool_], d: float) -> tuple[Indices, list[Indices]]:
+def faces_apart(
+    cloud: Array,
+    normals: Array,
+    members: Indices,
+    apart: NDArray[np.bool_],
+    on_rim: NDArray[np.bool_],
+    d: float,
+) -> tuple[Indices, list[Indices]]:
     """The faces among `members`, for a featured hole whose edges were not rebuilt: labels 0,
     1, ... (-1: none), the largest first, and the other surfaces there (positions into
     `members`). The `_face_sets` of the members `apart` from the features, each other member
@@ -351,7 +364,9 @@ def faces_apart(cloud: Array, normals: Array, members: Indices, apart: NDArray[n
     near = np.flatnonzero(~apart)
     if len(near):
         nearest = np.flatnonzero(apart)[knn(cloud[members[apart]], 1, cloud[members[near]])[0][:, 0]]
-        agree = np.abs(np.sum(normals[members[near]] * normals[members[nearest]], axis=1)) >= np.cos(np.radians(20.0))
+        agree = np.abs(np.sum(normals[members[near]] * normals[members[nearest]], axis=1)) >= np.cos(
+            np.radians(20.0)
+        )
         component[near[agree]] = component[nearest[agree]]
     groups, sizes = np.unique(component[component >= 0], return_counts=True)
     sets = [g for g, size in zip(groups, sizes) if size >= 10]
@@ -361,9 +376,12 @@ def faces_apart(cloud: Array, normals: Array, members: Indices, apart: NDArray[n
     return labels, [np.flatnonzero(component == g) for g in sets if g not in faces]
 
 
-def trimmed_faces(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], faces: list[tuple[Array, Array]],
-             step: float, bystanders: Sequence[tuple[Array, Array]] = ()
-             ) -> list[tuple[Array, Array, Array, NDArray[np.bool_]]]:
+def trimmed_faces(
+    results: list[tuple[Array, Array, Array, NDArray[np.bool_]]],
+    faces: list[tuple[Array, Array]],
+    step: float,
+    bystanders: Sequence[tuple[Array, Array]] = (),
+) -> list[tuple[Array, Array, Array, NDArray[np.bool_]]]:
     """The new points of faces filled each across a whole hole, cut back to where they belong:
     a face's new point is dropped where it lies on the other side of another face's surface
     (that face's points, old and new, nearest it: their plane) than the face's own points
@@ -374,8 +392,10 @@ def trimmed_faces(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], 
     dropped (the faces overlap along the edge). `bystanders` (points, normals): surfaces that
     grow no fill (no rim of their own in the hole) but trim the faces as theirs do: the one
     face found beside a narrow face between two edges ran on across it, 5.3 d off."""
-    surfaces = [(np.vstack([seeds, points]), np.vstack([normals, new_normals]))
-                for (seeds, normals), (points, new_normals, _, _) in zip(faces, results)] + list(bystanders)
+    surfaces = [
+        (np.vstack([seeds, points]), np.vstack([normals, new_normals]))
+        for (seeds, normals), (points, new_normals, _, _) in zip(faces, results)
+    ] + list(bystanders)
     kept_points: list[Array] = []
     trimmed = []
     for a, ((own, _), part) in enumerate(zip(faces, results)):
@@ -394,5 +414,6 @@ def trimmed_faces(results: list[tuple[Array, Array, Array, NDArray[np.bool_]]], 
         if len(earlier) and np.any(keep):  # earlier faces may have kept nothing
             keep[keep] = knn(earlier, 1, points[keep])[1][:, 0] >= ROOM * FRONT_SPACING * step
         kept_points.append(points[keep])
-        trimmed.append(tuple(values[keep] for values in part))
+        new_points, new_normals, confidence, on_feature = part
+        trimmed.append((new_points[keep], new_normals[keep], confidence[keep], on_feature[keep]))
     return trimmed

@@ -27,7 +27,13 @@ QUADRIC_F = 2.0
 
 
 def saliency_peak(
-    guess: Array, search: Array, voters: _core.Cloud, normals: Array, strength: Array, sigma: float, d: float,
+    guess: Array,
+    search: Array,
+    voters: _core.Cloud,
+    normals: Array,
+    strength: Array,
+    sigma: float,
+    d: float,
     workers: int | None,
 ) -> Array:
     """Each guess moved along its search direction to the peak of normalised surface saliency
@@ -40,15 +46,21 @@ def saliency_peak(
         offsets = SEARCH_OFFSETS * spacing
         centre = guess + peak[:, None] * search
         probes = (centre[:, None, :] + offsets[None, :, None] * search[:, None, :]).reshape(-1, 3)
-        saliency = _normalised_saliency(voters.vote_at(probes, tokens, float(sigma), _validate.workers(workers)),
-                                        workers)
+        saliency = _normalised_saliency(
+            voters.vote_at(probes, tokens, float(sigma), _validate.workers(workers)), workers
+        )
         saliency = saliency.reshape(len(guess), len(offsets))
         peak = peak + _parabola_peak(saliency, spacing)
     return guess + peak[:, None] * search
 
 
 def quadric_height(
-    guess: Array, search: Array, voters: _core.Cloud, strength: Array, d: float, select: bool = False,
+    guess: Array,
+    search: Array,
+    voters: _core.Cloud,
+    strength: Array,
+    d: float,
+    select: bool = False,
     workers: int | None = None,
 ) -> Array:
     """Each guess moved along its search direction onto the quadric height field fitted, by
@@ -63,14 +75,23 @@ def quadric_height(
     if len(guess) == 0:
         return guess
     heights = voters.quadric_heights(
-        np.ascontiguousarray(strength, dtype=np.float64), np.ascontiguousarray(guess),
-        np.ascontiguousarray(search), float(d), QUADRIC_F if select else None, _validate.workers(workers),
+        np.ascontiguousarray(strength, dtype=np.float64),
+        np.ascontiguousarray(guess),
+        np.ascontiguousarray(search),
+        float(d),
+        QUADRIC_F if select else None,
+        _validate.workers(workers),
     )
     return guess + heights[:, None] * search
 
 
 def voted_normals(
-    points: Array, search: Array, voters: _core.Cloud, normals: Array, strength: Array, sigma: float,
+    points: Array,
+    search: Array,
+    voters: _core.Cloud,
+    normals: Array,
+    strength: Array,
+    sigma: float,
     workers: int | None,
 ) -> tuple[Array, Array]:
     """Normals (e1 of the dense vote, signed like `search`) and confidence ((λ1 − λ2)/λ1)."""

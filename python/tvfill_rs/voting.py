@@ -123,8 +123,16 @@ def vote(
     voted = cloud.index.tensor_field(chosen, given, threads, bool(stick_field), bool(first_pass_only))
     # With normals given the tokens were unit sticks already: the field is its own stick field.
     sticks = voted.tensors if stick_field and given is not None else voted.stick_field
-    return TensorField(voted.tensors, voted.eigenvalues, voted.eigenvectors, voted.sigma, cloud.spacing(threads),
-                       cloud.area_per_point, cloud.duplicate_share, sticks)
+    return TensorField(
+        voted.tensors,
+        voted.eigenvalues,
+        voted.eigenvectors,
+        voted.sigma,
+        cloud.spacing(threads),
+        cloud.area_per_point,
+        cloud.duplicate_share,
+        sticks,
+    )
 
 
 def unit_sticks_near(
@@ -139,8 +147,16 @@ def unit_sticks_near(
     indices = np.ascontiguousarray(around, dtype=np.int64)
     threads = _validate.workers(workers)
     tensors, values, vectors = cloud.index.stick_field_near(indices, float(reach), float(sigma), threads)
-    return TensorField(tensors, values, vectors, sigma, cloud.spacing(threads), cloud.area_per_point,
-                       cloud.duplicate_share, tensors)
+    return TensorField(
+        tensors,
+        values,
+        vectors,
+        sigma,
+        cloud.spacing(threads),
+        cloud.area_per_point,
+        cloud.duplicate_share,
+        tensors,
+    )
 
 
 def vote_at(

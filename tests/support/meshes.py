@@ -57,7 +57,9 @@ def sample_evenly(
 
 def sharp_edges(vertices: NDArray[np.float64], faces: NDArray[np.int64], angle_deg: float = 45.0):
     """(m, 2, 3) segments of the mesh edges whose two faces' normals differ by more than `angle_deg`."""
-    normals = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
+    normals = np.cross(
+        vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]]
+    )
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
     owner = np.tile(np.arange(len(faces)), 3)

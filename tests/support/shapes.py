@@ -56,8 +56,14 @@ def _line(length: float, h: float, rng: np.random.Generator, start: int = 0) -> 
     return t + rng.uniform(-0.1 * h, 0.1 * h, len(t))
 
 
-def _face(u_axis: Array, v_axis: Array, u_range: tuple[float, float], depth: float, h: float,
-          rng: np.random.Generator) -> Array:
+def _face(
+    u_axis: Array,
+    v_axis: Array,
+    u_range: tuple[float, float],
+    depth: float,
+    h: float,
+    rng: np.random.Generator,
+) -> Array:
     """Grid points o + u*u_axis + v*v_axis with u in u_range, v in [h, depth] (the row v=0 excluded)."""
     nu = int(round((u_range[1] - u_range[0]) / h)) + 1
     nv = int(round(depth / h))
@@ -67,7 +73,9 @@ def _face(u_axis: Array, v_axis: Array, u_range: tuple[float, float], depth: flo
     return uv[:, :1] * u_axis + uv[:, 1:] * v_axis
 
 
-def wedge(size: float, h: float, rng: np.random.Generator, angle_deg: float = 90.0) -> tuple[Array, Array, Array]:
+def wedge(
+    size: float, h: float, rng: np.random.Generator, angle_deg: float = 90.0
+) -> tuple[Array, Array, Array]:
     """Two half-planes meeting along the x axis at a dihedral angle (90°: an L shape).
 
     Face A spans +y (normal +z); face B spans (0, cos θ, sin θ). Returns points, the normals
@@ -82,11 +90,13 @@ def wedge(size: float, h: float, rng: np.random.Generator, angle_deg: float = 90
     along = _line(size, h, rng) - size / 2
     edge = np.column_stack([along, np.zeros((len(along), 2))])
     points = np.vstack([edge, face_a, face_b])
-    normals = np.vstack([
-        np.zeros((len(edge), 3)),
-        np.tile([0.0, 0.0, 1.0], (len(face_a), 1)),
-        np.tile([0.0, -np.sin(theta), np.cos(theta)], (len(face_b), 1)),
-    ])
+    normals = np.vstack(
+        [
+            np.zeros((len(edge), 3)),
+            np.tile([0.0, 0.0, 1.0], (len(face_a), 1)),
+            np.tile([0.0, -np.sin(theta), np.cos(theta)], (len(face_b), 1)),
+        ]
+    )
     on_edge = np.zeros(len(points), bool)
     on_edge[: len(edge)] = True
     return points, normals, on_edge

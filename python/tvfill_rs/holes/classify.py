@@ -132,8 +132,14 @@ def notches_of(cloud: Array, loop: Indices, frame: Frame, d: float, scan_area: f
 
 
 def hole_of_loop(
-    cloud: Array, loop: Indices, kind: HoleKind, islands: list[Indices], frame: Frame, features: Features,
-    d: float, sample: SortedByX,
+    cloud: Array,
+    loop: Indices,
+    kind: HoleKind,
+    islands: list[Indices],
+    frame: Frame,
+    features: Features,
+    d: float,
+    sample: SortedByX,
 ) -> Hole:
     rim = cloud[loop]
     centroid = rim.mean(axis=0)
@@ -193,7 +199,9 @@ def one_per_edge(cloud: Array, ends: list[int], centroid: Array, tangents: Array
     was filled as one face, 5.5 d off."""
     kept: list[int] = []
     for end in sorted(ends, key=lambda e: float(np.linalg.norm(cloud[e] - centroid))):
-        if not any(_same_crossing(cloud[end], cloud[k], tangents[end], tangents[k], centroid, d) for k in kept):
+        if not any(
+            _same_crossing(cloud[end], cloud[k], tangents[end], tangents[k], centroid, d) for k in kept
+        ):
             kept.append(end)
     return kept
 

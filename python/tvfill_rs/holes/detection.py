@@ -33,6 +33,7 @@ from .sampling import clearly_irregular_subset, even_subset
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
+
 @dataclass(frozen=True, eq=False)
 class Detection:
     """Everything :func:`detect_holes` found: the holes, the scan's borders and the stages."""
@@ -117,8 +118,17 @@ def detect_holes(
     gaps. A cloud in which 5 % of the points or more have a duplicate is searched without them.
     """
     cloud, k = checked_for_k(points, k, workers)
-    detection, sample = _detection(cloud, field, near_rims=False, k=k, weights=weights, threshold=threshold,
-                                   link=link, min_points=min_points, workers=workers)
+    detection, sample = _detection(
+        cloud,
+        field,
+        near_rims=False,
+        k=k,
+        weights=weights,
+        threshold=threshold,
+        link=link,
+        min_points=min_points,
+        workers=workers,
+    )
     if sample is None:
         return detection
     return _expanded(detection, sample, checked_field(cloud, field, workers))
@@ -192,21 +202,51 @@ def _expanded(inner: Detection, sample: Indices, field: TensorField) -> Detectio
 
     b, f = inner.boundary, inner.features
     boundary = Boundary(
-        spread(b.angle, np.nan), spread(b.half_disc, np.nan), spread(b.shape, np.nan), spread(b.score, np.nan),
-        spread(b.mask, False), spread(b.normals, np.nan), spread(b.gap_directions, np.nan),
-        spread(sample[b.gap_neighbours], -1), spread(b.mean_radius, np.nan), b.spacing, spread(b.stray, False),
-        b.area_per_point, b.duplicate_share,
+        spread(b.angle, np.nan),
+        spread(b.half_disc, np.nan),
+        spread(b.shape, np.nan),
+        spread(b.score, np.nan),
+        spread(b.mask, False),
+        spread(b.normals, np.nan),
+        spread(b.gap_directions, np.nan),
+        spread(sample[b.gap_neighbours], -1),
+        spread(b.mean_radius, np.nan),
+        b.spacing,
+        spread(b.stray, False),
+        b.area_per_point,
+        b.duplicate_share,
     )
-    features = Features(spread(f.edge, False), spread(f.corner, False), spread(f.tangents, np.nan),
-                        [sample[s] for s in f.sets], spread(f.edge_ratio, np.nan), spread(f.corner_ratio, np.nan))
-    return Detection(_holes_on_whole(inner.holes, sample), [sample[loop] for loop in inner.borders], boundary,
-                     features, field, [sample[loop] for loop in inner.loops], sample, inner)
+    features = Features(
+        spread(f.edge, False),
+        spread(f.corner, False),
+        spread(f.tangents, np.nan),
+        [sample[s] for s in f.sets],
+        spread(f.edge_ratio, np.nan),
+        spread(f.corner_ratio, np.nan),
+    )
+    return Detection(
+        _holes_on_whole(inner.holes, sample),
+        [sample[loop] for loop in inner.borders],
+        boundary,
+        features,
+        field,
+        [sample[loop] for loop in inner.loops],
+        sample,
+        inner,
+    )
 
 
 def _holes_on_whole(holes: list[Hole], sample: Indices) -> list[Hole]:
     """Holes found on the subset `sample` of a cloud, with indices into the whole cloud."""
-    return [replace(h, boundary=sample[h.boundary], islands=[sample[i] for i in h.islands],
-                    feature_ends=sample[h.feature_ends]) for h in holes]
+    return [
+        replace(
+            h,
+            boundary=sample[h.boundary],
+            islands=[sample[i] for i in h.islands],
+            feature_ends=sample[h.feature_ends],
+        )
+        for h in holes
+    ]
 
 
 def _detect(
@@ -233,7 +273,9 @@ def _detect(
             fragments.append(members[group])
     # Fragments of a rim beside sharp features may be a small hole's: round a cube corner cut
     # to 3.0 d, 6-7 of its 12 rim points scored as boundary (3 of 30 such holes were lost).
-    loops += [(fragment, False) for fragment in fragments if beside_features(cloud, fragment, features, d).any()]
+    loops += [
+        (fragment, False) for fragment in fragments if beside_features(cloud, fragment, features, d).any()
+    ]
     loops = closed_with_weak_points(cloud, loops, boundary, link * d, threshold - 2 * FEATURE_RELIEF)
     loops = joined_chains(cloud, loops, link * d)
     loops = [(loop, closed) for loop, closed in loops if len(loop) >= min_points]
@@ -263,12 +305,24 @@ def _detect(
     holes = []
     sample = SortedByX.of(cloud[:: max(1, len(cloud) // 50_000)])  # enough to tell which side is outside
     for (loop, frame), inner in zip(holes_loops, islands):
-        holes.append(hole_of_loop(cloud, loop, "island" if inner else "closed", inner, frame, features, d, sample))
+        holes.append(
+            hole_of_loop(cloud, loop, "island" if inner else "closed", inner, frame, features, d, sample)
+        )
     scan_area = outline_area(cloud, border_loops)
     for loop, frame in borders:
         for notch in notches_of(cloud, loop, frame, d, scan_area):
-            holes.append(hole_of_loop(cloud, notch, "unclosed", [], Frame.fit(cloud, boundary.normals, notch),
-                               features, d, sample))
+            holes.append(
+                hole_of_loop(
+                    cloud,
+                    notch,
+                    "unclosed",
+                    [],
+                    Frame.fit(cloud, boundary.normals, notch),
+                    features,
+                    d,
+                    sample,
+                )
+            )
     all_loops = [loop for loop, _ in loops]
     return Detection(holes, [loop for loop, _ in borders], boundary, features, field, all_loops)
 
@@ -278,7 +332,9 @@ def _detect(
 FEATURE_RELIEF = 0.1
 
 
-def _relieved_beside_features(cloud: Array, boundary: Boundary, features: Features, threshold: float) -> Boundary:
+def _relieved_beside_features(
+    cloud: Array, boundary: Boundary, features: Features, threshold: float
+) -> Boundary:
     """The boundary with the threshold lowered by FEATURE_RELIEF on the band of a sharp edge or
     corner (the stick field's candidates, before thinning) and within 2.5 d of its points.
 

@@ -1,5 +1,4 @@
-"""Boundary points linked and walked into ordered loops (closed) or chains (open).
-"""
+"""Boundary points linked and walked into ordered loops (closed) or chains (open)."""
 
 from __future__ import annotations
 
@@ -13,7 +12,10 @@ from ..cloud import knn
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
-def linked_pairs(cloud: Array, members: Indices, gap_directions: Array, link: float) -> tuple[Indices, Indices]:
+
+def linked_pairs(
+    cloud: Array, members: Indices, gap_directions: Array, link: float
+) -> tuple[Indices, Indices]:
     """Pairs of boundary points (positions in `members`) within `link` of each other that can
     be neighbours on one loop: not facing away from each other, their gap directions more than
     120° apart. Across a strip of surface narrower than the link (a hole 2.5-6 d from the
@@ -168,7 +170,7 @@ def _off_spikes(loop: Array, link: float) -> NDArray[np.bool_]:
         before, after = np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)
         out, back = np.linalg.norm(points - before, axis=1), np.linalg.norm(after - points, axis=1)
         across = np.linalg.norm(after - before, axis=1)
-        spike = (np.minimum(out, back) >= np.maximum(0.5 * link, 2 * across))
+        spike = np.minimum(out, back) >= np.maximum(0.5 * link, 2 * across)
         if not spike.any():
             break
         keep[np.flatnonzero(keep)[int(np.argmax(np.where(spike, out + back, -1.0)))]] = False

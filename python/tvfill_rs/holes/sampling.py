@@ -47,7 +47,11 @@ CLEARLY_IRREGULAR = 0.6
 def clearly_irregular_subset(cloud: Cloud) -> Indices | None:
     """`even_subset` of a cloud that is irregular beyond doubt (CLEARLY_IRREGULAR), else None."""
     unit = np.sqrt(cloud.area_per_point)
-    return spaced_subset(cloud.points, THINNING * unit) if cloud.spacing_estimate < CLEARLY_IRREGULAR * unit else None
+    return (
+        spaced_subset(cloud.points, THINNING * unit)
+        if cloud.spacing_estimate < CLEARLY_IRREGULAR * unit
+        else None
+    )
 
 
 def even_subset(cloud: Array, boundary: Boundary) -> Indices | None:
