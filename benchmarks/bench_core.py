@@ -1,7 +1,7 @@
 """Side-by-side benchmark of the tensor-voting core against scipy, numpy and Open3D.
 
-    pip install ".[bench]" && python benchmarks/bench_core.py            # 1M points, ~5 minutes
-    python benchmarks/bench_core.py --n 200000 --skip-open3d             # quicker
+    pip install ".[bench]" && python -m benchmarks.bench_core            # 1M points, ~5 minutes
+    python -m benchmarks.bench_core --n 200000 --skip-open3d             # quicker
 
 Every timing is the best of --repeat runs, in one process, on the same data. Ratios are
 "baseline time / our time" (above 1: we are faster). Nothing here is a test: it prints.
@@ -54,7 +54,7 @@ def row(label: str, ours: float, baseline: float, name: str) -> None:
     print(f"  {label:<34} ours {ours:8.3f} s   {name} {baseline:8.3f} s   ratio {baseline / ours:6.2f}x")
 
 
-# --- plain vectorised numpy implementation of the same votes (SPEC §1.3, reach VOTE_REACH sigma) -------
+# --- plain vectorised numpy implementation of the same votes (docs/method.md §2, reach VOTE_REACH σ) ---
 
 
 def numpy_votes(points, tokens, sigma, chunk=4_000_000):

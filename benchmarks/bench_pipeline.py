@@ -1,6 +1,6 @@
 """find_holes and fill_holes on a 1M-point scan with 20 holes, stage by stage (not a test).
 
-    python benchmarks/bench_pipeline.py [--points 1000000] [--random]
+    python -m benchmarks.bench_pipeline [--points 1000000] [--random]
 
 With --random the points lie at random (white noise, one per unit area; holes of radius 8-20
 units), which detection searches on an even subset (see `detect_holes`).

@@ -1,7 +1,7 @@
 """Hashes of the output points of fixed fills: run before and after a change that must not
 change behaviour, and compare the lines.
 
-    python benchmarks/output_hashes.py [--quick]
+    python -m benchmarks.output_hashes [--quick]
 
 Each line is a cloud, the number of points it comes out with and the SHA-256 of the output
 points' float64 bytes (input points first, then the new ones, in order). The clouds: the demo

@@ -1,7 +1,7 @@
 """Random holes in real CAD models, most of them across sharp edges: how often the fill is
 right (not a test; the harder, less curated sibling of `table3.py`).
 
-    python benchmarks/random_holes.py [--models fandisk block] [--points 20000] [--rounds 6]
+    python -m benchmarks.random_holes [--models fandisk block] [--points 20000] [--rounds 6]
 
 Each round cuts five holes (radius 4-8 d, kept apart) into an even sample of the model: three
 centred within 1.5 d of a sharp mesh edge (faces more than 45 deg apart), two anywhere. A hole

@@ -1,6 +1,6 @@
 """How the voting scale sigma trades accuracy against cost, on analytic shapes.
 
-    python benchmarks/sigma_sweep.py
+    python -m benchmarks.sigma_sweep
 
 Prints, for sigma from 1.5 d to 3.5 d: the worst normal error on a sphere and a cylinder
 (R = 10 d, noise 0.01 d along the normal), the smallest lambda2/lambda1 of points on a 90-degree

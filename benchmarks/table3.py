@@ -1,13 +1,13 @@
 """The paper's Table 3 on Fandisk: errors of the new points in holes I–V, ours beside Open3D's
 screened Poisson reconstruction, then the σ sweep of the paper's Fig. 16 and the timings.
 
-    pip install ".[bench]" && python benchmarks/table3.py
-    python benchmarks/table3.py --time-only [--repeat 5]   # only the 100k timings, side by side
-    python benchmarks/table3.py --rotations 8              # only ours, each cloud turned 8 ways
+    pip install ".[bench]" && python -m benchmarks.table3
+    python -m benchmarks.table3 --time-only [--repeat 5]   # only the 100k timings, side by side
+    python -m benchmarks.table3 --rotations 8              # only ours, each cloud turned 8 ways
 
-Data: ../shared/data/models/common-3d-test-models/fandisk.obj (SPEC §10). The cloud is the
+Data: ../shared/data/models/common-3d-test-models/fandisk.obj (docs/method.md §9). The cloud is the
 mesh's vertex set (no normals given to us); the holes remove every vertex within 0.35 of the
-five centres of SPEC §10.2. Error of a new point: its distance to the original, uncut mesh.
+five centres of docs/method.md §9. Error of a new point: its distance to the original, uncut mesh.
 Poisson (depth 9, normals estimated and oriented by Open3D) is measured on its mesh vertices
 inside each hole (within 0.35 of the centre) — the stand-in for the paper's baselines.
 """

@@ -46,12 +46,11 @@ def test_one_round_hole_in_a_plane(seed, radius, cx, cy, noise, offset):
     d = found.boundary.spacing
     rim = to_cut <= d
     mask = found.boundary.mask & near_hole
-    # Measured over 40 random holes: recall mean 0.957 (min 0.79), precision mean 0.910 (min
-    # 0.76) against "within 1 d of the cut" (before points behind the rim were dropped: 0.972
-    # and 0.888), the 0.95 / 0.9 we aim for on average: points about 1 d from the cut are
-    # ambiguous, and a hole of radius 3 d has only about 19 rim points. These bounds are the
-    # worst cases hypothesis has found, not the goal (later also recall 0.739, precision 1.0:
-    # seed 1801, radius 3.0, centre (3.625, 3.5625), no noise; session 5's code the same).
+    # Over 40 random holes: recall mean 0.957 (min 0.79), precision mean 0.910 (min 0.76)
+    # against "within 1 d of the cut", the 0.95 / 0.9 we aim for on average: points about 1 d
+    # from the cut are ambiguous, and a hole of radius 3 d has only about 19 rim points. These
+    # bounds are the worst cases hypothesis has found, not the goal (also recall 0.739,
+    # precision 1.0: seed 1801, radius 3.0, centre (3.625, 3.5625), no noise).
     assert np.count_nonzero(mask & rim) / np.count_nonzero(rim) >= 0.7
     assert np.count_nonzero(mask & rim) / np.count_nonzero(mask) >= 0.6
     assert set(hole.boundary) <= set(np.flatnonzero(found.boundary.mask))
@@ -146,8 +145,7 @@ def strays(rng, count, size):
 def test_stray_points_are_found_and_make_no_hole(seed, count, offset):
     """Outliers off a plane (up to 1 % of the points) are flagged stray, no surface point is,
     and they neither make holes nor join a hole's rim. (Not over the hole: a point floating
-    there has no surface under it to stray from.) Measured with 20-100 strays (up to 4 %),
-    2298 of 2298 found over 40 clouds."""
+    there has no surface under it to stray from.)"""
     rng = np.random.default_rng(seed)
     plane, _ = shapes.plane(50.0, 1.0, rng)
     plane = shapes.cut(plane, [0, 0, 0], 6)
@@ -249,8 +247,8 @@ def test_noise_makes_no_holes(seed, noise):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_noise_of_a_sixth_of_the_spacing_keeps_the_hole_and_adds_none(seed):
-    # Beyond the 0.05 d asked for: 0.15 d rms along the normals (measured: hole and border
-    # right up to 0.5 d, the hole's featured flag right up to 0.15 d: see the README's limits).
+    # Beyond the 0.05 d asked for: 0.15 d rms along the normals (hole and border stay right up
+    # to 0.5 d, the hole's featured flag up to 0.15 d: see the README's limits).
     rng = np.random.default_rng(seed)
     plane, normals = shapes.plane(60.0, 1.0, rng)
     keep = np.linalg.norm(plane - [3.0, -2.0, 0.0], axis=1) > 6.0
@@ -292,8 +290,8 @@ def test_randomly_sampled_plane_has_its_hole_and_nothing_else(seed, radius, cx, 
     assert np.all(np.isin(np.flatnonzero(found.boundary.mask), found.sample))
     rim = closed[0].boundary
     off_cut = np.abs(np.linalg.norm(points[rim] - centre, axis=1) - radius)
-    # Measured up to 2.9 in session 8, 3.63 in a draw of session 9 (seed 3007): the subset keeps
-    # points 1.6 apart, and a rim point of it can sit two of its rows behind the cut.
+    # Up to 3.63 (seed 3007): the subset keeps points 1.6 apart, and a rim point of it can sit
+    # two of its rows behind the cut.
     assert off_cut.max() <= 4.0
     assert np.all(found.hole_ids()[rim] == 0)
 

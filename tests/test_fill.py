@@ -69,9 +69,9 @@ def noisy(points, normals, seed, noise):
 def test_a_hole_under_another_sheet_is_filled_from_its_own(seed, radius, gap, offset):
     """A second sheet within the fill's reach across the air (a thin part's far side, an
     overhang): the fill takes its surface from the points linked to the rim, not from both.
-    Measured without that: a hole of radius 6 d under a sheet 4-5 d away got no point, 6 d
-    away 3.4 d off (5.4 d with the lower sheet curved). (At 4 d, a corner of the upper sheet,
-    whose 16 neighbours reach the lower one, can be taken for a 4-point notch: seed 0.)"""
+    Filled from both, a hole of radius 6 d under a sheet 4-6 d away gets no point or goes
+    3.4 d off. (At 4 d, a corner of the upper sheet, whose 16 neighbours reach the lower one,
+    can be taken for a 4-point notch: seed 0.)"""
     rng = np.random.default_rng(seed)
     plane, _ = shapes.plane(48.0, 1.0, rng)
     kept, removed = shapes.cut(plane, [0, 0, 0], radius), plane[np.linalg.norm(plane, axis=1) <= radius]
@@ -165,8 +165,8 @@ def test_duplicated_points_change_nothing_but_the_density(seed, radius, twice, j
 
 @given(seed=seeds, radius=st.floats(3, 8), offset=offsets)
 def test_stray_points_do_not_bend_the_fill(seed, radius, offset):
-    """0.5 % of the points stray 0.5-5 units off the plane (none over the hole): before they were
-    set aside, one 1.4 units under a hole's rim joined it and the fill grew 6-7 d off the plane."""
+    """0.5 % of the points stray 0.5-5 units off the plane (none over the hole): one that joins
+    a hole's rim, unless set aside, makes the fill grow 6-7 d off the plane."""
     rng = np.random.default_rng(seed)
     plane, _ = shapes.plane(50.0, 1.0, rng)
     centre = [rng.uniform(-5, 5), rng.uniform(-5, 5), 0.0]
@@ -252,9 +252,9 @@ def on_faces_error(points, faces):
 
 
 # From 2.75 (3 d; the lattice's d is 0.915). Rim points up to 2.5 d from an edge get the
-# threshold relief (their neighbourhoods fold onto the other face): before, with the relief on
-# the edge's band only, 8 of 100 holes of radius 3.0 were missed. Measured since: 2.75-3.2,
-# 0 of 30; 2.75-8, 0 of 40.
+# threshold relief (their neighbourhoods fold onto the other face): with the relief on the
+# edge's band only, 8 of 100 holes of radius 3.0 are missed; with it, 0 of 30 at 2.75-3.2 and
+# 0 of 40 at 2.75-8.
 @given(
     seed=seeds,
     radius=st.floats(2.75, 8),
@@ -291,14 +291,11 @@ def box_face_error(points, sizes):
     return np.min(np.minimum(np.abs(points), np.abs(points - np.asarray(sizes))), axis=1)
 
 
-# From 2.85 (3.1 d; the lattice's d is 0.915). With the threshold relief on the edges' band
-# only, holes of 3.0-3.2 lost half their rim (4 of 30 failed at 2.7-3.6) and at 3.5 two seeds
-# (348, 5117305) lost the corner; with it on every point within 2.5 d of an edge or corner,
-# and loops that a walk round three faces left open walked again from other starts: 0 of 40
-# at 2.75-3.6, 0 of 60 at 2.75-8, 0 of 30 at exactly 2.85 and 2.95. At exactly 2.75 (3.0 d),
-# 5 of 30 seeds failed; since loops are closed with weak points, and rim fragments beside
-# features are too, 1 of 30 (its corner 1.6 d off); 2.75-2.85: 4 of 40 (covered 96 %, or a
-# corner 2 d off); 2.85-3.3: 0 of 40. The limit.
+# From 2.85 (3.1 d; the lattice's d is 0.915): 0 of 40 seeds fail at 2.85-3.3. At exactly
+# 2.75 (3.0 d) 1 of 30 does (its corner 1.6 d off): a corner hole of 3 d has about 12 rim
+# points on three faces, every one beside an edge. The relief of the threshold within 2.5 d of
+# an edge or corner, walks again from other starts, and loops closed with weak points are what
+# keep holes of 3.0-3.6 whole.
 @given(seed=seeds, radius=st.floats(2.85, 8), offset=offsets)
 @example(seed=11264, radius=2.875, offset=0.0)  # a rim point off the edge where it left: 0.86 d off a face
 @example(seed=1305, radius=2.85, offset=0.0)  # a face's void guess stuck short of its void: 95.8 % covered
@@ -320,9 +317,9 @@ def test_hole_at_a_cube_corner(seed, radius, offset):
 def test_hole_across_an_edge_beside_a_corner(seed, radius, gap, offset):
     """A hole across a cube's edge whose rim passes `gap` from a corner: the third face there
     lies within the voting reach of the rim but borders no part of the hole, and must not
-    shape a face's fill. Measured before: on 6 seeds at gaps 1.5, 3 and 5, five holes 0.04-0.43
-    d off (the third face's points voted for the face their nearest rim point was on) and one
-    1.03 d off (an end taken from the three edge points between the corner and the rim)."""
+    shape a face's fill: if the third face's points vote for the face their nearest rim point
+    is on, holes go 0.04-0.43 d off, and an end taken from the three edge points between the
+    corner and the rim 1.03 d."""
     cube = shapes.cube(30.0, 1.0, np.random.default_rng(seed))
     centre = np.array([radius + gap, 0.0, 30.0])  # on the edge y = 0, z = 30, beside the corner at x = 0
     kept, removed = shapes.cut(cube, centre, radius), cube[np.linalg.norm(cube - centre, axis=1) <= radius]
@@ -334,8 +331,8 @@ def test_hole_across_an_edge_beside_a_corner(seed, radius, gap, offset):
     )
 
 
-# Slabs from 8 d (measured: 30 of 30 random cases at 8-10 d pass; at 5-8 d one of 20 failed,
-# at 5.2 d, where the two edges of the narrow face, under 2σ apart, blur into one set).
+# Slabs from 8 d (30 of 30 random cases at 8-10 d pass; at 5-8 d one of 20 fails, at 5.2 d,
+# where the two edges of the narrow face, under 2σ apart, blur into one set).
 @given(seed=seeds, width=st.floats(8, 10), shift=st.floats(0, 0.5), extra=st.floats(1.5, 4), offset=offsets)
 @example(seed=94511422, width=9.375, shift=0.3125, extra=3.0, offset=0.0)  # an edge set drifting to the rim
 @example(seed=412219, width=8.0, shift=0.3125, extra=3.0, offset=0.0)  # its end 2.3 d off the faces' line
@@ -356,10 +353,10 @@ def test_hole_across_two_corners(seed, width, shift, extra, offset):
     check_quality(kept, new, removed, d, inside(fine, centre, radius))
 
 
-# Plates from 6 d thick (measured: 30 of 30 random cases at 6-10 d pass; at 4-6 d, about 2σ,
-# 7 of 20 failed: the two edges blur into one set and the hole is filled as one face). The hole
-# reaches at least 2 d past the far edge: at 1.5 d, on 6 d plates, 1 of 24 far edges was
-# rebuilt 0.33 d off its line (its stretch in the hole is short and its side face has few points).
+# Plates from 6 d thick (30 of 30 random cases at 6-10 d pass; at 4-6 d, about 2σ, 7 of 20
+# fail: the two edges blur into one set and the hole is filled as one face). The hole reaches
+# at least 2 d past the far edge: at 1.5 d, on 6 d plates, 1 of 24 far edges is rebuilt 0.33 d
+# off its line (its stretch in the hole is short and its side face has few points).
 @given(seed=seeds, width=st.floats(6, 10), shift=st.floats(0, 1), extra=st.floats(2, 4), offset=offsets)
 def test_hole_bitten_out_of_a_plate_edge(seed, width, shift, extra, offset):
     """A hole across the rim of a thin plate, onto both its sides: found (its rim folds onto
@@ -585,7 +582,7 @@ def test_faces_filled_across_a_hole_are_trimmed_where_they_meet(convex):
 def test_a_surface_that_is_no_face_still_trims_and_an_empty_face_is_no_error():
     """A convex edge (top z = 0 for x < 0, wall x = 0 below it) where only the top is filled
     across the hole: the wall's points, a surface that grows no fill (no rim of its own),
-    trim the top back to x <= 0; and a face that kept no point before it does not fail."""
+    trim the top back to x <= 0; and a face that keeps no point does not make it fail."""
     a, b = np.mgrid[-4:4.1:1.0, -4:4.1:1.0].reshape(2, -1)
     top = np.column_stack([a, b, 0 * a])
     wall = np.column_stack([0 * a, b, a])[a == -4]  # the wall's row below the hole
@@ -606,7 +603,7 @@ def test_a_narrow_face_whose_rim_points_are_all_beside_its_edges_is_a_face():
     """A wall 6 d tall under a top face (edges along z = 0 and z = -6): only its middle row
     lies more than 2 d from an edge, and the rim crosses it only beside the edges. The points
     near the edges join the set of their nearest point beyond 2 d, so the wall has rim
-    points and is a face (before, not: the one face found ran on across it, 5.3 d off)."""
+    points and is a face (else the one face found runs on across it, 5.3 d off)."""
     y, z = np.mgrid[0:20.1:1.0, -6:0.1:1.0].reshape(2, -1)
     wall = np.column_stack([0 * y, y, z])
     x, y2 = np.mgrid[-10:-0.9:1.0, 0:20.1:1.0].reshape(2, -1)
@@ -648,8 +645,7 @@ def test_a_face_keeps_only_the_sets_that_face_its_way():
 
 def test_the_demo_part_is_filled_on_its_surface():
     # `tvfill demo`: planes, a fillet, a curved edge between a plane and the fillet, a corner.
-    # Measured: at most 0.15 d (the curved edge; 1.5 d while a stray point beside it tilted its
-    # end's line), every removed point covered.
+    # At most 0.15 d (the curved edge), every removed point covered.
     from tvfill_rs import demo
 
     kept, removed = demo.cut(demo.sample_part())

@@ -65,12 +65,10 @@ def test_fandisk_holes_of_the_paper():
 @pytest.mark.parametrize("sampling", ["vertices", "even 20k"])
 def test_fandisk_holes_of_the_paper_filled_on_the_surface(sampling):
     """The paper's Table 3 holes (`benchmarks/table3.py`): every new point on the uncut mesh
-    within 0.15 d and within 2 d of its hole. Measured: on the mesh's own vertices (uneven) at
-    most 0.046 d (hole IV; 0.213 d there and 0.235 d at hole V, two corners 3.5 d apart, while
-    points of faces that border no part of the hole voted for the face their nearest rim
-    point was on), on the 20k sample 0.096 d (hole V). In the file's orientation: turned at
-    random, hole V of the vertex cloud came out 0.379 d off in 5 of 8 orientations (README,
-    "Turned"); the even samples alike in all."""
+    within 0.15 d and within 2 d of its hole: on the mesh's own vertices (uneven) at most
+    0.046 d (hole IV), on the 20k sample 0.096 d (hole V). In the file's orientation: turned at
+    random, hole V of the vertex cloud is 0.379 d off in 5 of 8 orientations (README, Limits);
+    the even samples fill alike in all."""
     vertices, faces = read_mesh(FANDISK)
     points = (
         vertices

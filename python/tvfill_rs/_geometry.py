@@ -35,9 +35,9 @@ def spaced_subset(points: Array, distance: float) -> NDArray[np.int64]:
 
 
 def within(points: Array, place: Array, reach: float) -> NDArray[np.int64]:
-    """Indices (increasing) of the points within `reach` of `place`. Those whose x lies that
-    near are measured, not every point: filling a 1M-point scan's 17 holes spent 0.63 s
-    measuring every point's distance from each of them."""
+    """Indices (increasing) of the points within `reach` of `place`. Only those whose x lies
+    that near are measured: a scan with many holes would otherwise measure every point once
+    per hole."""
     slab = np.flatnonzero(np.abs(points[:, 0] - place[0]) <= reach)
     return slab[np.linalg.norm(points[slab] - place, axis=1) <= reach]
 

@@ -28,8 +28,8 @@ DEFAULT_WEIGHTS = (0.4, 0.4, 0.2)
 #: k neighbours, and this many times their own rms distance from it. Measured (k = 16): sharp
 #: corners stand up to 1.9 d off their neighbours' plane but at most 3.4 times its rms (cube,
 #: wedges, plates, Fandisk, block, the demo); a lone point 0.5-5 d over a plane stands off a
-#: flat neighbourhood (rms 0). One stray point 1.4 d under a hole on a plane joined its rim and
-#: the fill grew from it, 6-7 d off the surface (1 in 5 random holes with 0.1 % such points).
+#: flat neighbourhood (rms 0). A stray point under a hole that joins its rim makes the fill
+#: grow from it, 6-7 d off the surface.
 STRAY_HEIGHT = 0.5
 
 
@@ -83,7 +83,7 @@ def detect_boundary(
     no boundary at all, and a closed sphere would then get "boundary" points.
 
     The tensor field is not used: at a sharp edge its normal is one of the face normals, and
-    projecting onto one face makes edge points look like boundary points (SPEC §3.1).
+    projecting onto one face makes edge points look like boundary points (docs/method.md §3).
     """
     cloud, k = checked_for_k(points, k, workers)
     return boundary_of(cloud, k, weights, threshold, workers)
@@ -102,9 +102,9 @@ def boundary_of(cloud: Cloud, k: int, weights: Any, threshold: Any, workers: int
     stray = _strays(points, criteria.height, criteria.roughness, k, d, cloud.index)
     score = w[0] * criteria.angle + w[1] * criteria.half_disc + w[2] * criteria.shape
     # No coherence filter (Bendels keeps a candidate only if both neighbours bounding its gap
-    # are candidates): measured, it splits the rims of holes that cross sharp edges (Fandisk's
-    # corner hole V: 24 rim points with it, 28 without; a cube-corner hole of radius 4.4 d was
-    # lost) and gained no precision on planar holes (0.894 with, 0.895 without).
+    # are candidates): it splits the rims of holes that cross sharp edges (Fandisk's corner
+    # hole V keeps 24 of its 28 rim points, a cube-corner hole of radius 4.4 d is lost) and
+    # gains no precision on planar holes (0.894 with, 0.895 without).
     mask = _front_row(points, (score >= threshold) & ~stray, gap_dir, d)
     return Boundary(
         criteria.angle,
@@ -138,21 +138,17 @@ def _strays(
     5 d off a surface) and the half-off ones beside a stray (2.5 d) are measured again: among
     the points not yet stray, without the STRAY_TRIM neighbours farthest from the plane, which
     is then fitted again, and without the STRAY_TRIM nearest; until no more are found. A sharp
-    corner's neighbourhood stays rough without two of them; a stray's becomes flat. Measured:
-    20-100 strays 0.5-5 d off a plane (up to 4 % of the points), 2109 of 2116 found over 40
-    clouds (33 of 50 without this step), no point of the plane; no point of the cube, plates,
-    wedge, capped cylinder, demo part, Fandisk or block; 58 of 9069 points of a sphere with
-    noise of 0.2 d rms (its tails, 2.5 sigma and more). With the half-off points (the tests'
-    strays, 40 clouds of 20-100): 2287 of 2298 found, 2286 before, no plane point; a sphere of
-    5804 points with that noise 44 strays, 41 before. Also without the nearest: 2298 of 2298,
-    and 2560 of 2560 over 200 clouds of 1-25 (2557 before); no other point flagged on any of
-    the shapes above."""
+    corner's neighbourhood stays rough without two of them; a stray's becomes flat. On the
+    tests' strays (0.5-5 d off a plane, 40 clouds of 20-100 strays and 200 of 1-25) every
+    stray is found and no plane point; no point of the cube, plates, wedge, capped cylinder,
+    demo part, Fandisk or block is flagged, and 44 of 5804 points of a sphere with noise of
+    0.2 d rms (its tails)."""
     off = height >= STRAY_HEIGHT * d
     stray = off & (height >= STRAY_SIGNIFICANCE * roughness)
     rough = np.flatnonzero(~off & (roughness >= 0.5 * STRAY_HEIGHT * d))
     # Half off and beside a stray (within 2.5 d, about a 16-neighbourhood's reach): one among
     # a point's neighbours tilts their plane (a stray 0.55 d over a plane, 1.8 d from another
-    # 1.05 d over it, measured 0.49 d off, rough 0.24 d).
+    # 1.05 d over it, reads 0.49 d off, rough 0.24 d).
     half_off = np.flatnonzero(~off & (height >= 0.5 * STRAY_HEIGHT * d))
     for _ in range(3):
         suspect = off & ~stray

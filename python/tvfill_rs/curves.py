@@ -136,7 +136,7 @@ def straight_run(points: Array, d: float) -> tuple[Array, Array]:
     from the first two, while each next point lies within 0.75 d of the line so far, once lone
     points more than 0.75 d off it are dropped. On Fandisk's vertex cloud the set of an edge
     into hole V follows the edge for two points beyond the rim, then a row beside it 1.1 d off:
-    a line through all eight was tilted 22°, and the corner it met moved 2 d. A ragged band
+    a line through all eight tilts 22°, and the corner it meets moves 2 d. A ragged band
     (an edge found on a random sampling's even subset zig-zags by a spacing) is fitted as a
     whole."""
     if len(points) < 4 or np.median(_middle_offsets(points)) > 0.25 * d:
@@ -182,7 +182,7 @@ def face_intersection(
     """The line where the two faces of `points` nearest `near` meet (faces told apart by their
     normals), if both are planes (rms off their plane within a quarter `spacing`). On
     Fandisk's vertex cloud a face beside an edge into hole V is curved (0.69 d rms): its line
-    was 10° off the edge, the edge points' own line 3°. Where two groups of normals are not
+    would be 10° off the edge, the edge points' own line is 3°. Where two groups of normals are not
     two planes, three are tried (a corner's third face 4 d behind an end: 2-means put it with
     one of the others)."""
     for count in (2, 3):
@@ -271,7 +271,7 @@ def _hermite(a: Array, ta: Array, b: Array, tb: Array, spacing: float) -> Array:
 
 
 def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> FeatureCurve | None:
-    """Rebuild the sharp edges (and corners) missing inside a featured hole (SPEC §6).
+    """Rebuild the sharp edges (and corners) missing inside a featured hole (docs/method.md §6).
 
     Ends are paired when each one's tangent points at the other within 30° and the lateral
     offsets are small (tangent projection); three or more unpaired ends whose tangent lines
@@ -403,8 +403,8 @@ def _corner(ends: list[_FeatureEnd], hole: Hole, d: float) -> Array | None:
 def in_hole(curve: FeatureCurve, cloud: Array, step: float) -> FeatureCurve:
     """The pieces without their points among the cloud's (within 0.7 step of a point): a set's
     end can lie well before the rim, and the stretch from it to the rim is there already.
-    Refined with the rest, such points moved off the edge where the faces' points beside it
-    are few (measured: 2.2 d off, on a plate whose edge set stopped 5 d before the rim)."""
+    Refined with the rest, such points move off the edge where the faces' points beside it
+    are few (2.2 d on a plate whose edge set stops 5 d short of the rim)."""
     pieces = []
     for piece in curve.pieces:
         inside = knn(cloud, 1, piece)[1][:, 0] >= 0.7 * step if len(piece) else np.zeros(0, bool)

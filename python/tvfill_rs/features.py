@@ -52,7 +52,7 @@ def detect_features(
     corner_ratio: float = CORNER_RATIO,
     workers: int | None = None,
 ) -> Features:
-    """Sharp edges and corners of a points (SPEC §4).
+    """Sharp edges and corners of a cloud (docs/method.md §4).
 
     Where faces meet at angle φ, the voted tensor has ``λ2/λ1 ≈ tan²(φ/2)``; at a corner of
     three faces ``λ3/λ1`` is large. Candidates form a band a few points wide, thinned by
@@ -70,13 +70,11 @@ def detect_features(
     field = checked_field(cloud, field, workers)
     points = cloud.points
     d = field.spacing
-    # The stick field: every point a unit stick along its normal. Measured on Fandisk (20k
-    # points): the refined field has λ2/λ1 ≈ 0.10 on flat faces (the refined tokens keep a
-    # plate part), too close to the edge threshold; the stick field has ≈ 0.00 on faces and
-    # tan²(φ/2) on edges (edge precision 0.53 → 0.85, recall 0.86 → 0.95). Sticks along the
-    # first-pass normals (voted in the field's own second pass) did as well as a third pass
-    # along the refined normals: Fandisk edge precision 0.952 vs 0.953, recall 0.994 vs 0.991;
-    # block 0.944 vs 0.937, 0.961 vs 0.959.
+    # The stick field: every point a unit stick along its normal. The refined field has
+    # λ2/λ1 ≈ 0.10 on flat faces (the refined tokens keep a plate part), too close to the
+    # edge threshold; the stick field has ≈ 0.00 on faces and tan²(φ/2) on edges. Sticks
+    # along the first-pass normals (voted in the field's own second pass) find Fandisk's and
+    # block's edges as well as a third pass along the refined normals would.
     if field.stick_field is field.tensors:  # voted with normals: decomposed already
         stick_values, stick_vectors = field.eigenvalues, field.eigenvectors
     elif field.stick_field is not None:

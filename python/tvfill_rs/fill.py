@@ -137,9 +137,8 @@ def fill_hole(
             seeds, seed_normals = np.vstack([seeds, edge]), np.vstack([seed_normals, edge_normals])
             seed_strength = np.concatenate([seed_strength, np.ones(len(edge))])
             # The edge votes but does not grow the face: fitted from beside a line of points,
-            # a guess's surface may tilt about that line (measured on a 100k Fandisk, hole III:
-            # a plane face filled up to 1.9 d off, 5 d from its edge; grown from its rim only,
-            # 0.06 d).
+            # a guess's surface may tilt about that line (on a 100k Fandisk's hole III a plane
+            # face grown from its edge too goes 1.9 d off, 5 d from the edge).
         known = KnownSurface(np.vstack([cloud[around], curve_points]), seeds, seed_normals, seed_strength)
         grown = advance(front, front_normals, known, region, side, step, sigma, surface, workers)
         if curve is None and len(faces) > 1 and len(grown[0]):
@@ -172,9 +171,9 @@ def _refine_curve(
 ) -> FeatureCurve:
     """Rebuilt edge points moved onto the edge: projected in turn onto the surfaces (quadric
     fits) of the two faces either side, which converges to where the faces intersect. The
-    Hermite curve between the ends only follows the edge as well as the end tangents allow;
-    measured on the demo's curved edge (a cap meeting a fillet of radius 10 d) its points
-    sat up to 0.6 d off before this step. Corners go first, onto their three faces, and the
+    Hermite curve between the ends only follows the edge as well as the end tangents allow
+    (up to 0.6 d off on the demo's curved edge, a cap meeting a fillet of radius 10 d).
+    Corners go first, onto their three faces, and the
     edges leaving them follow them before they are projected."""
     seeds_of = {side: tree_of(seeds) for side, (_, seeds, _, _) in enumerate(faces) if len(seeds) >= 6}
 
@@ -183,10 +182,9 @@ def _refine_curve(
 
     def project(points: Array, sides: list[int]) -> Array:
         # Planes where the curvature is not significant: under noise a quadric fitted at the
-        # rim bends across the hole (measured: a straight edge through a hole of 8 d with
-        # 0.01 d noise came out 0.107 d off with quadrics, 0.026 d with the choice (see
-        # QUADRIC_F for the worst of 150 such edges: 0.043 d, was 0.086 d); Fandisk
-        # hole III, noise-free, stays at 0.001 d, where planes alone gave 0.034 d).
+        # rim bends across the hole (a straight edge through a hole of 8 d with 0.01 d noise:
+        # 0.107 d off with quadrics alone, 0.026 d with the choice; Fandisk's hole III,
+        # noise-free, 0.001 d, where planes alone give 0.034 d).
         start = points
         for _ in range(8):
             for side in sides:
@@ -196,9 +194,8 @@ def _refine_curve(
                     points, direction, seeds_of[side], strength, step, select=True, workers=workers
                 )
         # A projection that went far did not converge (faces told apart wrongly): the points
-        # stay where they were rebuilt. Measured on Fandisk (vertex cloud and 20k sample,
-        # sigma 0.15-0.9): points and corners moved up to 1.2 spacings, except on two
-        # holes at sigma 0.5 and 0.7, 5.6 and 16.9 spacings (out of the hole).
+        # stay where they were rebuilt. On Fandisk (vertex cloud and 20k sample, sigma
+        # 0.15-0.9) converged projections move points up to 1.2 spacings, failed ones 5-17.
         return start if np.linalg.norm(points - start, axis=1).max() > 2 * step else points
 
     corners = []
@@ -216,9 +213,8 @@ def _refine_curve(
 def _linked_to_rims(cloud: Array, around: Indices, rims: Indices, d: float) -> NDArray[np.bool_]:
     """Which of the points `around` a hole are linked to its rims by a path of neighbours
     (12 nearest, within 3 d): the surface the hole is in, not another sheet of the object
-    that lies within reach across the air (a part's far side, an overhang). Measured: a hole
-    of radius 6 d in a plane 4-5 d under another got no point, 6 d under it 3.4 d off; one
-    of 40 random holes in Fandisk (a sheet 6-8 d over it) 0.91 d off, now 0.03 d."""
+    that lies within reach across the air (a part's far side, an overhang): filled from both,
+    a hole of radius 6 d in a plane 4-6 d under another gets no point or goes 3.4 d off."""
     on_rim = np.isin(around, rims)
     if not np.any(on_rim):  # every rim point stray: nothing to tell the sheets by
         return np.ones(len(around), dtype=bool)

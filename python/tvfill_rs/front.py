@@ -23,7 +23,7 @@ Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
 #: New points are grown this many `step`s apart (the hexagon spacing of `advance`) and keep
-#: `ROOM` of that spacing from every known point (measured there).
+#: `ROOM` of that spacing from every known point (see `advance`).
 FRONT_SPACING = 0.92
 
 
@@ -119,14 +119,13 @@ def advance(
     no known point is nearer than 0.8 spacings, and thinned against the other proposals. The
     kept points vote for the next front. The front follows the surface, so deep holes on
     curved surfaces fill as well as flat ones. Where fronts meet they can leave a void wider
-    than a spacing (measured: a plane hole of radius 16 d whose middle was 1.004 d from every
-    point); once the front dies, such voids get a point each (`_void_guesses`).
+    than a spacing (a plane hole of radius 16 d can keep its middle 1 d from every point);
+    once the front dies, such voids get a point each (`_void_guesses`).
     """
-    # Measured: proposals one `step` apart, thinned at 0.75 of it, give 0.8-0.9 of the density
-    # around the hole and leave gaps at rims; 0.92 of it gives about the same density. Kept
-    # 0.8 spacings from every known point (0.75 among themselves): on 40 holes of radius 3-4 d
-    # in spheres, new/removed points 1.19 on average and up to 1.51-1.57 (hypothesis) at 0.75,
-    # 1.14 on average at 0.8.
+    # Proposals 0.92 `step` apart give the cloud's density without gaps at the rims (one step
+    # apart, thinned at 0.75 of it, gives 0.8-0.9 of it). 0.8 spacings from every known point
+    # (0.75 among themselves) keep small holes in spheres at 1.14 new points per removed one
+    # on average (0.75 reached 1.5).
     spacing = FRONT_SPACING * step
     rim, rim_normals = front, front_normals
     placed: list[tuple[Array, Array, Array]] = []  # (points, normals, confidence) of each step
@@ -237,9 +236,8 @@ def _grow(
         points = quadric_height(guess, search, known.voting(), known.strength, spacing, workers=workers)
     # A guess is one spacing from a known point, on its tangent plane: the surface lies
     # within curvature x spacing² / 2 of it (0.25 d even for a radius of 2 d). A guess the
-    # fit moves farther had no surface around it to fit: measured on a 100k Fandisk,
-    # guesses beside a rebuilt edge 18 d from the face's rim, with only the edge's line
-    # near, were moved 31 d off (holes III-V: 7-17 d max error; now 0.9-1.9 d).
+    # fit moves farther had no surface around it to fit (beside a rebuilt edge far from its
+    # face's rim, where the fit sees only the edge's line, guesses of a 100k Fandisk move 31 d).
     fresh = (np.linalg.norm(points - guess, axis=1) <= 0.5 * spacing) & region.holds(points, side, spacing)
     clear = known.room(points)
     fresh &= clear >= room

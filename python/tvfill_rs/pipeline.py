@@ -97,8 +97,6 @@ def fill_holes(
     # hole uses one core. The likely longest go first (the most area and edge ends), so that no
     # core is left with a long one at the end. Each hole is filled from the input points alone
     # and the results are taken in the holes' order: the same points on any number of threads.
-    # Measured on the 100k Fandisk's five holes, two cores: one at a time 0.35 s; side by side
-    # in the holes' order 0.276 s, longest first 0.267 s (medians of 20 alternating runs).
     longest_first = sorted(
         range(len(holes)), key=lambda n: -(holes[n].radius ** 2) * (1 + len(holes[n].feature_ends))
     )
@@ -166,7 +164,7 @@ def _hole_pool(workers: int | None, holes: int) -> ThreadPoolExecutor | _InThisT
     the calling thread for one. The pools are made once and kept: the first 64 threads that
     call the Rust core get a small pool of their own there, which outlives them, so that small
     work is not handed to another thread (`parallel::on_this_thread`). Fresh threads per call
-    used those up (and grew a process by 6.5 MB in 300 calls before the core capped them)."""
+    would use those up."""
     if workers is None:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     threads = min(workers, holes)
@@ -195,9 +193,8 @@ def _filled_from(
     found = fill_hole(cloud[detection.sample], inner.holes[number], inner, workers=workers, spacing=step)
     # The subset's rim lies up to a few of its spacings outside the hole, where the
     # cloud has points the subset left out: new points need room from those too (the
-    # room new points keep from known ones, see `advance`). Measured on random planes
-    # with holes of radius 6-15: without this, up to 1.58x as dense as the cloud and
-    # 2.5 from the hole.
+    # room new points keep from known ones, see `advance`); else the fill of a random
+    # plane's hole can be 1.6x as dense as the cloud.
     room = np.ones(len(found[0]), dtype=bool)
     if len(found[0]):
         room = knn(nearby, 1, found[0])[1][:, 0] >= ROOM * FRONT_SPACING * step

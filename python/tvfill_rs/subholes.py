@@ -29,7 +29,7 @@ _Step = tuple[int, bool]
 @dataclass(frozen=True)
 class _Face:
     """One sub-hole of a featured hole: the stretches of rim that belong to one face and the
-    rebuilt edges that close them into an outline (SPEC §7)."""
+    rebuilt edges that close them into an outline (docs/method.md §7)."""
 
     arcs: list[Indices]  #: positions in the rim loop of each stretch, in order
     paths: list[list[_Step]]  #: after each stretch, the edges walked to the next one
@@ -288,20 +288,17 @@ def by_face(
     label most of its rim points have, where at least half of them, and more than any other
     label, have it (with 60 %, at a cube corner cut to 3.5 d, a face whose 4 rim points had
     labels 2:1:1 kept three labels). A set with no point on the rim borders no part of the
-    hole and belongs to no face (label -1): given the labels of their nearest rim points, as
-    they were, a block's rounded vertical edge 3-5 d below a hole's rim voted for the top
-    face, its fill 0.7 d off, and Fandisk's hole IV (vertex cloud) was 0.21 d off, now 0.05 d;
-    on 40 random holes in the block 30 are right, 28 before, none worse. A point whose
+    hole and belongs to no face (label -1): given the labels of their nearest rim points, a
+    block's rounded vertical edge 3-5 d below a hole's rim would vote for the top face and
+    bend its fill 0.7 d. A point whose
     normal agrees with none of its neighbours' (beside an edge, its normal a blend of both
     faces') belongs to no face (label -1): on a box slab one such point, 1 d off its face and
     labelled with the next one, moved that face's fit at a corner 5 d.
 
     A point's first label is that of its nearest rim point, which away from the rim, beside
     an edge, often lies on the next face: at a cube corner cut to 3.5 d, 43 of the 90 points
-    of one face took the other two faces' labels. (Labels drawn in the hole's plane, as first
-    built, were worse where faces steep to it fold over each other: on Fandisk's hole V, 20k
-    points, 21 of the 49 points given to the narrow face between its two corners belonged to
-    the next face, and that face's fitted surface pulled the rebuilt edge 5 d off.)"""
+    of one face take the other two faces' labels. Labels are not drawn in the hole's plane:
+    faces steep to it fold over each other there."""
     if len(members) < 2:
         return labels
     component = _face_sets(cloud, normals, members, d)
@@ -317,9 +314,8 @@ def by_face(
         votes = np.bincount(labels[voters])
         if votes.max() >= 0.5 * np.count_nonzero(voters) and np.count_nonzero(votes == votes.max()) == 1:
             relabelled[mine] = np.argmax(votes)
-    # A face's other sets must face within 30° of its largest one: beside an edge that was
-    # not rebuilt, a third face's points took the label of the face across it (random holes:
-    # a Fandisk hole 1.80 -> 0.10 d off, a block hole 2.23 -> 0.71 d; fewer points there).
+    # A face's other sets must face within 30° of its largest one: beside an edge that is not
+    # rebuilt, a third face's points can take the label of the face across it.
     for label in np.unique(relabelled[relabelled >= 0]):
         face = relabelled == label
         sets, counts = np.unique(component[face], return_counts=True)

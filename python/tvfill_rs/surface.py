@@ -37,8 +37,8 @@ def saliency_peak(
     workers: int | None,
 ) -> Array:
     """Each guess moved along its search direction to the peak of normalised surface saliency
-    (SPEC §8 steps 3–4): dense votes at seven imaginary points d apart and the parabola through
-    the best three, then the same 4x finer around that peak."""
+    (the paper's Eqs. 13–14, docs/method.md §8): dense votes at seven imaginary points d
+    apart and the parabola through the best three, then the same 4x finer around that peak."""
     tokens = _stick_tokens(normals, strength)
     peak = np.zeros(len(guess))
     for spacing in (d, d / 4):
@@ -114,8 +114,8 @@ def _normalised_saliency(tensors: Array, workers: int | None) -> Array:
 
 def _parabola_peak(saliency: Array, spacing: float) -> Array:
     """Offset of the peak of each row of samples (spacing apart, centred on 0): the parabola
-    through the best sample and its two neighbours (SPEC §8's "local3", measured better than
-    the 7-point fit)."""
+    through the best sample and its two neighbours (closer to the peak than the paper's
+    7-point fit, docs/method.md §8)."""
     count = saliency.shape[1]
     best = np.clip(np.argmax(saliency, axis=1), 1, count - 2)
     rows = np.arange(len(saliency))
@@ -128,7 +128,7 @@ def _parabola_peak(saliency: Array, spacing: float) -> Array:
 
 def surface_share(eigenvalues: Array) -> Array:
     """``(λ1 − λ2)/λ1`` of each row of descending eigenvalues (0 where there is no vote): how
-    surely a point lies on a smooth surface (SPEC §8's stick strength)."""
+    surely a point lies on a smooth surface (the stick strength of docs/method.md §2)."""
     values = np.maximum(eigenvalues, 0.0)
     return (values[:, 0] - values[:, 1]) / np.where(values[:, 0] > 0, values[:, 0], 1.0)
 

@@ -1,6 +1,6 @@
 """Tensor voting: the field of a cloud (sparse votes) and votes at chosen locations (dense votes).
 
-The votes are the closed-form stick, plate and ball votes of SPEC §1.3 with decay
+The votes are the closed-form stick, plate and ball votes of docs/method.md §2 with decay
 ``exp(-l²/σ²)``, reaching ``VOTE_REACH · σ`` (2.5σ). See ``rust/tvfill-core/src/vote.rs`` for the formulas.
 """
 
@@ -164,7 +164,7 @@ def vote_at(
 ) -> NDArray[np.float64]:
     """Dense votes: the tensor that `points` with token `tensors` cast at each query location.
 
-    Queries receive votes but cast none (receiver-only locations, SPEC §1.5); a voter exactly
+    Queries receive votes but cast none (receiver-only locations); a voter exactly
     at a query casts nothing there.
 
     Parameters

@@ -193,10 +193,8 @@ def one_per_edge(cloud: Array, ends: list[int], centroid: Array, tangents: Array
     rim: an edge broken into two side-by-side sets reaches the rim twice. Such ends lie on one
     line (tangents within 30°, within 2 d of each other's line, at most 6 d apart along it)
     and on the same side of the hole's centroid along it; an edge's two crossings lie on
-    opposite sides. The end nearer the centroid is kept. Measured on Fandisk (100k points,
-    hole V, with the unit sticks' curvature decay of the README): one edge gave two ends
-    3.8 d apart along it and 0.5-1.7 d across, five ends could not be matched, and the hole
-    was filled as one face, 5.5 d off."""
+    opposite sides. The end nearer the centroid is kept: two ends of one edge would leave an
+    odd end that matches nothing, and the hole would be filled as one face."""
     kept: list[int] = []
     for end in sorted(ends, key=lambda e: float(np.linalg.norm(cloud[e] - centroid))):
         if not any(

@@ -339,11 +339,11 @@ def _relieved_beside_features(
     corner (the stick field's candidates, before thinning) and within 2.5 d of its points.
 
     Beside an edge a rim point's neighbourhood folds over onto the other face, which covers part
-    of its empty sector in projection, so every criterion scores lower. Measured on a hole of
-    radius 3.3 d across a 90° edge: the four rim points next to the edge scored 0.45-0.49, the
-    loop broke at both crossings and the hole was lost; with the relief it closes. Its
-    16 neighbours reach about 2.3 d: round a cube corner cut to 3.4 d the rim points between
-    the edges (2.2 d from them, outside the band) scored 0.43-0.49, and 6 of 13 were left.
+    of its empty sector in projection, so every criterion scores lower: on a hole of radius
+    3.3 d across a 90° edge the four rim points next to the edge score 0.45-0.49, and without
+    the relief the loop breaks at both crossings. A point's 16 neighbours reach about 2.3 d,
+    hence the 2.5 d: round a cube corner cut to 3.4 d the rim points between the edges (2.2 d
+    from them, outside the band) score 0.43-0.49.
     """
     band = (features.edge_ratio >= EDGE_RATIO) | (features.corner_ratio >= CORNER_RATIO)
     candidates = np.flatnonzero(~boundary.mask & ~band & (boundary.score >= threshold - FEATURE_RELIEF))

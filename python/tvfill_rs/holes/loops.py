@@ -86,7 +86,7 @@ def _closing_pair(cloud: Array, chains: list[Indices], link: float) -> tuple[int
 
 
 def order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) -> tuple[Indices, bool]:
-    """`members` ordered along their curve, and whether the curve closes (SPEC §5.2).
+    """`members` ordered along their curve, and whether the curve closes (docs/method.md §5).
 
     The walk steps to the nearest unvisited member ahead, where "ahead" is the boundary's
     tangent at the current point (the normal crossed with the gap direction), signed to

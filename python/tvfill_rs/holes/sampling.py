@@ -31,16 +31,16 @@ THINNING = 1.6
 #: A cloud with at least this share of duplicated points (`TensorField.duplicate_share`; 1.8 %
 #: of uniformly random points have a neighbour that near, no point of the test shapes or
 #: models) is searched without its duplicates. With every point of a holed plane given twice,
-#: a point's 16 neighbours were 8 places: the rim scores, made for 16, broke one hole of
-#: radius 5 d into two open chains, taken for borders with notches (hypothesis, seed 86).
+#: a point's 16 neighbours are 8 places: the rim scores, made for 16, can break a hole into
+#: two open chains, taken for borders with notches.
 DUPLICATED = 0.05
 
 
 #: A cloud whose spacing estimated from 1024 of its points is under this many square roots of
 #: its area per point is irregular (IRREGULAR) beyond doubt: the estimate was within 1.6 % of
 #: the spacing on 8 clouds (random and even, 2,000 to 1M points; 0.50-1.01 of that root). Its
-#: even subset is taken before the boundary criteria, which would run on the whole cloud only
-#: to tell it is irregular (1.5 s on 1M random points).
+#: even subset is taken first, so the boundary criteria do not run on the whole cloud only to
+#: tell it is irregular (1.5 s on 1M random points).
 CLEARLY_IRREGULAR = 0.6
 
 

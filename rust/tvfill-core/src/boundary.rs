@@ -1,4 +1,4 @@
-//! Per-point hole-boundary criteria (SPEC §3, the paper's Eqs. 3–5) on the k nearest
+//! Per-point hole-boundary criteria (docs/method.md §3, the paper's Eqs. 3–5) on the k nearest
 //! neighbours of every point.
 //!
 //! Every point's neighbours are projected onto its tangent plane, whose normal is the local
@@ -88,8 +88,8 @@ impl Default for Row {
 
 /// The covariance of `offsets` (relative to the point) about their mean, and their
 /// Gaussian-weighted covariance about the weighted centroid (the point itself included, with
-/// weight 1; scale = the farthest neighbour: SPEC §2.2's "weighted_cov", measured 0.89 on a
-/// straight border row, 0.03 inside).
+/// weight 1; scale = the farthest neighbour): on a jittered grid its shape criterion reads
+/// 0.89 on a straight border row and 0.03 inside, where the first-pass tensor reads 0.02 and 0.01.
 fn covariances(offsets: &[DVec3], weights: &mut Vec<f64>) -> [Sym3; 2] {
     let mean = offsets.iter().copied().sum::<DVec3>() / offsets.len() as f64;
     let mut covariance = Sym3::ZERO;

@@ -4,10 +4,9 @@
 //! eigenvalue (from Smith's trigonometric formula, evaluated by Newton's method, and a cross
 //! product), completed to an orthonormal basis. In that basis the matrix is block diagonal to
 //! rounding error, and one Jacobi rotation finishes the 2x2 block. Eight matrices go through
-//! these steps together in SIMD lanes ([`eigh3_lanes`]), branch-free: measured on 1M random
-//! tensors, one thread, 107 ms with four lanes and 88 ms with eight (SSE2 computes two at a
-//! time; eight give the processor independent chains to overlap; with AVX2, four at a time,
-//! [`crate::simd::fastest`]). A matrix whose result
+//! these steps together in SIMD lanes ([`eigh3_lanes`]), branch-free: eight rather than four
+//! give the processor independent chains to overlap (SSE2 computes two at a time, AVX2 four,
+//! [`crate::simd::fastest`]), a fifth less time on one thread. A matrix whose result
 //! is not diagonal to 4ε afterwards (nearly repeated eigenvalues, where the closed form loses
 //! half its digits) is redone by cyclic Jacobi from the same start until it is.
 //!
@@ -395,14 +394,14 @@ pub fn eigh3_rows(tensors: &[f64], values: &mut [f64], vectors: &mut [f64]) -> R
         .zip(vectors.par_chunks_mut(9 * CHUNK))
         .enumerate()
         .filter_map(|(c, ((rows, value), vector))| {
-            // Checked without a branch per value (measured: a tenth of the time with one), then
+            // Checked without a branch per value (one costs a tenth of the time), then
             // searched only when something is wrong.
             if !rows.iter().fold(true, |finite, v| finite & v.is_finite()) {
                 let row = rows.chunks_exact(9).position(|m| !m.iter().all(|v| v.is_finite()));
                 return Some(c * CHUNK + row.expect("a non-finite value"));
             }
             // Read straight from the rows, a lane group at a time (a list of them per chunk
-            // first cost about a fifth of the single-thread time: 1M tensors, 140 -> 107 ms).
+            // would cost about a fifth of the single-thread time).
             let groups = rows.chunks(9 * LANES).map(|group| {
                 let used = group.len() / 9;
                 let tensor = |i: usize| {

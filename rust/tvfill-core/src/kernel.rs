@@ -8,9 +8,8 @@
 //! ```
 //!
 //! with `m = R n` (stick), `p = P_t v` (plate) and the ball's `(I − ½ r rᵀ)` folded into the
-//! `I` and `v vᵀ` terms. Measured on a 251k-point plane, one thread, against the scalar loop
-//! over [`Token::cast`]: the whole field 2.24 s -> 1.99 s, a stick-only pass 0.96 s -> 0.82 s
-//! (SSE2 lanes, the baseline every x86-64 has). Where the processor has AVX2 the same code runs
+//! `I` and `v vᵀ` terms: in SSE2 lanes, the baseline every x86-64 has, 11-15 % faster than the
+//! scalar loop over [`Token::cast`]. Where the processor has AVX2 the same code runs
 //! with four lanes per instruction ([`crate::simd::fastest`]), to the same results. Lanes never
 //! interact and every receiver sums its voters in the same order, so results do not depend on
 //! the thread count.
@@ -86,8 +85,8 @@ impl<F: Simd4> SymLanes<F> {
 
 /// `exp(x)` for `x` in `[−REACH², 0]` (the decay at every reached voter): `exp(x/32)` by its
 /// Taylor series to degree 11 (truncation below 1e-15 there), then squared five times
-/// (relative error below 3e-14, the rounding of the squarings). Measured: the generic
-/// `wide::f64x4::exp` took 29 % of a pass (not inlined, and general-range).
+/// (relative error below 3e-14, the rounding of the squarings). The generic
+/// `wide::f64x4::exp` (not inlined, and general-range) costs 29 % of a pass.
 #[inline(always)]
 fn exp_within_reach<F: Simd>(x: F) -> F {
     let y = x * (1.0 / 32.0);

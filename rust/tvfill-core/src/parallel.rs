@@ -5,9 +5,9 @@
 //! inherits the pool's handle but not its threads, and would wait forever on it).
 //!
 //! Small work runs on the calling thread itself: handing it to a pool's thread and waking the
-//! caller again cost more than the work (measured from Python, a knn of 80 queries among 500
-//! points: 50-140 µs per call through a pool, against the few µs of the search; filling the
-//! holes of a 100k-point scan makes about 1,500 such calls).
+//! caller again costs more than the work (from Python, a knn of 80 queries among 500 points:
+//! 50-140 µs per call through a pool, against the few µs of the search; filling the holes of a
+//! 100k-point scan makes about 1,500 such calls).
 
 use std::cell::OnceCell;
 use std::collections::HashMap;
@@ -74,8 +74,7 @@ pub fn with_threads_for<R: Send>(
 }
 
 /// At most this many threads get a pool of their own ([`on_this_thread`]). Such a pool is never
-/// freed, not even when its thread ends (measured from Python: 2,000 short-lived threads that
-/// each ran one small knn grew the process by 15.5 MB, about 8 KB a thread), so a program
+/// freed, not even when its thread ends (about 8 KB a thread), so a program
 /// that starts a thread per call would grow without bound; past this many, small work goes to
 /// the shared one-thread pool instead (the same results, with a hand-off's cost).
 const OWN_POOLS_MAX: usize = 64;

@@ -7,8 +7,7 @@ use crate::tree::KdTree;
 /// Neighbours nearer than this fraction of the cloud's typical distance to its 8th nearest
 /// neighbour count as the same sample, not as a spacing: merged scans hold duplicates, exact
 /// or nearly so, and with every point of a holed plane given twice the mean nearest-neighbour
-/// distance was 0 (no scale could be chosen), with half of them twice 0.33 of the true
-/// spacing (and no hole was found). No point of the test shapes, Fandisk's vertices or a
+/// distance would be 0 (no scale could be chosen). No point of the test shapes, Fandisk's vertices or a
 /// 20k sample of it has a neighbour that near; 1.8 % of uniformly random points do.
 pub const DUPLICATE_FRACTION: f64 = 0.05;
 

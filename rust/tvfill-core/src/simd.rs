@@ -11,9 +11,8 @@
 //! with `Avx4` (four f64 per AVX instruction) after checking that the processor has AVX2,
 //! else with `wide`'s `f64x4`. Both execute the same IEEE operations in the same order (no
 //! fused multiply-add), so they give the same results to the last bit (the tests compare
-//! them); only the speed differs. Measured on a 1M-point plane, two threads: the ball pass
-//! 1.66 -> 1.09 s, the ball pass and the unit sticks 2.96 -> 1.84 s (the whole library
-//! compiled for AVX2 gave the same); 1M tensors decomposed 49 -> 42 ms.
+//! them); only the speed differs. On a 1M-point plane, two threads, the ball pass takes 1.09 s
+//! with AVX2 against 1.66 s with SSE2 (as fast as the whole library compiled for AVX2).
 
 use std::ops::{Add, AddAssign, BitAnd, Div, Mul, Neg, Sub, SubAssign};
 

@@ -143,8 +143,8 @@ fn height(
 /// definite `a`, `tr(a) tr(a⁻¹)` lies between the condition number and 36 times it (six
 /// eigenvalues), and the Cholesky factor `L` gives `tr(a⁻¹) = ‖L⁻¹‖²_F`. Only a matrix
 /// whose bounds straddle the limit (or that is not numerically positive definite) is
-/// decomposed. Measured on the 298 fits of filling the 100k Fandisk: 89 -> 60 ms, the same
-/// heights to the last bit.
+/// decomposed: a third less time than decomposing every matrix, the same heights to the last
+/// bit.
 fn well_conditioned(a: &[[f64; 6]; 6]) -> bool {
     // A factor 2 of margin each side, far beyond the rounding of either computation.
     match trace_bound(a) {

@@ -1,4 +1,4 @@
-//! Closed-form tensor votes and the voting passes (SPEC §1.3–1.5).
+//! Closed-form tensor votes and the voting passes (docs/method.md §2).
 //!
 //! A voter at `x_j` casts a vote at a receiver `x` through `v = x − x_j`, `l = ‖v‖`,
 //! `r = v / l`, the decay `c = exp(−l²/σ²)` and the reflection `R = I − 2 r rᵀ` (the
@@ -17,7 +17,7 @@
 //! Expanding `R M R` with `m = M r = (1 − ¾‖p‖²) p` gives the plate vote without matrix
 //! products: `P/c = (1 − ‖p‖²/4) P_t − ½ p pᵀ − 2α (r pᵀ + p rᵀ) + 4α‖p‖² r rᵀ`, `α = 1 − ¾‖p‖²`.
 //!
-//! Votes reach `2.5σ` (weight `e^−6.25 ≈ 1.9e−3` there; the SPEC's `3σ` adds a ring that
+//! Votes reach `2.5σ` (weight `e^−6.25 ≈ 1.9e−3` there; the paper's `3σ` adds a ring that
 //! holds 0.2 % of a flat neighbourhood's weight at 44 % more pairs). A voter at the receiver's own position
 //! casts nothing: the direction `r` is undefined.
 
@@ -37,16 +37,13 @@ use crate::token::Token;
 use crate::tree::KdTree;
 use crate::{Error, Result};
 
-/// Votes reach this many `σ`. Measured against the SPEC's 3: the field 25-30 % faster (a
-/// 490k-point plane, one thread: 3.54 -> 2.66 s, 4.28 -> 2.97 s with the stick field), normals
-/// on noisy analytic shapes changed by at most 0.011°, the edge signature `λ2/λ1` by 1e-4,
-/// Fandisk's boundary points and holes identical, its Table 3 errors equal to 0.001 d.
+/// Votes reach this many `σ`. Against the paper's 3 the field is 25-30 % faster, while normals
+/// on noisy analytic shapes differ by at most 0.011°, the edge signature `λ2/λ1` by 1e-4, and
+/// Fandisk's boundary points, holes and Table 3 errors (to 0.001 d) are the same.
 pub const REACH: f64 = 2.5;
-/// Default scale: `σ = DEFAULT_SIGMA_PER_SPACING · d`. Measured on analytic shapes with
-/// 0.01 d noise (README, "Choosing sigma"): from 2 d to 2.8 d the worst normal error on a
-/// sphere falls from 0.75° to 0.47° and the edge signature `λ2/λ1` of points on a 90° edge
-/// rises from 0.89 to 0.93; 2.8 d (the SPEC's value) keeps `λ2/λ1 > 0.9` with margin, at
-/// about twice the cost of 2 d.
+/// Default scale: `σ = DEFAULT_SIGMA_PER_SPACING · d`, the paper's best σ on Fandisk. On
+/// analytic shapes with 0.01 d noise (`benchmarks/sigma_sweep.py`, docs/benchmarks.md) it is
+/// the smallest scale that keeps the edge signature `λ2/λ1 > 0.9` on a 90° edge with margin.
 pub const DEFAULT_SIGMA_PER_SPACING: f64 = 2.8;
 /// Upper bound on the votes one call may cast (a few minutes of work on two cores):
 /// a `σ` so large that it reaches most of the cloud is a mistake, not a wish to wait hours.
@@ -149,7 +146,7 @@ fn vote_block(
 ) {
     let radius = REACH * sigma;
     let (centre, search) = block_search(receivers, radius);
-    // Buffers kept per thread: allocating them per block was 9 % of a pass. Nothing inside
+    // Buffers kept per thread: allocating them per block costs 9 % of a pass. Nothing inside
     // the borrow hands work to rayon, so a thread cannot re-enter it.
     thread_local! {
         static BUFFERS: RefCell<(Vec<u32>, VoterLanes)> = RefCell::default();
@@ -228,7 +225,7 @@ fn refined_token(eigen: &Eigen3) -> Token {
     Token { stick: token.stick / l1, plate: token.plate / l1, ball: 0.0, ..token }
 }
 
-/// The tensor field of a cloud by sparse voting (SPEC §1.5).
+/// The tensor field of a cloud by sparse voting (docs/method.md §2).
 ///
 /// Unoriented points (`normals = None`) start as unit balls; a second pass re-encodes each
 /// point by the stick and plate parts of its first-pass tensor. Points with normals start as

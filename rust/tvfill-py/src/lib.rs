@@ -90,9 +90,8 @@ fn as_tensor_rows<'a>(array: &'a PyReadonlyArray3<'_, f64>, name: &str) -> PyRes
 
 /// A zeroed array of `dims` that the core writes into (`fill` gets its values, flat, and runs
 /// with the GIL released; `cost` as in [`run`]). Numpy allocates it and asks the kernel for
-/// huge pages, which a Rust `Vec` does not get: measured here, writing a fresh (1M, 9) float64
-/// array took 14.6 ms that way and 29 ms without huge pages, a third of `eigh3`'s time on 1M
-/// tensors.
+/// huge pages, which a Rust `Vec` does not get: a fresh (1M, 9) float64 array is written in
+/// half the time, which is a third of `eigh3`'s time on 1M tensors.
 fn filled<'py, T, D, R>(
     py: Python<'py>,
     dims: impl IntoDimension<Dim = D>,
