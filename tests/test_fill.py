@@ -440,6 +440,21 @@ def test_same_result_on_one_and_two_threads():
     np.testing.assert_array_equal(one.normals, two.normals)
 
 
+def test_the_stages_by_hand_give_the_pipeline_s_points():
+    # One Cloud through vote, detect_holes and fill_hole, hole by hole: fill_holes' new points.
+    points = three_holed_plane()
+    cloud = tv.Cloud.of(points)
+    detection = tv.detect_holes(cloud, tv.vote(cloud, stick_field=True))
+    whole = tv.fill_holes(points)
+    assert len(detection.holes) == 3
+    for hole, filled in zip(detection.holes, whole.holes):
+        one = tv.fill_hole(cloud, hole, detection)
+        assert len(one) > 0 and not one.on_feature.any()
+        np.testing.assert_array_equal(one.points, whole.points[filled.new_points])
+        np.testing.assert_array_equal(one.confidence, whole.confidence[filled.new_points])
+        assert np.abs(one.points[:, 2]).max() < 1e-9 and np.allclose(np.abs(one.normals[:, 2]), 1)
+
+
 def test_the_same_threads_fill_the_holes_of_every_call(monkeypatch):
     # Threads that call the Rust core keep a small pool there: fresh threads per call leaked it.
     points = three_holed_plane()

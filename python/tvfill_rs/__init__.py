@@ -12,7 +12,7 @@ from .cloud import Cloud, knn, spacing
 from .curves import FeatureCurve, reconstruct_features
 from .errors import FileFormatError, InvalidInputError, InvalidParameterError, TvfillError
 from .features import Features, detect_features
-from .fill import fill_hole
+from .fill import HoleFill, fill_hole
 from .holes import Detection, Hole, detect_holes, detection_field, find_holes
 from .io import PointCloud, from_open3d, from_trimesh, read, to_open3d, to_trimesh, write
 from .pipeline import FilledHole, FillResult, fill_holes
@@ -35,6 +35,7 @@ __all__ = [
     "FillResult",
     "FilledHole",
     "Hole",
+    "HoleFill",
     "InvalidInputError",
     "InvalidParameterError",
     "detect_boundary",

@@ -200,9 +200,9 @@ def _front_row(cloud: Array, mask: NDArray[np.bool_], gap_directions: Array, d: 
     """`mask` without the points behind the rim: those with another of its points within 1.6 d
     at least 0.8 d nearer the empty side (along their gap direction), less than one row of a
     sample apart. A row behind the rim still sees much of the hole and often scores as a rim
-    point: on planes with round holes of 3-15 d (40 random ones) this took the precision
-    against "within 1 d of the cut" from 0.888 to 0.910 and the recall from 0.972 to 0.957
-    (0.7 d: 0.951 and 0.922; 0.9 d: 0.890 and 0.971)."""
+    point: on planes with round holes of 3-15 d (40 random ones), precision against "within
+    1 d of the cut" 0.910 and recall 0.957 with 0.8 d, 0.888 and 0.972 without the step (0.7 d:
+    0.951 and 0.922; 0.9 d: 0.890 and 0.971)."""
     members = np.flatnonzero(mask)
     if len(members) < 2:
         return mask

@@ -62,7 +62,7 @@ def detect_features(
     Parameters
     ----------
     points : (n, 3) array-like, model units
-    field : the points's tensor field (:func:`vote`); computed when not given
+    field : the cloud's tensor field (:func:`vote`); computed when not given
     edge_ratio : edge candidates have ``λ2/λ1 >= edge_ratio`` (default ``tan²(20°)``, 40° edges)
     corner_ratio : corner candidates have ``λ3/λ1 >= corner_ratio``
     """

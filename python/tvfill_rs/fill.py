@@ -4,6 +4,7 @@ grown from its own rim (:func:`fill_hole`).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,6 +26,23 @@ Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
 
+@dataclass(frozen=True, eq=False)
+class HoleFill:
+    """The new points of one hole."""
+
+    points: Array  #: (m, 3)
+    normals: Array  #: (m, 3), unit
+    confidence: Array  #: (m,) stick strength of the votes at each point; 1 on rebuilt edges
+    on_feature: NDArray[np.bool_]  #: (m,) which points lie on rebuilt edges and corners
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def where(self, keep: NDArray[np.bool_]) -> HoleFill:
+        """The points where `keep` is true."""
+        return HoleFill(self.points[keep], self.normals[keep], self.confidence[keep], self.on_feature[keep])
+
+
 def fill_hole(
     points: Any,
     hole: Hole,
@@ -33,9 +51,9 @@ def fill_hole(
     surface: str = "quadric",
     workers: int | None = None,
     spacing: float | None = None,
-) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+) -> HoleFill:
     """New points for one hole of `points` (an array or a :class:`Cloud`, the one `detection`
-    was made of): `(points, normals, confidence, on_feature)`.
+    was made of).
 
     Featured holes get their edges rebuilt first and are filled face by face (sub-holes).
     `surface` picks how a new point finds the surface along its normal: ``"quadric"`` (a
@@ -161,9 +179,9 @@ def fill_hole(
             (curve_points, feature_normals, np.ones(len(curve_points)), np.ones(len(curve_points), bool))
         )
     if not results:
-        return np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool)
+        return HoleFill(np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool))
     points, normals, confidence, on_feature = (np.concatenate(parts) for parts in zip(*results))
-    return points, normals, confidence, on_feature
+    return HoleFill(points, normals, confidence, on_feature)
 
 
 def _refine_curve(

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from . import _validate
 from .cloud import Cloud, knn
-from .fill import fill_hole, spacing_around
+from .fill import HoleFill, fill_hole, spacing_around
 from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
 from .holes.detection import Detection, detect_holes
@@ -63,7 +63,7 @@ def fill_holes(
     progress: bool = False,
     workers: int | None = None,
 ) -> FillResult:
-    """Find every hole of a points and fill it (the whole pipeline in one call).
+    """Find every hole of a cloud and fill it (the whole pipeline in one call).
 
     Parameters
     ----------
@@ -86,7 +86,7 @@ def fill_holes(
     filled, count = [], len(points)
     holes = detection.holes
 
-    def fill_one(number: int) -> tuple[Array, Array, Array, NDArray[np.bool_]] | None:
+    def fill_one(number: int) -> HoleFill | None:
         hole = holes[number]
         if (hole.kind == "unclosed" and not fill_unclosed) or (limit is not None and hole.radius > limit):
             return None
@@ -110,15 +110,14 @@ def fill_holes(
                 if progress:
                     _show_progress(number + 1, len(holes), f"{hole.kind}, left unfilled", 0)
                 continue
-            added, added_normals, confidence, on_features = found
-            indices = np.arange(count, count + len(added))
-            filled.append(FilledHole(hole, indices, indices[on_features]))
-            all_points.append(added)
-            all_normals.append(added_normals)
-            all_confidence.append(confidence)
-            count += len(added)
+            indices = np.arange(count, count + len(found))
+            filled.append(FilledHole(hole, indices, indices[found.on_feature]))
+            all_points.append(found.points)
+            all_normals.append(found.normals)
+            all_confidence.append(found.confidence)
+            count += len(found)
             if progress:
-                _show_progress(number + 1, len(holes), hole.kind, len(added))
+                _show_progress(number + 1, len(holes), hole.kind, len(found))
     finally:  # an error or an interrupt: the holes not started yet are not filled in vain
         for future in futures.values():
             future.cancel()
@@ -176,11 +175,8 @@ def _hole_pool(workers: int | None, holes: int) -> ThreadPoolExecutor | _InThisT
         return _POOLS[threads]
 
 
-def _filled_from(
-    cloud: Array, number: int, detection: Detection, workers: int | None
-) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
-    """`fill_hole` of the detection's hole `number`: new points, normals, confidence and which
-    of them lie on rebuilt features."""
+def _filled_from(cloud: Array, number: int, detection: Detection, workers: int | None) -> HoleFill:
+    """`fill_hole` of the detection's hole `number`."""
     hole = detection.holes[number]
     if detection.on_sample is None:
         return fill_hole(cloud, hole, detection, workers=workers)
@@ -195,11 +191,10 @@ def _filled_from(
     # cloud has points the subset left out: new points need room from those too (the
     # room new points keep from known ones, see `advance`); else the fill of a random
     # plane's hole can be 1.6x as dense as the cloud.
-    room = np.ones(len(found[0]), dtype=bool)
-    if len(found[0]):
-        room = knn(nearby, 1, found[0])[1][:, 0] >= ROOM * FRONT_SPACING * step
-    added, added_normals, confidence, on_features = found
-    return added[room], added_normals[room], confidence[room], on_features[room]
+    room = np.ones(len(found), dtype=bool)
+    if len(found):
+        room = knn(nearby, 1, found.points)[1][:, 0] >= ROOM * FRONT_SPACING * step
+    return found.where(room)
 
 
 def _show_progress(done: int, total: int, kind: str, added: int) -> None:
