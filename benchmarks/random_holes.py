@@ -47,9 +47,9 @@ def run(name: str, count: int, rounds: int) -> list[tuple[float, float, bool]]:
     print(f"\n{name}: {len(points)} points, d = {d:.4f}")
     print(
         "| round | radius (d) | from an edge (d) | featured, "
-        "ends | new points | max error (d) | covered | right |"
+        "ends | method | new points | max error (d) | covered | right |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for round_ in range(rounds):
         holes = holes_for(points, to_edge, d, np.random.default_rng(round_))
         cut = points
@@ -60,7 +60,7 @@ def run(name: str, count: int, rounds: int) -> list[tuple[float, float, bool]]:
             found = [h for h in result.holes if np.linalg.norm(h.hole.centroid - centre) <= radius]
             if not found:
                 rows.append((np.inf, 0.0, False))
-                print(f"| {round_} | {radius / d:.1f} | | not found | | | | no |")
+                print(f"| {round_} | {radius / d:.1f} | | not found | | | | | no |")
                 continue
             filled = min(found, key=lambda h: np.linalg.norm(h.hole.centroid - centre))
             new = result.points[filled.new_points]
@@ -75,9 +75,11 @@ def run(name: str, count: int, rounds: int) -> list[tuple[float, float, bool]]:
             hole = filled.hole
             kind = f"{'yes' if hole.featured else 'no'}, {len(hole.feature_ends)}"
             print(
-                f"| {round_} | {radius / d:.1f} | {edge:.1f} | {kind} | {len(new)} | {error:.3f} | "
-                f"{100 * covered:.0f} % | {'yes' if right else 'no'} |"
+                f"| {round_} | {radius / d:.1f} | {edge:.1f} | {kind} | {filled.method} | {len(new)} | "
+                f"{error:.3f} | {100 * covered:.0f} % | {'yes' if right else 'no'} |"
             )
+            if filled.reason:
+                print(f"|   | | | | {filled.reason} | | | | |")
     return rows
 
 

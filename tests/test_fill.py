@@ -417,7 +417,11 @@ def test_result_fields_and_limits():
     n = len(points)
     assert result.points.shape == result.normals.shape and len(result.confidence) == len(result.points)
     assert np.allclose(np.linalg.norm(result.normals, axis=1), 1)
-    assert np.all((result.confidence[n:] > 0.5) & (result.confidence[n:] <= 1))
+    # Confidence: the votes' stick strength (near 1 on a plane) times exp(-δ / 10 d), δ the
+    # distance to the nearest input point.
+    d = tv.spacing(points)
+    fading = np.exp(-tv.knn(points, 1, result.points[n:])[1][:, 0] / (10 * d))
+    assert np.all((result.confidence[n:] > 0.85 * fading) & (result.confidence[n:] <= fading + 1e-12))
     assert sorted(len(h.new_points) > 0 for h in result.holes) == [True, True]
     assert np.array_equal(
         np.sort(np.concatenate([h.new_points for h in result.holes])), np.arange(n, len(result.points))

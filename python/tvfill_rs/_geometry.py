@@ -136,3 +136,20 @@ def off_line(point: Array, line: tuple[Array, Array]) -> float:
 def mean_axis(normals: Array) -> Array:
     """The mean direction of unoriented unit vectors (the principal axis of their scatter)."""
     return np.linalg.eigh(normals.T @ normals)[1][:, 2]
+
+
+def normal_groups(normals: Array, count: int) -> Indices | None:
+    """`count` groups of unoriented `normals` (k-means on their directions, from the most
+    different ones), or None if one has fewer than 3."""
+    outer = np.abs(normals @ normals.T)
+    i, j = np.unravel_index(np.argmin(outer), outer.shape)
+    seeds = [int(i), int(j)]
+    while len(seeds) < count:  # the normal least like every seed
+        seeds.append(int(np.argmin(np.max(outer[:, seeds], axis=1))))
+    centres = normals[seeds]
+    for _ in range(10):
+        labels = np.argmax(np.abs(normals @ centres.T), axis=1)
+        if np.bincount(labels, minlength=count).min() < 3:
+            return None
+        centres = np.array([mean_axis(normals[labels == k]) for k in range(count)])
+    return labels

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ._geometry import line_through, mean_axis, off_line, within
+from ._geometry import line_through, normal_groups, off_line, within
 from .cloud import knn
 from .holes.classify import Hole
 from .holes.detection import Detection
@@ -186,7 +186,7 @@ def face_intersection(
     two planes, three are tried (a corner's third face 4 d behind an end: 2-means put it with
     one of the others)."""
     for count in (2, 3):
-        labels = _normal_groups(normals, count)
+        labels = normal_groups(normals, count)
         if labels is None:
             return None
         planes = []
@@ -210,23 +210,6 @@ def face_intersection(
     system = np.array([n1, n2, direction])
     origin = np.linalg.solve(system, [n1 @ c1, n2 @ c2, direction @ near])
     return origin, direction
-
-
-def _normal_groups(normals: Array, count: int) -> Indices | None:
-    """`count` groups of unoriented `normals` (k-means on their directions, from the most
-    different ones), or None if one has fewer than 3."""
-    outer = np.abs(normals @ normals.T)
-    i, j = np.unravel_index(np.argmin(outer), outer.shape)
-    seeds = [int(i), int(j)]
-    while len(seeds) < count:  # the normal least like every seed
-        seeds.append(int(np.argmin(np.max(outer[:, seeds], axis=1))))
-    centres = normals[seeds]
-    for _ in range(10):
-        labels = np.argmax(np.abs(normals @ centres.T), axis=1)
-        if np.bincount(labels, minlength=count).min() < 3:
-            return None
-        centres = np.array([mean_axis(normals[labels == k]) for k in range(count)])
-    return labels
 
 
 def _edge_between(a: _FeatureEnd, b: _FeatureEnd, spacing: float) -> Array:

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _graph
+from ._geometry import line_through, mean_axis, normal_groups, within
 from ._graph import along_path, near_pairs
 from .cloud import Cloud, knn
 from .errors import InvalidInputError
@@ -25,6 +26,12 @@ EDGE_RATIO = float(np.tan(np.radians(20.0)) ** 2)
 
 #: Corner candidates: ``λ3/λ1`` at least this.
 CORNER_RATIO = 0.2
+
+
+#: A crease: the normals beside an edge fall into two groups at least CREASE_ANGLE degrees
+#: apart and CREASE_CONTRAST times their own spread (see `is_crease`).
+CREASE_ANGLE = 25.0
+CREASE_CONTRAST = 15.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -230,3 +237,33 @@ def beside_features(cloud: Array, which: Indices, features: Features, d: float) 
     if len(marked) == 0 or len(which) == 0:
         return np.zeros(len(which), dtype=bool)
     return knn(cloud[marked], 1, cloud[which])[1][:, 0] <= 2.5 * d
+
+
+def is_crease(cloud: Array, normals: Array, members: Indices, d: float) -> bool:
+    """Whether the edge points `members` lie on a crease, where two faces meet: the points
+    2.5-5 d from them (past the band where normals blend across the edge) and beside them (not
+    past the set's ends, where a corner's third face would be) fall into two groups of normals
+    whose mean directions differ by CREASE_ANGLE or more and by CREASE_CONTRAST times the
+    groups' rms spread about their means. On a curved surface (a sphere, a bunny's ear) the
+    normals turn smoothly, and two groups of smoothly turning normals lie a few times their
+    spread apart (up to 12 on the bunny's and armadillo's edge sets); on a crease the faces'
+    normals barely spread (20-900 times on Fandisk's)."""
+    if len(members) < 3:
+        return False
+    centre, direction = line_through(cloud[members])
+    along = (cloud[members] - centre) @ direction
+    nearby = within(cloud, centre, float(np.abs(along).max()) + 5 * d)
+    gap = knn(cloud[members], 1, cloud[nearby])[1][:, 0]
+    beside = np.abs((cloud[nearby] - centre) @ direction) <= np.abs(along).max()
+    ring = nearby[(gap >= 2.5 * d) & (gap <= 5 * d) & beside]
+    if len(ring) < 8:
+        return False
+    unit = normals[ring] / np.linalg.norm(normals[ring], axis=1, keepdims=True)
+    labels = normal_groups(unit, 2)
+    if labels is None:
+        return False
+    means = np.array([mean_axis(unit[labels == k]) for k in range(2)])
+    apart = float(np.degrees(np.arccos(min(1.0, abs(float(means[0] @ means[1]))))))
+    spread = np.degrees(np.arccos(np.clip(np.abs(np.sum(unit * means[labels], axis=1)), 0, 1)))
+    rms = float(np.sqrt(np.mean(spread**2)))
+    return apart >= CREASE_ANGLE and apart >= CREASE_CONTRAST * max(rms, 0.5)

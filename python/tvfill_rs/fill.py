@@ -16,9 +16,10 @@ from ._graph import near_pairs
 from .cloud import Cloud, knn
 from .curves import FeatureCurve, following, in_hole, reconstruct_features
 from .errors import InvalidInputError, InvalidParameterError
-from .front import KnownSurface, Region, advance, tree_of
+from .front import ROOM, KnownSurface, Region, advance, tree_of
 from .holes.classify import Hole
 from .holes.detection import Detection
+from .sheet import RimSheet, confidence_near, curtain, sheet_fill
 from .subholes import SubHoles, by_face, faces_apart, trimmed_faces
 from .surface import quadric_height, surface_share
 
@@ -32,15 +33,28 @@ class HoleFill:
 
     points: Array  #: (m, 3)
     normals: Array  #: (m, 3), unit
-    confidence: Array  #: (m,) stick strength of the votes at each point; 1 on rebuilt edges
+    confidence: Array  #: (m,) how far to trust each point, in (0, 1] (docs/method.md §8)
     on_feature: NDArray[np.bool_]  #: (m,) which points lie on rebuilt edges and corners
+    method: str = "front"  #: "front" (grown from the rim), "sheet" (the rim's smooth sheet) or "none"
+    reason: str = ""  #: why the front was not kept ("sheet"), or why the hole is left unfilled ("none")
 
     def __len__(self) -> int:
         return len(self.points)
 
     def where(self, keep: NDArray[np.bool_]) -> HoleFill:
         """The points where `keep` is true."""
-        return HoleFill(self.points[keep], self.normals[keep], self.confidence[keep], self.on_feature[keep])
+        return HoleFill(
+            self.points[keep],
+            self.normals[keep],
+            self.confidence[keep],
+            self.on_feature[keep],
+            self.method,
+            self.reason,
+        )
+
+    @staticmethod
+    def unfilled(reason: str) -> HoleFill:
+        return HoleFill(np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool), "none", reason)
 
 
 def fill_hole(
@@ -80,6 +94,7 @@ def fill_hole(
     around = around[_linked_to_rims(cloud, around, rims, d)]
     strength = surface_share(field.eigenvalues[around])
     step = _sample_spacing(cloud[nearby], cloud[around], 3 * d) if spacing is None else spacing
+    rim = _Rim.of(cloud, field.normals, hole, rims, around, frame, d)
     curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
     # Where the edges leave the rim: from the whole pieces, before their stretches outside
     # the hole are dropped (at a cube corner cut to 3.5 d a leg kept two points, the nearest
@@ -179,9 +194,66 @@ def fill_hole(
             (curve_points, feature_normals, np.ones(len(curve_points)), np.ones(len(curve_points), bool))
         )
     if not results:
-        return HoleFill(np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0, bool))
+        return HoleFill.unfilled("no face of the hole has points to grow from")
     points, normals, confidence, on_feature = (np.concatenate(parts) for parts in zip(*results))
-    return HoleFill(points, normals, confidence, on_feature)
+    confidence = confidence * confidence_near(points, cloud[around], d)
+    # A featured fill turns at its rebuilt edges and wraps round corners: no height field over
+    # the hole's plane to check it against (its faces are held to their edges' planes instead).
+    problem = None if hole.featured else rim.curtain(points, normals, step, d)
+    if problem is None:
+        return HoleFill(points, normals, confidence, on_feature)
+    return _sheet(rim, cloud[nearby], step, d, f"the front was not one sheet ({problem})")
+
+
+#: The sheet is fitted to the points within this many spacings of the rim.
+SHEET_BAND = 4.0
+
+
+@dataclass(frozen=True)
+class _Rim:
+    """What a fill is checked against: the hole's frame and outline, its rim's heights and
+    normals, and the points around it."""
+
+    frame: Frame
+    outline: Array
+    islands: list[Array]
+    heights: Array
+    normals: Array
+    around: Array
+    around_normals: Array
+
+    @staticmethod
+    def of(
+        cloud: Array, normals: Array, hole: Hole, rims: Indices, around: Indices, frame: Frame, d: float
+    ) -> _Rim:
+        # The sheet is fitted to the points near the rim: farther out, a curved surface is
+        # no longer a quadric over the hole's plane.
+        around = around[knn(cloud[rims], 1, cloud[around])[1][:, 0] <= SHEET_BAND * d]
+        return _Rim(
+            frame,
+            frame.project(cloud[hole.boundary]),
+            [frame.project(cloud[i]) for i in hole.islands],
+            (cloud[rims] - hole.centroid) @ hole.normal,
+            signed_like(normals[rims], hole.normal),
+            cloud[around],
+            signed_like(normals[around], hole.normal),
+        )
+
+    def curtain(self, points: Array, normals: Array, step: float, d: float) -> str | None:
+        return curtain(points, normals, self.outline, self.normals, self.frame, self.heights, step, d)
+
+
+def _sheet(rim: _Rim, known: Array, step: float, d: float, reason: str) -> HoleFill:
+    """The hole filled as the smooth sheet its rim predicts, or left unfilled with the reason."""
+    sheet = RimSheet.fit(rim.frame, rim.around, rim.around_normals, d)
+    if isinstance(sheet, str):
+        return HoleFill.unfilled(f"{reason}; no sheet: {sheet}")
+    points, normals = sheet_fill(sheet, rim.outline, rim.islands, known, step, ROOM)
+    problem = rim.curtain(points, normals, step, d)
+    if problem is not None:
+        return HoleFill.unfilled(f"{reason}; the sheet is no better: {problem}")
+    trust = confidence_near(points, known, d) * np.exp(-sheet.disagreement / d)
+    return HoleFill(points, normals, trust, np.zeros(len(points), bool), "sheet", reason)
 
 
 def _refine_curve(

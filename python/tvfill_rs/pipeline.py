@@ -34,6 +34,8 @@ class FilledHole:
     hole: Hole
     new_points: Indices  #: indices (into FillResult.points) of the points added for this hole
     feature_points: Indices  #: the subset of new_points on rebuilt edges and corners
+    method: str = "none"  #: how it was filled: "front", "sheet" or "none" (see HoleFill)
+    reason: str = ""  #: why the front was not kept, or why the hole is left unfilled
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,12 +108,14 @@ def fill_holes(
         for number, hole in enumerate(holes):
             found = futures[number].result()
             if found is None:
-                filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64)))
+                unclosed = hole.kind == "unclosed" and not fill_unclosed
+                why = "an unclosed hole (fill_unclosed is off)" if unclosed else "larger than max_hole_radius"
+                filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64), "none", why))
                 if progress:
                     _show_progress(number + 1, len(holes), f"{hole.kind}, left unfilled", 0)
                 continue
             indices = np.arange(count, count + len(found))
-            filled.append(FilledHole(hole, indices, indices[found.on_feature]))
+            filled.append(FilledHole(hole, indices, indices[found.on_feature], found.method, found.reason))
             all_points.append(found.points)
             all_normals.append(found.normals)
             all_confidence.append(found.confidence)

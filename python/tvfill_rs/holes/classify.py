@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from .._geometry import Frame, convex_hull, inside_polygon, polygon_area
 from ..cloud import knn
-from ..features import Features
+from ..features import Features, is_crease
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -138,16 +138,22 @@ def hole_of_loop(
     islands: list[Indices],
     frame: Frame,
     features: Features,
+    normals: Array,
     d: float,
     sample: SortedByX,
 ) -> Hole:
+    """The hole a rim loop bounds. It is featured where a crease runs into it (`is_crease`:
+    an edge set of a curved surface's own, its curvature or noise read as edges, is none) or a
+    crease's corner lies on its rim. `normals`: the cloud's, to tell creases by."""
     rim = cloud[loop]
     centroid = rim.mean(axis=0)
     radius = float(np.max(np.linalg.norm(frame.project(rim) - frame.project(centroid[None])[0], axis=1)))
     corners = np.flatnonzero(features.corner)
     corner_to_rim = knn(rim, 1, cloud[corners])[1][:, 0] if len(corners) else np.empty(0)
-    ends = _feature_ends(cloud, loop, centroid, features, d, corners[corner_to_rim <= 3.5 * d])
-    near_corner = bool(np.any(corner_to_rim <= 2 * d))
+    ends = _feature_ends(cloud, loop, centroid, features, normals, d, corners[corner_to_rim <= 3.5 * d])
+    near_corner = any(
+        is_crease(cloud, normals, np.array([corner]), d) for corner in corners[corner_to_rim <= 2 * d]
+    )
     return Hole(
         boundary=loop,
         kind=kind,
@@ -161,7 +167,13 @@ def hole_of_loop(
 
 
 def _feature_ends(
-    cloud: Array, loop: Indices, centroid: Array, features: Features, d: float, at_rim: Indices
+    cloud: Array,
+    loop: Indices,
+    centroid: Array,
+    features: Features,
+    normals: Array,
+    d: float,
+    at_rim: Indices,
 ) -> Indices:
     """Where the feature sets reach the hole's boundary: for every stretch of a set that comes
     within 3.5 d of it, the stretch's point nearest the hole's centroid. Edge points right at
@@ -170,9 +182,11 @@ def _feature_ends(
     and are cut off from the set (on a box slab, a set stopped 5 d short of the rim behind
     such a "corner"): a set reaches the rim also where it comes within 4 d of a corner within
     3.5 d of the rim (`at_rim`; sets are cut 2.5 d from corners). One set can reach a hole twice
-    (an edge that leaves it and comes back round a thin part): each stretch is an end."""
+    (an edge that leaves it and comes back round a thin part): each stretch is an end. None
+    count unless one of them is a crease's (the set's points within 8 d of it, `is_crease`):
+    then the weaker ends beside it are the same edges' and corners'."""
     rim = cloud[loop]
-    ends = []
+    ends, creased = [], False
     for members in features.sets:
         near = knn(rim, 1, cloud[members])[1][:, 0] <= 3.5 * d
         if len(at_rim):
@@ -184,7 +198,11 @@ def _feature_ends(
             # Stretches broken by a point or two of jitter reach the rim at one place: one end.
             if all(np.linalg.norm(cloud[end] - cloud[other]) > 3 * d for other in mine):
                 mine.append(end)
+                local = members[np.linalg.norm(cloud[members] - cloud[end], axis=1) <= 8 * d]
+                creased = creased or is_crease(cloud, normals, local, d)
         ends.extend(mine)
+    if not creased:  # edge sets of a curved surface's own: no edge runs into the hole
+        return np.empty(0, dtype=np.int64)
     return np.array(sorted(one_per_edge(cloud, ends, centroid, features.tangents, d)), dtype=np.int64)
 
 

@@ -306,7 +306,17 @@ def _detect(
     sample = SortedByX.of(cloud[:: max(1, len(cloud) // 50_000)])  # enough to tell which side is outside
     for (loop, frame), inner in zip(holes_loops, islands):
         holes.append(
-            hole_of_loop(cloud, loop, "island" if inner else "closed", inner, frame, features, d, sample)
+            hole_of_loop(
+                cloud,
+                loop,
+                "island" if inner else "closed",
+                inner,
+                frame,
+                features,
+                boundary.normals,
+                d,
+                sample,
+            )
         )
     scan_area = outline_area(cloud, border_loops)
     for loop, frame in borders:
@@ -319,6 +329,7 @@ def _detect(
                     [],
                     Frame.fit(cloud, boundary.normals, notch),
                     features,
+                    boundary.normals,
                     d,
                     sample,
                 )

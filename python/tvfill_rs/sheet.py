@@ -1,0 +1,205 @@
+"""The smooth sheet a hole's rim predicts, and the check that keeps every fill one sheet
+(docs/method.md §8).
+
+`RimSheet` fits the surface around a hole as a height field over the hole's plane: a quadric
+by least squares, then a thin-plate spline through what the quadric leaves, so that the sheet
+bends as little as the rim allows (the fairing of mesh hole fillers, solved for the whole hole
+at once). It fills large holes on curved surfaces, where a front grown from the rim drifts, and
+it is what a fill is checked against: `curtain` tells why a fill is not one sheet continuing
+its rim's surface (too many points, folds, points outside the rim's band).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._geometry import Frame, inside_polygon, polygon_area, spaced_subset
+from .cloud import knn
+from .front import FRONT_SPACING
+
+Array = NDArray[np.float64]
+
+#: A rim whose surface turns more than this from the hole's plane (degrees) on more than
+#: STEEP_SHARE of its band is no height field over the hole: a silhouette, the far side of an
+#: occlusion shadow, a thin part's edge.
+STEEP_ANGLE = 70.0
+STEEP_SHARE = 0.05
+
+#: A fill holds at most this many times the points a sheet of the hole's area needs.
+MAX_DENSITY = 1.3
+
+#: New points whose new neighbours within FOLD_REACH spacings turn more than FOLD_ANGLE
+#: degrees fold the fill over.
+FOLD_ANGLE = 45.0
+FOLD_REACH = 2.0
+
+#: Confidence halves about every CONFIDENCE_REACH · ln 2 spacings from the nearest input point.
+CONFIDENCE_REACH = 10.0
+
+
+@dataclass(frozen=True)
+class RimSheet:
+    """The height field `h(u, v)` over a hole's plane that the points around its rim predict."""
+
+    frame: Frame
+    quadric: Array  #: coefficients of the polynomial (`_quadric_terms`)
+    centres: Array  #: (m, 2) the thin-plate spline's centres
+    weights: Array  #: (m,) its kernel weights
+    affine: Array  #: (3,) its affine part
+    disagreement: float  #: rms height of the rim's points off the sheet, model units
+
+    @staticmethod
+    def fit(frame: Frame, points: Array, normals: Array, d: float) -> RimSheet | str:
+        """The sheet through `points` (around the rim, `normals` signed like the hole's), or
+        why there is none."""
+        if len(points) < 30:
+            return "too few points around the rim to fit a sheet"
+        steep = np.abs(normals @ frame.normal) < np.cos(np.radians(STEEP_ANGLE))
+        if steep.mean() > STEEP_SHARE:
+            return (
+                f"the surface around the rim turns more than {STEEP_ANGLE:.0f}° from the hole's plane "
+                f"on {100 * steep.mean():.0f} % of it (a silhouette, a shadow or a thin part)"
+            )
+        uv, h = frame.project(points), (points - frame.origin) @ frame.normal
+        design = _quadric_terms(uv)
+        quadric = np.asarray(np.linalg.lstsq(design, h, rcond=None)[0], dtype=np.float64)
+        residual = h - design @ quadric
+        # Heights averaged over 2 d discs (scanner noise averages out), one datum per disc: a
+        # well-conditioned spline that follows the rim's shape, not its noise.
+        neighbours, distances = knn(np.column_stack([uv, np.zeros(len(uv))]), min(16, len(uv)))
+        near = distances <= 2 * d
+        smoothed = np.sum(np.where(near, residual[neighbours], 0.0), axis=1) / near.sum(axis=1)
+        keep = spaced_subset(np.column_stack([uv, np.zeros(len(uv))]), 2 * d)
+        centres, values = uv[keep], smoothed[keep]
+        weights, affine = _thin_plate(centres, values, d)
+        sheet = RimSheet(frame, quadric, centres, weights, affine, 0.0)
+        disagreement = float(np.sqrt(np.mean((h - sheet.height(uv)) ** 2)))
+        return RimSheet(frame, quadric, centres, weights, affine, disagreement)
+
+    def height(self, uv: Array) -> Array:
+        return _quadric_terms(uv) @ self.quadric + self._spline(uv)
+
+    def points(self, uv: Array) -> tuple[Array, Array]:
+        """Points of the sheet over `uv` and their unit normals (signed like the hole's)."""
+        h = self.height(uv)
+        step = 1e-4 * max(float(np.ptp(self.centres)), 1.0)
+        du = (self.height(uv + [step, 0.0]) - self.height(uv - [step, 0.0])) / (2 * step)
+        dv = (self.height(uv + [0.0, step]) - self.height(uv - [0.0, step])) / (2 * step)
+        f = self.frame
+        points = f.origin + uv[:, :1] * f.u + uv[:, 1:] * f.v + h[:, None] * f.normal
+        normals = f.normal - du[:, None] * f.u - dv[:, None] * f.v
+        return points, normals / np.linalg.norm(normals, axis=1, keepdims=True)
+
+    def _spline(self, uv: Array) -> Array:
+        out = np.empty(len(uv))
+        for start in range(0, len(uv), 4096):  # kernel rows a block at a time
+            block = uv[start : start + 4096]
+            out[start : start + 4096] = _kernel(block, self.centres) @ self.weights
+        return out + self.affine[0] + uv @ self.affine[1:]
+
+
+def sheet_fill(sheet: RimSheet, outline: Array, islands: list[Array], known: Array, step: float, room: float):
+    """Points of `sheet` inside the hole's `outline` (in its plane), outside its `islands`, as
+    dense on the sheet as the front makes them (FRONT_SPACING `step` apart: a lattice of half
+    that in the plane, lifted onto the sheet and thinned there, so steep parts are not
+    sparser), with at least `room` steps from every `known` point."""
+    fine = FRONT_SPACING * step / 2
+    low, high = outline.min(axis=0), outline.max(axis=0)
+    rows = []
+    for i, y in enumerate(np.arange(low[1], high[1] + fine, fine * np.sqrt(3) / 2)):
+        x = np.arange(low[0] + (i % 2) * fine / 2, high[0] + fine, fine)  # every other row shifted
+        rows.append(np.column_stack([x, np.full(len(x), y)]))
+    lattice = np.vstack(rows)
+    inside = inside_polygon(outline, lattice)
+    for island in islands:
+        inside &= ~inside_polygon(island, lattice)
+    if not inside.any():
+        return np.empty((0, 3)), np.empty((0, 3))
+    points, normals = sheet.points(lattice[inside])
+    if len(known):
+        clear = knn(known, 1, points)[1][:, 0] >= room * FRONT_SPACING * step
+        points, normals = points[clear], normals[clear]
+    if len(points) == 0:
+        return points, normals
+    kept = spaced_subset(points, FRONT_SPACING * step)
+    return points[kept], normals[kept]
+
+
+def curtain(
+    points: Array,
+    normals: Array,
+    outline: Array,
+    rim_normals: Array,
+    frame: Frame,
+    rim_heights: Array,
+    step: float,
+    d: float,
+) -> str | None:
+    """Why `points` are not one sheet continuing the rim's surface, or None: more points than
+    MAX_DENSITY times a sheet of the hole's area needs, a fold (new neighbours within FOLD_REACH d
+    turning more than FOLD_ANGLE), or points outside the band of heights the rim spans plus
+    the bulge its normals predict."""
+    if len(points) == 0:
+        return None
+    tilt = np.abs(rim_normals @ frame.normal).clip(0.2, 1.0)
+    area = polygon_area(outline) / float(np.mean(tilt))  # the slope makes a sheet larger than its shadow
+    need = area / step**2
+    if len(points) > MAX_DENSITY * need + 3:
+        return f"{len(points)} new points where a sheet of the hole's area needs about {need:.0f}"
+    if len(points) > 1:
+        neighbours, distances = knn(points, min(8, len(points) - 1) + 1)
+        near = (distances <= FOLD_REACH * d) & (distances > 0)
+        turn = np.abs(np.einsum("ij,ikj->ik", normals, normals[neighbours]))
+        folded = near & (turn < np.cos(np.radians(FOLD_ANGLE)))
+        if folded.any():
+            count = int(folded.any(axis=1).sum())
+            return f"the fill folds: {count} new points turn more than {FOLD_ANGLE:.0f}° from a neighbour"
+    radius = float(np.linalg.norm(outline, axis=1).max())
+    bulge = 0.5 * radius * float(np.max(np.sqrt(1 - tilt**2) / tilt))
+    allowance = 2 * d + bulge
+    heights = (points - frame.origin) @ frame.normal
+    if heights.min() < rim_heights.min() - allowance or heights.max() > rim_heights.max() + allowance:
+        beyond = max(rim_heights.min() - heights.min(), heights.max() - rim_heights.max())
+        return f"new points reach {beyond / d:.1f} d beyond the rim's band (allowed {allowance / d:.1f} d)"
+    return None
+
+
+def confidence_near(points: Array, known: Array, d: float) -> Array:
+    """How far each new point can be trusted for its distance from the input: 1 at a known
+    point, falling by e every CONFIDENCE_REACH spacings."""
+    if len(points) == 0 or len(known) == 0:
+        return np.ones(len(points))
+    return np.exp(-knn(known, 1, points)[1][:, 0] / (CONFIDENCE_REACH * d))
+
+
+def _quadric_terms(uv: Array) -> Array:
+    """The monomials of u, v up to degree SHEET_DEGREE."""
+    u, v = uv[:, 0], uv[:, 1]
+    return np.column_stack([u**i * v ** (n - i) for n in range(SHEET_DEGREE + 1) for i in range(n + 1)])
+
+
+#: Degree of the polynomial height field under the sheet's spline: 4 follows a sphere's cap
+#: over its plane (ρ²/2R + ρ⁴/8R³) where a quadric leaves its ρ⁴ term to the spline.
+SHEET_DEGREE = 4
+
+
+def _kernel(a: Array, b: Array) -> Array:
+    r2 = np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(r2 > 0, 0.5 * r2 * np.log(r2), 0.0)  # r² log r
+
+
+def _thin_plate(centres: Array, values: Array, d: float) -> tuple[Array, Array]:
+    """Weights and affine part of the thin-plate spline through `values` at `centres`."""
+    n = len(centres)
+    system = np.zeros((n + 3, n + 3))
+    system[:n, :n] = _kernel(centres, centres) + 1e-9 * d**2 * np.eye(n)  # conditioning only
+    system[:n, n] = 1.0
+    system[:n, n + 1 :] = centres
+    system[n, :n] = 1.0
+    system[n + 1 :, :n] = centres.T
+    solution = np.linalg.solve(system, np.concatenate([values, np.zeros(3)]))
+    return solution[:n], solution[n:]
