@@ -1,12 +1,13 @@
 """The smooth sheet a hole's rim predicts, and the check that keeps every fill one sheet
 (docs/method.md §8).
 
-`RimSheet` fits the surface around a hole as a height field over the hole's plane: a quadric
-by least squares, then a thin-plate spline through what the quadric leaves, so that the sheet
+`RimSheet` fits the surface around a hole as a height field over the hole's plane: an algebraic
+sphere fitted to the points and normals around the rim (a plane where the rim is flat; exact on
+spheres), then a thin-plate spline through what the sphere leaves, so that the sheet
 bends as little as the rim allows (the fairing of mesh hole fillers, solved for the whole hole
-at once). It fills large holes on curved surfaces, where a front grown from the rim drifts, and
-it is what a fill is checked against: `curtain` tells why a fill is not one sheet continuing
-its rim's surface (too many points, folds, points outside the rim's band).
+at once). It fills holes whose front is not one sheet, and it is what a fill is checked
+against: `curtain` tells why a fill is not one sheet continuing its rim's surface (too many
+points, folds, points outside the rim's band).
 """
 
 from __future__ import annotations
@@ -45,7 +46,8 @@ class RimSheet:
     """The height field `h(u, v)` over a hole's plane that the points around its rim predict."""
 
     frame: Frame
-    quadric: Array  #: coefficients of the polynomial (`_quadric_terms`)
+    sphere: Array  #: (5,) algebraic sphere u0 + u·x + u4 |x|² over x = (u, v, h) / scale
+    scale: float  #: model units per unit of the sphere's coordinates
     centres: Array  #: (m, 2) the thin-plate spline's centres
     weights: Array  #: (m,) its kernel weights
     affine: Array  #: (3,) its affine part
@@ -64,34 +66,49 @@ class RimSheet:
                 f"on {100 * steep.mean():.0f} % of it (a silhouette, a shadow or a thin part)"
             )
         uv, h = frame.project(points), (points - frame.origin) @ frame.normal
-        design = _quadric_terms(uv)
-        quadric = np.asarray(np.linalg.lstsq(design, h, rcond=None)[0], dtype=np.float64)
-        residual = h - design @ quadric
+        local = np.column_stack([uv, h])
+        scale = float(np.linalg.norm(uv, axis=1).max())
+        turned = np.column_stack([normals @ frame.u, normals @ frame.v, normals @ frame.normal])
+        sphere = _algebraic_sphere(local / scale, turned)
+        empty = RimSheet(frame, sphere, scale, np.empty((0, 2)), np.empty(0), np.zeros(3), 0.0)
+        residual = h - empty._sphere_height(uv)
         # Heights averaged over 2 d discs (scanner noise averages out), one datum per disc: a
         # well-conditioned spline that follows the rim's shape, not its noise.
-        neighbours, distances = knn(np.column_stack([uv, np.zeros(len(uv))]), min(16, len(uv)))
+        flat = np.column_stack([uv, np.zeros(len(uv))])
+        neighbours, distances = knn(flat, min(16, len(uv)))
         near = distances <= 2 * d
         smoothed = np.sum(np.where(near, residual[neighbours], 0.0), axis=1) / near.sum(axis=1)
-        keep = spaced_subset(np.column_stack([uv, np.zeros(len(uv))]), 2 * d)
-        centres, values = uv[keep], smoothed[keep]
-        weights, affine = _thin_plate(centres, values, d)
-        sheet = RimSheet(frame, quadric, centres, weights, affine, 0.0)
+        keep = spaced_subset(flat, 2 * d)
+        weights, affine = _thin_plate(uv[keep], smoothed[keep], d)
+        sheet = RimSheet(frame, sphere, scale, uv[keep], weights, affine, 0.0)
         disagreement = float(np.sqrt(np.mean((h - sheet.height(uv)) ** 2)))
-        return RimSheet(frame, quadric, centres, weights, affine, disagreement)
+        return RimSheet(frame, sphere, scale, uv[keep], weights, affine, disagreement)
 
     def height(self, uv: Array) -> Array:
-        return _quadric_terms(uv) @ self.quadric + self._spline(uv)
+        return self._sphere_height(uv) + self._spline(uv)
 
     def points(self, uv: Array) -> tuple[Array, Array]:
         """Points of the sheet over `uv` and their unit normals (signed like the hole's)."""
         h = self.height(uv)
-        step = 1e-4 * max(float(np.ptp(self.centres)), 1.0)
+        step = 1e-4 * self.scale
         du = (self.height(uv + [step, 0.0]) - self.height(uv - [step, 0.0])) / (2 * step)
         dv = (self.height(uv + [0.0, step]) - self.height(uv - [0.0, step])) / (2 * step)
         f = self.frame
         points = f.origin + uv[:, :1] * f.u + uv[:, 1:] * f.v + h[:, None] * f.normal
         normals = f.normal - du[:, None] * f.u - dv[:, None] * f.v
         return points, normals / np.linalg.norm(normals, axis=1, keepdims=True)
+
+    def _sphere_height(self, uv: Array) -> Array:
+        """Where the sphere crosses the line along the hole's normal over `uv`: the root nearer
+        the plane (the touching point where the line misses the sphere)."""
+        x = uv / self.scale
+        u0, a, b, c, u4 = self.sphere
+        constant = u0 + x @ np.array([a, b]) + u4 * np.sum(x**2, axis=1)
+        root = np.sqrt(np.maximum(c * c - 4 * u4 * constant, 0.0))
+        denominator = c + np.copysign(root, c)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            near = np.where(np.abs(denominator) > 1e-12, -2 * constant / denominator, -c / (2 * u4))
+        return self.scale * near
 
     def _spline(self, uv: Array) -> Array:
         out = np.empty(len(uv))
@@ -175,15 +192,21 @@ def confidence_near(points: Array, known: Array, d: float) -> Array:
     return np.exp(-knn(known, 1, points)[1][:, 0] / (CONFIDENCE_REACH * d))
 
 
-def _quadric_terms(uv: Array) -> Array:
-    """The monomials of u, v up to degree SHEET_DEGREE."""
-    u, v = uv[:, 0], uv[:, 1]
-    return np.column_stack([u**i * v ** (n - i) for n in range(SHEET_DEGREE + 1) for i in range(n + 1)])
-
-
-#: Degree of the polynomial height field under the sheet's spline: 4 follows a sphere's cap
-#: over its plane (ρ²/2R + ρ⁴/8R³) where a quadric leaves its ρ⁴ term to the spline.
-SHEET_DEGREE = 4
+def _algebraic_sphere(points: Array, normals: Array) -> Array:
+    """The algebraic sphere u0 + u·x + u4 |x|² = 0 through `points` whose gradient u + 2 u4 x
+    matches their unit `normals`, by least squares (Guennebaud and Gross's APSS fit, with every
+    point weighted alike): a plane when u4 vanishes, so flat rims stay flat."""
+    n = len(points)
+    design = np.zeros((4 * n, 5))
+    design[:n, 0] = 1.0
+    design[:n, 1:4] = points
+    design[:n, 4] = np.sum(points**2, axis=1)
+    for axis in range(3):
+        rows = slice((axis + 1) * n, (axis + 2) * n)
+        design[rows, 1 + axis] = 1.0
+        design[rows, 4] = 2 * points[:, axis]
+    target = np.concatenate([np.zeros(n), normals.T.ravel()])
+    return np.asarray(np.linalg.lstsq(design, target, rcond=None)[0], dtype=np.float64)
 
 
 def _kernel(a: Array, b: Array) -> Array:
