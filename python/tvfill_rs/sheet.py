@@ -77,7 +77,8 @@ class RimSheet:
         flat = np.column_stack([uv, np.zeros(len(uv))])
         neighbours, distances = knn(flat, min(16, len(uv)))
         near = distances <= 2 * d
-        smoothed = np.sum(np.where(near, residual[neighbours], 0.0), axis=1) / near.sum(axis=1)
+        total = residual + np.sum(np.where(near, residual[neighbours], 0.0), axis=1)  # knn leaves itself out
+        smoothed = total / (1 + near.sum(axis=1))
         keep = spaced_subset(flat, 2 * d)
         weights, affine = _thin_plate(uv[keep], smoothed[keep], d)
         sheet = RimSheet(frame, sphere, scale, uv[keep], weights, affine, 0.0)

@@ -1,0 +1,139 @@
+"""Holes in what a range scanner returns (tests/support/scanner.py): a sphere standing on a
+floor, seen from one or two stations, with depth noise and misregistered views. Errors are
+distances to the analytic surface, in units of the scan's spacing d."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tvfill_rs as tv
+from tests.support import scanner, shapes
+from tests.support.strategies import seeds
+from tvfill_rs._geometry import spaced_subset
+
+SPHERE = scanner.Sphere(np.array([0.0, 0.0, 0.0]), 20.0)
+FLOOR = scanner.Plane(np.array([0.0, 0, -20.0]), np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), (45.0, 45.0))
+SCENE = scanner.Union((SPHERE, FLOOR))
+TARGET = np.array([0.0, 0.0, -8.0])
+STATIONS = [(np.array([0.0, -110.0, 60.0]), TARGET), (np.array([90.0, 70.0, 60.0]), TARGET)]
+WINDOW = (100.0, 90.0)
+
+
+def off_surface(points: np.ndarray) -> np.ndarray:
+    return np.minimum(np.abs(np.linalg.norm(points, axis=1) - 20.0), np.abs(points[:, 2] + 20.0))
+
+
+def scan(seed: int, stations: int, noise: float, spacing: float = 1.0) -> tuple[np.ndarray, float]:
+    """A scan of the scene with `noise` (in d, rms along the rays), its views misregistered by
+    up to 0.2 d; and d."""
+    views = STATIONS[:stations]
+    d = tv.spacing(scanner.merged_scan(SCENE, views, spacing, size=WINDOW).points)
+    rng = np.random.default_rng(seed)
+    points = scanner.merged_scan(
+        SCENE, views, spacing, size=WINDOW, noise=noise * d, misregistration=0.2 * d, rng=rng
+    ).points
+    return points, d
+
+
+def no_curtain(result: tv.FillResult, d: float) -> None:
+    """Every hole's fill is one sheet: at most 1.3x the points a disc of the hole's radius
+    needs at the spacing, and no two new points within 2 d turning more than 45°."""
+    for hole in result.holes:
+        assert len(hole.new_points) <= 1.3 * np.pi * (hole.hole.radius / d) ** 2 + 3
+    new, normals = result.new_points, result.normals[len(result.points) - len(result.new_points) :]
+    if len(new) > 1:
+        neighbours, distances = tv.knn(new, min(8, len(new) - 1))
+        near = distances <= 2 * d
+        turn = np.abs(np.einsum("ij,ikj->ik", normals, normals[neighbours]))
+        assert np.all(turn[near] >= np.cos(np.radians(45)))
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=seeds, stations=st.sampled_from([1, 2]), noise=st.sampled_from([0.0, 0.1, 0.3]))
+def test_an_uncut_scan_gets_nothing_off_its_surface(seed, stations, noise):
+    """Left as scanned, the scan's borders and shadows (behind the sphere, under it) are left
+    alone or filled on the true surface: no new point 1 d off it."""
+    points, d = scan(seed, stations, noise)
+    result = tv.fill_holes(points)
+    np.testing.assert_array_equal(result.points[: len(points)], points)
+    if len(result.new_points):
+        assert off_surface(result.new_points).max() <= 1.0 * d
+    no_curtain(result, d)
+
+
+def local_spacing(points: np.ndarray) -> np.ndarray:
+    """Each point's spacing there: the mean nearest-neighbour distance of its 16 neighbours."""
+    neighbours, distances = tv.knn(points, 16)
+    return distances[:, 0][neighbours].mean(axis=1)
+
+
+def whole_around(
+    points: np.ndarray, radius: float, rng: np.random.Generator
+) -> tuple[np.ndarray, float] | None:
+    """A point whose ball of `radius` local spacings lies 4 of them inside the scan's borders
+    and shadows, and that spacing."""
+    border = points[tv.detect_holes(points).boundary.mask]
+    to_border = tv.knn(border, 1, points)[1][:, 0] if len(border) else np.full(len(points), np.inf)
+    spacing = local_spacing(points)
+    pool = np.flatnonzero(to_border >= (radius + 4) * spacing)
+    if len(pool) == 0:
+        return None
+    chosen = rng.choice(pool)
+    return points[chosen], float(spacing[chosen])
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=seeds,
+    stations=st.sampled_from([1, 2]),
+    noise=st.sampled_from([0.0, 0.1, 0.3]),
+    radius=st.floats(4, 14),
+)
+def test_holes_cut_into_a_scan_are_filled_on_the_surface(seed, stations, noise, radius):
+    """A hole of 4-14 d cut where the scan is whole: found, filled within 0.5 d + 3x the noise
+    of the true surface, and covered (the true surface within the scan's own coverage radius,
+    that of 99 % of it uncut, of the output) to 95 %. A scan's spacing changes with range and
+    incidence (grazing parts of the floor are 2-3x sparser than the sphere's front): here d is
+    the spacing around the hole (`local_spacing`)."""
+    points, scan_d = scan(seed, stations, noise)
+    place = whole_around(points, radius, np.random.default_rng(seed))
+    assert place is not None
+    centre, d = place
+    kept = shapes.cut(points, centre, radius * d)
+    result = tv.fill_holes(kept)
+    found = [h for h in result.holes if np.linalg.norm(h.hole.centroid - centre) <= radius * d]
+    assert len(found) == 1 and found[0].method != "none", [h.reason for h in found]
+    new = result.points[found[0].new_points]
+    assert off_surface(new).max() <= 0.5 * d + 3 * noise * scan_d  # the noise is in the scan's d
+    fine = scanner.merged_scan(SCENE, STATIONS[:stations], 0.25, size=WINDOW).points
+    truth = fine[np.linalg.norm(fine - centre, axis=1) <= radius * d]
+    ring = fine[np.abs(np.linalg.norm(fine - centre, axis=1) - (radius + 5) * d) <= 3 * d]
+    reach = max(d, float(np.quantile(tv.knn(points, 1, ring)[1][:, 0], 0.99)))
+    assert np.mean(tv.knn(np.vstack([kept, new]), 1, truth)[1][:, 0] <= reach) >= 0.95
+    no_curtain(result, d)
+
+
+def torus(major: float, minor: float, rng: np.random.Generator) -> np.ndarray:
+    """Points about 1 apart on a torus: uniform by area, thinned to none within 0.9 of another."""
+    area = 4 * np.pi**2 * major * minor
+    count = int(6 * area)
+    around, tube = rng.uniform(0, 2 * np.pi, count), rng.uniform(0, 2 * np.pi, count)
+    keep = rng.uniform(0, major + minor, count) <= major + minor * np.cos(tube)  # area element
+    around, tube = around[keep], tube[keep]
+    ring = major + minor * np.cos(tube)
+    points = np.column_stack([ring * np.cos(around), ring * np.sin(around), minor * np.sin(tube)])
+    return points[spaced_subset(points, 0.9)]
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=seeds, radius=st.floats(10, 30), share=st.floats(0.3, 0.6))
+def test_curved_surfaces_have_no_featured_holes(seed, radius, share):
+    """A sphere of radius 10-30 d and a torus whose tube is that radius, with a hole of 0.3-0.6
+    of the radius: curvature is no crease, so the hole is one smooth face."""
+    rng = np.random.default_rng(seed)
+    for points in (shapes.sphere(radius, 1.0)[0], torus(3 * radius, radius, rng)):
+        centre = points[np.argmax(points[:, 0])]
+        holes = tv.find_holes(shapes.cut(points, centre, share * radius * tv.spacing(points)))
+        assert len(holes) == 1 and not holes[0].featured
