@@ -10,8 +10,8 @@
   0, 0.1 or 0.3 d; holes of 4-14 d cut where the scan is whole around them (their rims at least
   4 d from the scan's own borders).
 
-Error: distance to the reference surface (the mesh or the analytic shape) in d, the scan's mean
-nearest-neighbour distance; ours over the hole's new points, Poisson over its mesh sampled 20
+Error: distance to the reference surface (the mesh or the analytic shape) in d, the cloud's mean
+nearest-neighbour distance; ours over the hole's new points, Poisson over its mesh sampled 4
 points per d² inside the cut ball. Covered: the share of the reference surface inside the cut
 (sampled as finely) within 1 d (scans: within the scan's own 99 % coverage radius) of the output.
 Each row says which is better on max error; the summary counts holes where ours is no worse.
@@ -40,7 +40,26 @@ class Reference:
         return self.fine[np.linalg.norm(self.fine - centre, axis=1) <= radius]
 
 
+def mesh_distance(vertices, faces):
+    """Distance to a mesh by Open3D's ray-casting scene (float32 about the mesh's centre: error
+    about 1e-7 of its size, far below d)."""
+    import open3d as o3d
+
+    origin = vertices.mean(axis=0)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor((vertices - origin).astype(np.float32)), o3d.core.Tensor(faces.astype(np.uint32))
+    )
+
+    def distance(points):
+        query = o3d.core.Tensor((points - origin).astype(np.float32))
+        return scene.compute_distance(query).numpy().astype(np.float64)
+
+    return distance
+
+
 def mesh_reference(vertices, faces, d):
+    """The mesh as reference: its distance and a sample of 20 points per d²."""
     area = (
         0.5
         * np.linalg.norm(
@@ -51,10 +70,10 @@ def mesh_reference(vertices, faces, d):
         ).sum()
     )
     fine = evaluate.sample_mesh(vertices, faces, int(20 * area / d**2), np.random.default_rng(3))
-    return Reference(lambda p: evaluate.distance_to_mesh(p, vertices, faces), fine)
+    return Reference(mesh_distance(vertices, faces), fine)
 
 
-def poisson_surface(points, d, density=20.0):
+def poisson_surface(points, d, density=4.0):
     """Open3D's screened Poisson surface (depth 9, normals estimated and oriented by Open3D),
     sampled `density` points per d²."""
     import open3d as o3d
@@ -163,7 +182,7 @@ def mesh_scene(path):
     ]
     return (
         scanner.Mesh(vertices, faces),
-        lambda p: evaluate.distance_to_mesh(p, vertices, faces),
+        mesh_distance(vertices, faces),
         views,
         (1.3 * extent, 1.3 * extent),
         extent / 250,

@@ -116,12 +116,13 @@ def test_block_holes_on_faces_and_edges():
 
 def test_the_scanner_holes_of_the_stanford_bunny():
     """A real scan, as scanned: each of the five holes its mesh leaves open is found as one
-    closed hole, and nothing is taken for a border (the bunny is closed). Its rims have steps
-    of up to 3.8 d, longer than the link; three holes were once found as two open halves each,
-    taken for borders and left unfilled."""
+    closed hole, none featured, and nothing is taken for a border (the bunny is closed). Its
+    rims have steps of up to 3.8 d, longer than the link: a walk must not break them into open
+    halves, which would be taken for borders and left unfilled."""
     vertices, faces = read_mesh(BUNNY)
     detection = tv.detect_holes(vertices)
     assert detection.borders == []
+    assert not any(h.featured for h in detection.holes)  # the bunny has no crease
     for rim in boundary_loops(faces):
         found = [h for h in detection.holes if np.isin(rim, h.boundary).mean() >= 0.6]
         assert len(found) == 1 and found[0].kind == "closed"

@@ -38,6 +38,14 @@ def test_one_flat_sheet_is_no_curtain():
     assert check(*flat_fill()) is None
 
 
+def test_fills_of_a_few_points_are_checked_too():
+    points, normals = flat_fill()
+    for count in (1, 2, 5, 9):
+        assert check(points[:count], normals[:count]) is None
+    normals[1] = [1.0, 0, 0]
+    assert "folds" in (check(points[:2], normals[:2]) or "")
+
+
 def test_a_doubled_sheet_is_too_dense():
     points, normals = flat_fill()
     reason = check(np.vstack([points, points + [0, 0, 0.5]]), np.vstack([normals, normals]))

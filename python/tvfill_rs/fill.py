@@ -19,7 +19,7 @@ from .errors import InvalidInputError, InvalidParameterError
 from .front import ROOM, KnownSurface, Region, advance, tree_of
 from .holes.classify import Hole
 from .holes.detection import Detection
-from .sheet import RimSheet, confidence_near, curtain, sheet_fill
+from .sheet import MIN_COVERAGE, RimSheet, confidence_near, covered_share, curtain, sheet_fill
 from .subholes import SubHoles, by_face, faces_apart, trimmed_faces
 from .surface import quadric_height, surface_share
 
@@ -200,9 +200,15 @@ def fill_hole(
     # A featured fill turns at its rebuilt edges and wraps round corners: no height field over
     # the hole's plane to check it against (its faces are held to their edges' planes instead).
     problem = None if hole.featured else rim.curtain(points, normals, step, d)
-    if problem is None:
-        return HoleFill(points, normals, confidence, on_feature)
-    return _sheet(rim, cloud[nearby], step, d, f"the front was not one sheet ({problem})")
+    if problem is not None:
+        return _sheet(rim, cloud[nearby], step, d, f"the front was not one sheet ({problem})")
+    front = HoleFill(points, normals, confidence, on_feature)
+    share = 1.0 if hole.featured else rim.covered(points, cloud[nearby], step)
+    if share >= MIN_COVERAGE:
+        return front
+    sheet = _sheet(rim, cloud[nearby], step, d, f"the front covered {100 * share:.0f} % of the hole")
+    better = sheet.method == "sheet" and rim.covered(sheet.points, cloud[nearby], step) > share
+    return sheet if better else front
 
 
 #: The sheet is fitted to the points within this many spacings of the rim.
@@ -241,6 +247,9 @@ class _Rim:
 
     def curtain(self, points: Array, normals: Array, step: float, d: float) -> str | None:
         return curtain(points, normals, self.outline, self.normals, self.frame, self.heights, step, d)
+
+    def covered(self, points: Array, known: Array, step: float) -> float:
+        return covered_share(np.vstack([points, known]), self.outline, self.islands, self.frame, step)
 
 
 def _sheet(rim: _Rim, known: Array, step: float, d: float, reason: str) -> HoleFill:

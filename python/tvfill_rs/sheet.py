@@ -37,6 +37,10 @@ MAX_DENSITY = 1.3
 FOLD_ANGLE = 45.0
 FOLD_REACH = 2.0
 
+#: A front that leaves more than 1 - MIN_COVERAGE of its hole's outline uncovered stopped
+#: short (a large hole on a curved surface): the rim's sheet is tried in its place.
+MIN_COVERAGE = 0.9
+
 #: Confidence halves about every CONFIDENCE_REACH · ln 2 spacings from the nearest input point.
 CONFIDENCE_REACH = 10.0
 
@@ -168,8 +172,8 @@ def curtain(
     if len(points) > MAX_DENSITY * need + 3:
         return f"{len(points)} new points where a sheet of the hole's area needs about {need:.0f}"
     if len(points) > 1:
-        neighbours, distances = knn(points, min(8, len(points) - 1) + 1)
-        near = (distances <= FOLD_REACH * d) & (distances > 0)
+        neighbours, distances = knn(points, min(8, len(points) - 1))
+        near = distances <= FOLD_REACH * d
         turn = np.abs(np.einsum("ij,ikj->ik", normals, normals[neighbours]))
         folded = near & (turn < np.cos(np.radians(FOLD_ANGLE)))
         if folded.any():
@@ -183,6 +187,22 @@ def curtain(
         beyond = max(rim_heights.min() - heights.min(), heights.max() - rim_heights.max())
         return f"new points reach {beyond / d:.1f} d beyond the rim's band (allowed {allowance / d:.1f} d)"
     return None
+
+
+def covered_share(points: Array, outline: Array, islands: list[Array], frame: Frame, step: float) -> float:
+    """The share of the hole's outline (in its plane, outside its `islands`) within 1.5 `step`
+    of a point of `points` (the fill and the points around the hole) seen in that plane."""
+    low, high = outline.min(axis=0), outline.max(axis=0)
+    u, v = np.meshgrid(np.arange(low[0], high[0], step), np.arange(low[1], high[1], step))
+    lattice = np.column_stack([u.ravel(), v.ravel()])
+    inside = inside_polygon(outline, lattice)
+    for island in islands:
+        inside &= ~inside_polygon(island, lattice)
+    if not inside.any() or len(points) == 0:
+        return 1.0 if not inside.any() else 0.0
+    flat = np.column_stack([frame.project(points), np.zeros(len(points))])
+    targets = np.column_stack([lattice[inside], np.zeros(int(inside.sum()))])
+    return float(np.mean(knn(flat, 1, targets)[1][:, 0] <= 1.5 * step))
 
 
 def confidence_near(points: Array, known: Array, d: float) -> Array:
