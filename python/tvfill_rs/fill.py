@@ -202,13 +202,13 @@ def fill_hole(
     problem = None if hole.featured else rim.curtain(points, normals, step, d)
     if problem is not None:
         return _sheet(rim, cloud[nearby], step, d, f"the front was not one sheet ({problem})")
-    front = HoleFill(points, normals, confidence, on_feature)
+    fronts = HoleFill(points, normals, confidence, on_feature)
     share = 1.0 if hole.featured else rim.covered(points, cloud[nearby], step)
     if share >= MIN_COVERAGE:
-        return front
+        return fronts
     sheet = _sheet(rim, cloud[nearby], step, d, f"the front covered {100 * share:.0f} % of the hole")
     better = sheet.method == "sheet" and rim.covered(sheet.points, cloud[nearby], step) > share
-    return sheet if better else front
+    return sheet if better else fronts
 
 
 #: The sheet is fitted to the points within this many spacings of the rim.
