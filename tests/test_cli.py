@@ -122,6 +122,8 @@ def test_fill_leaves_holes_larger_than_asked_alone(holed_plane, tmp_path):
     holes = sorted(json.loads(report.read_text())["holes"], key=lambda h: h["radius"])
     assert len(holes) == 2 and holes[0]["radius"] <= 5 < holes[1]["radius"]  # measured to the rim
     assert holes[0]["new_points"] > 0 and holes[1]["new_points"] == 0
+    assert (holes[0]["method"], holes[0]["reason"]) == ("front", "")
+    assert holes[1]["method"] == "none" and "max_hole_radius" in holes[1]["reason"]
     bad = tvfill("fill", scan, "-o", tmp_path / "other.ply", "--max-hole-radius", -1)
     assert bad.returncode != 0 and "max_hole_radius" in bad.stderr
 

@@ -229,8 +229,15 @@ def _fill(args: argparse.Namespace) -> None:
         rows = hole_table(result.detection)
         for row, hole in zip(rows, result.holes):
             row["new_points"] = len(hole.new_points)
+            row["method"], row["reason"] = hole.method, hole.reason
         if not args.quiet:
             _print_table(rows, result.detection)
+            for row in rows:
+                if row["reason"]:
+                    print(
+                        f"hole {row['id']}: {'left unfilled' if row['method'] == 'none' else row['method']}: "
+                        f"{row['reason']}"
+                    )
             print(f"wrote {outputs[i]}: {len(cloud)} input points + {int(result.is_filled.sum())} new")
         if args.png:
             from .render import render_holes
