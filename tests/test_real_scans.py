@@ -25,14 +25,16 @@ def off_surface(points: np.ndarray) -> np.ndarray:
     return np.minimum(np.abs(np.linalg.norm(points, axis=1) - 20.0), np.abs(points[:, 2] + 20.0))
 
 
-def scan(seed: int, stations: int, noise: float, spacing: float = 1.0) -> tuple[np.ndarray, float]:
-    """A scan of the scene with `noise` (in d, rms along the rays), its views misregistered by
-    up to 0.2 d; and d."""
-    views = STATIONS[:stations]
-    d = tv.spacing(scanner.merged_scan(SCENE, views, spacing, size=WINDOW).points)
+def scan(
+    seed: int, stations: int, noise: float, row_ratio: float = 1.0, spacing: float = 1.0
+) -> tuple[np.ndarray, float]:
+    """A scan of the scene with `noise` (in d, rms along the rays), its columns `spacing` and
+    its rows `row_ratio` times that apart, its views misregistered by up to 0.2 d; and d."""
+    views, options = STATIONS[:stations], dict(size=WINDOW, row_ratio=row_ratio)
+    d = tv.spacing(scanner.merged_scan(SCENE, views, spacing, **options).points)
     rng = np.random.default_rng(seed)
     points = scanner.merged_scan(
-        SCENE, views, spacing, size=WINDOW, noise=noise * d, misregistration=0.2 * d, rng=rng
+        SCENE, views, spacing, noise=noise * d, misregistration=0.2 * d, rng=rng, **options
     ).points
     return points, d
 
@@ -97,7 +99,28 @@ def test_holes_cut_into_a_scan_are_filled_on_the_surface(seed, stations, noise, 
     of noise). A scan's spacing changes with range and incidence (grazing parts of the floor
     are 2-3x sparser than the sphere's front): here d is the spacing around the hole
     (`local_spacing`)."""
-    points, scan_d = scan(seed, stations, noise)
+    check_cut_hole(seed, stations, noise, radius, 1.0)
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    seed=seeds,
+    stations=st.sampled_from([1, 2]),
+    noise=st.sampled_from([0.0, 0.1]),
+    row_ratio=st.sampled_from([2.0, 3.0]),
+    rows=st.floats(4, 5),
+)
+def test_holes_in_a_scan_with_scan_lines(seed, stations, noise, row_ratio, rows):
+    """Rows 2-3 times farther apart than columns: a hole of 4-5 row gaps across is found on an
+    even subset and filled as on an even scan (columns half as far apart as the other tests',
+    so that the hole is as small a part of the sphere)."""
+    check_cut_hole(seed, stations, noise, rows * row_ratio, row_ratio, spacing=0.5)
+
+
+def check_cut_hole(
+    seed: int, stations: int, noise: float, radius: float, row_ratio: float, spacing: float = 1.0
+) -> None:
+    points, scan_d = scan(seed, stations, noise, row_ratio, spacing)
     place = whole_around(points, radius, scan_d, np.random.default_rng(seed))
     assert place is not None
     centre, d = place
@@ -107,7 +130,7 @@ def test_holes_cut_into_a_scan_are_filled_on_the_surface(seed, stations, noise, 
     assert len(found) == 1 and found[0].method != "none", [h.reason for h in found]
     new = result.points[found[0].new_points]
     assert off_surface(new).max() <= 0.5 * d + 3 * noise * scan_d  # the noise is in the scan's d
-    fine = scanner.merged_scan(SCENE, STATIONS[:stations], 0.25, size=WINDOW).points
+    fine = scanner.merged_scan(SCENE, STATIONS[:stations], spacing / 4, size=WINDOW).points
     truth = fine[np.linalg.norm(fine - centre, axis=1) <= radius * d]
     ring = fine[np.abs(np.linalg.norm(fine - centre, axis=1) - (radius + 5) * d) <= 3 * d]
     reach = max(d, float(np.quantile(tv.knn(points, 1, ring)[1][:, 0], 0.99)))

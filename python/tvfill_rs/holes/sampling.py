@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from .._geometry import spaced_subset
 from ..boundary import Boundary
-from ..cloud import Cloud
+from ..cloud import Cloud, knn
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -26,6 +26,14 @@ IRREGULAR = 0.66
 #: On an irregular cloud the holes are found on an even subset of it, thinned to this many
 #: square roots of the area per point (see `even_subset`).
 THINNING = 1.6
+
+#: A cloud whose nearest-neighbour distances vary less than this (their coefficient of
+#: variation) is regular however anisotropic: a scan whose rows lie farther apart than its
+#: columns (single views 0.16-0.25, two merged views 0.28-0.34; uniformly random samples
+#: 0.52-0.54, two grids merged at 7° 0.39). Its only gaps are its rows, so it is thinned to
+#: REGULAR_THINNING square roots of the area per point: one point per row gap.
+REGULAR = 0.37
+REGULAR_THINNING = 1.1
 
 
 #: A cloud with at least this share of duplicated points (`TensorField.duplicate_share`; 1.8 %
@@ -47,11 +55,9 @@ CLEARLY_IRREGULAR = 0.6
 def clearly_irregular_subset(cloud: Cloud) -> Indices | None:
     """`even_subset` of a cloud that is irregular beyond doubt (CLEARLY_IRREGULAR), else None."""
     unit = np.sqrt(cloud.area_per_point)
-    return (
-        spaced_subset(cloud.points, THINNING * unit)
-        if cloud.spacing_estimate < CLEARLY_IRREGULAR * unit
-        else None
-    )
+    if cloud.spacing_estimate >= CLEARLY_IRREGULAR * unit:
+        return None
+    return spaced_subset(cloud.points, _thinning(cloud.points) * unit)
 
 
 def even_subset(cloud: Array, boundary: Boundary) -> Indices | None:
@@ -68,11 +74,19 @@ def even_subset(cloud: Array, boundary: Boundary) -> Indices | None:
     in (1.2) 2 and 3, (1.4) 1 and 1, (1.6) none. At 1.6, holes of radius 4-6 square roots of
     the area per point (8-12 d): 9 of 10 (a hole of 4.2 missed), 12-25: 10 of 10. Thinning
     keeps every point at least 1.6 of them from the others, so narrower holes are not told
-    from the sampling's own gaps."""
+    from the sampling's own gaps. A regular but anisotropic cloud (REGULAR) is thinned less."""
     unit = np.sqrt(boundary.area_per_point)
     if boundary.spacing < IRREGULAR * unit:
-        return spaced_subset(cloud, THINNING * unit)
+        return spaced_subset(cloud, _thinning(cloud) * unit)
     if boundary.duplicate_share >= DUPLICATED:
         # Half the spacing: no two duplicates kept, every other point of an even sampling.
         return spaced_subset(cloud, 0.5 * boundary.spacing)
     return None
+
+
+def _thinning(cloud: Array) -> float:
+    """THINNING, or REGULAR_THINNING for a regular cloud (REGULAR; from up to 2,048 points)."""
+    picked = np.linspace(0, len(cloud) - 1, min(2048, len(cloud))).astype(np.int64)
+    nearest = knn(cloud, 2, cloud[picked])[1][:, 1]  # the first is the point itself
+    variation = float(np.std(nearest) / max(float(np.mean(nearest)), 1e-300))
+    return REGULAR_THINNING if variation < REGULAR else THINNING
