@@ -152,7 +152,7 @@ def hole_of_loop(
     corner_to_rim = knn(rim, 1, cloud[corners])[1][:, 0] if len(corners) else np.empty(0)
     ends = _feature_ends(cloud, loop, centroid, features, normals, d, corners[corner_to_rim <= 3.5 * d])
     near_corner = any(
-        is_crease(cloud, normals, np.array([corner]), d) for corner in corners[corner_to_rim <= 2 * d]
+        _creased_corner(cloud, normals, corner, features, d) for corner in corners[corner_to_rim <= 2 * d]
     )
     return Hole(
         boundary=loop,
@@ -164,6 +164,15 @@ def hole_of_loop(
         normal=_oriented(sample, frame.normal, centroid, radius),
         radius=radius,
     )
+
+
+def _creased_corner(cloud: Array, normals: Array, corner: int, features: Features, d: float) -> bool:
+    """Whether an edge set leaving `corner` (its points within 8 d of it) is a crease's."""
+    for members in features.sets:
+        local = members[np.linalg.norm(cloud[members] - cloud[corner], axis=1) <= 8 * d]
+        if len(local) >= 3 and is_crease(cloud, normals, local, d):
+            return True
+    return False
 
 
 def _feature_ends(
