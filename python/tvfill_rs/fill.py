@@ -233,7 +233,7 @@ class _Rim:
         cloud: Array, normals: Array, hole: Hole, rims: Indices, around: Indices, frame: Frame, d: float
     ) -> _Rim:
         # The sheet is fitted to the points near the rim: farther out, a curved surface is
-        # no longer a quadric over the hole's plane.
+        # no longer a height field one sphere and a smooth correction follow.
         around = around[knn(cloud[rims], 1, cloud[around])[1][:, 0] <= SHEET_BAND * d]
         return _Rim(
             frame,

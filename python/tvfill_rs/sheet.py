@@ -3,9 +3,9 @@
 
 `RimSheet` fits the surface around a hole as a height field over the hole's plane: an algebraic
 sphere fitted to the points and normals around the rim (a plane where the rim is flat; exact on
-spheres), then a thin-plate spline through what the sphere leaves, so that the sheet
-bends as little as the rim allows (the fairing of mesh hole fillers, solved for the whole hole
-at once). It fills holes whose front is not one sheet, and it is what a fill is checked
+spheres), then a thin-plate spline through what the sphere leaves, so that the sheet bends as
+little as the rim allows (the fairing of mesh hole fillers, solved for the whole hole at once).
+It fills holes whose front is not one sheet or stops short, and it is what a fill is checked
 against: `curtain` tells why a fill is not one sheet continuing its rim's surface (too many
 points, folds, points outside the rim's band).
 """
