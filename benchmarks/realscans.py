@@ -25,7 +25,7 @@ import numpy as np
 
 import tvfill_rs as tv
 from tests.support import meshes, scanner
-from tvfill_rs import evaluate
+from tvfill_rs import _graph, evaluate
 
 ORGANIC = {"bunny": meshes.BUNNY, "armadillo": meshes.MODELS / "libigl-tutorial-data" / "armadillo.obj"}
 
@@ -91,18 +91,8 @@ def one_sheet(points, d):
     """Whether `points` (what a ball removes) are one piece of surface seen from one side."""
     if len(points) < 8:
         return False
-    neighbours, distances = tv.knn(points, min(8, len(points) - 1) + 1)
-    parent = np.arange(len(points))
-
-    def root(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for i, j in zip(*np.nonzero(distances <= 2 * d)):
-        parent[root(i)] = root(neighbours[i, j])
-    if len({root(i) for i in range(len(points))}) > 1:
+    pairs = _graph.near_pairs(points, np.arange(len(points)), 2 * d, k=9)
+    if len(np.unique(_graph.components(len(points), *pairs))) > 1:
         return False
     normals = tv.vote(points).normals
     mean = np.linalg.svd(points - points.mean(axis=0))[2][2]

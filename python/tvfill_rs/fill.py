@@ -150,14 +150,13 @@ def fill_hole(
         sub_holes = sub_holes.drawn(cloud, curve, [normals for _, _, normals, _ in faces])
     region = Region(
         frame,
-        frame.project(cloud[hole.boundary]),
-        [frame.project(cloud[i]) for i in hole.islands],
+        rim.outline,
+        rim.islands,
         hole.centroid,
         hole.radius,
         sub_holes,
     )
 
-    heights = (cloud[rims] - hole.centroid) @ hole.normal  # the rim's, along the hole's normal
     results = []
     for side, (own, seeds, seed_normals, seed_strength) in enumerate(faces):
         if len(seeds) < 3:
@@ -180,7 +179,7 @@ def fill_hole(
             # hole radii of the face's own rim (a face with no neighbour to trim it ran on
             # into the air; 1.0 cost a small hole's coverage) are kept.
             height = (grown[0] - hole.centroid) @ hole.normal
-            keep = (height >= heights.min() - step) & (height <= heights.max() + step)
+            keep = (height >= rim.heights.min() - step) & (height <= rim.heights.max() + step)
             keep &= knn(front, 1, grown[0])[1][:, 0] <= 1.3 * hole.radius if len(front) else False
             grown = tuple(values[keep] for values in grown)
         results.append(grown)
@@ -223,7 +222,7 @@ class _Rim:
     frame: Frame
     outline: Array
     islands: list[Array]
-    heights: Array
+    heights: Array  #: the rim points' heights along the hole's normal
     normals: Array
     around: Array
     around_normals: Array

@@ -88,10 +88,12 @@ def fill_holes(
     filled, count = [], len(points)
     holes = detection.holes
 
-    def fill_one(number: int) -> HoleFill | None:
+    def fill_one(number: int) -> HoleFill:
         hole = holes[number]
-        if (hole.kind == "unclosed" and not fill_unclosed) or (limit is not None and hole.radius > limit):
-            return None
+        if hole.kind == "unclosed" and not fill_unclosed:
+            return HoleFill.unfilled("an unclosed hole (fill_unclosed is off)")
+        if limit is not None and hole.radius > limit:
+            return HoleFill.unfilled("larger than max_hole_radius")
         return _filled_from(points, number, detection, workers)
 
     # Holes are filled side by side, one per core: most of a hole's work is many small steps
@@ -107,13 +109,6 @@ def fill_holes(
     try:
         for number, hole in enumerate(holes):
             found = futures[number].result()
-            if found is None:
-                unclosed = hole.kind == "unclosed" and not fill_unclosed
-                why = "an unclosed hole (fill_unclosed is off)" if unclosed else "larger than max_hole_radius"
-                filled.append(FilledHole(hole, np.empty(0, np.int64), np.empty(0, np.int64), "none", why))
-                if progress:
-                    _show_progress(number + 1, len(holes), f"{hole.kind}, left unfilled", 0)
-                continue
             indices = np.arange(count, count + len(found))
             filled.append(FilledHole(hole, indices, indices[found.on_feature], found.method, found.reason))
             all_points.append(found.points)
@@ -121,7 +116,8 @@ def fill_holes(
             all_confidence.append(found.confidence)
             count += len(found)
             if progress:
-                _show_progress(number + 1, len(holes), hole.kind, len(found))
+                label = f"{hole.kind}, left unfilled" if found.method == "none" else hole.kind
+                _show_progress(number + 1, len(holes), label, len(found))
     finally:  # an error or an interrupt: the holes not started yet are not filled in vain
         for future in futures.values():
             future.cancel()

@@ -12,7 +12,7 @@ points, folds, points outside the rim's band).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,8 +74,7 @@ class RimSheet:
         scale = float(np.linalg.norm(uv, axis=1).max())
         turned = np.column_stack([normals @ frame.u, normals @ frame.v, normals @ frame.normal])
         sphere = _algebraic_sphere(local / scale, turned)
-        empty = RimSheet(frame, sphere, scale, np.empty((0, 2)), np.empty(0), np.zeros(3), 0.0)
-        residual = h - empty._sphere_height(uv)
+        residual = h - _sphere_height(sphere, scale, uv)
         # Heights averaged over 2 d discs (scanner noise averages out), one datum per disc: a
         # well-conditioned spline that follows the rim's shape, not its noise.
         flat = np.column_stack([uv, np.zeros(len(uv))])
@@ -86,11 +85,10 @@ class RimSheet:
         keep = spaced_subset(flat, 2 * d)
         weights, affine = _thin_plate(uv[keep], smoothed[keep], d)
         sheet = RimSheet(frame, sphere, scale, uv[keep], weights, affine, 0.0)
-        disagreement = float(np.sqrt(np.mean((h - sheet.height(uv)) ** 2)))
-        return RimSheet(frame, sphere, scale, uv[keep], weights, affine, disagreement)
+        return replace(sheet, disagreement=float(np.sqrt(np.mean((h - sheet.height(uv)) ** 2))))
 
     def height(self, uv: Array) -> Array:
-        return self._sphere_height(uv) + self._spline(uv)
+        return _sphere_height(self.sphere, self.scale, uv) + self._spline(uv)
 
     def points(self, uv: Array) -> tuple[Array, Array]:
         """Points of the sheet over `uv` and their unit normals (signed like the hole's)."""
@@ -102,18 +100,6 @@ class RimSheet:
         points = f.origin + uv[:, :1] * f.u + uv[:, 1:] * f.v + h[:, None] * f.normal
         normals = f.normal - du[:, None] * f.u - dv[:, None] * f.v
         return points, normals / np.linalg.norm(normals, axis=1, keepdims=True)
-
-    def _sphere_height(self, uv: Array) -> Array:
-        """Where the sphere crosses the line along the hole's normal over `uv`: the root nearer
-        the plane (the touching point where the line misses the sphere)."""
-        x = uv / self.scale
-        u0, a, b, c, u4 = self.sphere
-        constant = u0 + x @ np.array([a, b]) + u4 * np.sum(x**2, axis=1)
-        root = np.sqrt(np.maximum(c * c - 4 * u4 * constant, 0.0))
-        denominator = c + np.copysign(root, c)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            near = np.where(np.abs(denominator) > 1e-12, -2 * constant / denominator, -c / (2 * u4))
-        return self.scale * near
 
     def _spline(self, uv: Array) -> Array:
         out = np.empty(len(uv))
@@ -135,9 +121,7 @@ def sheet_fill(sheet: RimSheet, outline: Array, islands: list[Array], known: Arr
         x = np.arange(low[0] + (i % 2) * fine / 2, high[0] + fine, fine)  # every other row shifted
         rows.append(np.column_stack([x, np.full(len(x), y)]))
     lattice = np.vstack(rows)
-    inside = inside_polygon(outline, lattice)
-    for island in islands:
-        inside &= ~inside_polygon(island, lattice)
+    inside = _in_hole(lattice, outline, islands)
     if not inside.any():
         return np.empty((0, 3)), np.empty((0, 3))
     points, normals = sheet.points(lattice[inside])
@@ -195,14 +179,22 @@ def covered_share(points: Array, outline: Array, islands: list[Array], frame: Fr
     low, high = outline.min(axis=0), outline.max(axis=0)
     u, v = np.meshgrid(np.arange(low[0], high[0], step), np.arange(low[1], high[1], step))
     lattice = np.column_stack([u.ravel(), v.ravel()])
-    inside = inside_polygon(outline, lattice)
-    for island in islands:
-        inside &= ~inside_polygon(island, lattice)
-    if not inside.any() or len(points) == 0:
-        return 1.0 if not inside.any() else 0.0
+    inside = _in_hole(lattice, outline, islands)
+    if not inside.any():
+        return 1.0
+    if len(points) == 0:
+        return 0.0
     flat = np.column_stack([frame.project(points), np.zeros(len(points))])
     targets = np.column_stack([lattice[inside], np.zeros(int(inside.sum()))])
     return float(np.mean(knn(flat, 1, targets)[1][:, 0] <= 1.5 * step))
+
+
+def _in_hole(lattice: Array, outline: Array, islands: list[Array]) -> NDArray[np.bool_]:
+    """Which points of `lattice` (in the hole's plane) lie inside `outline` and outside every island."""
+    inside = inside_polygon(outline, lattice)
+    for island in islands:
+        inside &= ~inside_polygon(island, lattice)
+    return inside
 
 
 def confidence_near(points: Array, known: Array, d: float) -> Array:
@@ -211,6 +203,20 @@ def confidence_near(points: Array, known: Array, d: float) -> Array:
     if len(points) == 0 or len(known) == 0:
         return np.ones(len(points))
     return np.exp(-knn(known, 1, points)[1][:, 0] / (CONFIDENCE_REACH * d))
+
+
+def _sphere_height(sphere: Array, scale: float, uv: Array) -> Array:
+    """Where an algebraic `sphere` (over coordinates divided by `scale`) crosses the line along
+    the hole's normal over `uv`: the root nearer the plane (the touching point where the line
+    misses the sphere)."""
+    x = uv / scale
+    u0, a, b, c, u4 = sphere
+    constant = u0 + x @ np.array([a, b]) + u4 * np.sum(x**2, axis=1)
+    root = np.sqrt(np.maximum(c * c - 4 * u4 * constant, 0.0))
+    denominator = c + np.copysign(root, c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        near = np.where(np.abs(denominator) > 1e-12, -2 * constant / denominator, -c / (2 * u4))
+    return scale * near
 
 
 def _algebraic_sphere(points: Array, normals: Array) -> Array:

@@ -167,7 +167,7 @@ def _detection(
     sample = clearly_irregular_subset(cloud)
     if sample is None:
         boundary = boundary_of(cloud, k, weights, threshold, workers)
-        sample = even_subset(cloud.points, boundary)
+        sample = even_subset(cloud, boundary)
     if sample is not None and len(sample) > k:
         cloud = Cloud.of(cloud.points[sample], workers=workers)
         boundary = boundary_of(cloud, k, weights, threshold, workers)

@@ -57,10 +57,10 @@ def clearly_irregular_subset(cloud: Cloud) -> Indices | None:
     unit = np.sqrt(cloud.area_per_point)
     if cloud.spacing_estimate >= CLEARLY_IRREGULAR * unit:
         return None
-    return spaced_subset(cloud.points, _thinning(cloud.points) * unit)
+    return spaced_subset(cloud.points, _thinning(cloud) * unit)
 
 
-def even_subset(cloud: Array, boundary: Boundary) -> Indices | None:
+def even_subset(points: Cloud | Array, boundary: Boundary) -> Indices | None:
     """The indices of an even subset of an irregularly sampled cloud (see IRREGULAR), or of a
     cloud with duplicated points without them (see DUPLICATED); None for an even one.
 
@@ -75,18 +75,19 @@ def even_subset(cloud: Array, boundary: Boundary) -> Indices | None:
     the area per point (8-12 d): 9 of 10 (a hole of 4.2 missed), 12-25: 10 of 10. Thinning
     keeps every point at least 1.6 of them from the others, so narrower holes are not told
     from the sampling's own gaps. A regular but anisotropic cloud (REGULAR) is thinned less."""
+    cloud = Cloud.of(points)  # a Cloud keeps its tree for `_thinning`
     unit = np.sqrt(boundary.area_per_point)
     if boundary.spacing < IRREGULAR * unit:
-        return spaced_subset(cloud, _thinning(cloud) * unit)
+        return spaced_subset(cloud.points, _thinning(cloud) * unit)
     if boundary.duplicate_share >= DUPLICATED:
         # Half the spacing: no two duplicates kept, every other point of an even sampling.
-        return spaced_subset(cloud, 0.5 * boundary.spacing)
+        return spaced_subset(cloud.points, 0.5 * boundary.spacing)
     return None
 
 
-def _thinning(cloud: Array) -> float:
+def _thinning(cloud: Cloud) -> float:
     """THINNING, or REGULAR_THINNING for a regular cloud (REGULAR; from up to 2,048 points)."""
     picked = np.linspace(0, len(cloud) - 1, min(2048, len(cloud))).astype(np.int64)
-    nearest = knn(cloud, 2, cloud[picked])[1][:, 1]  # the first is the point itself
+    nearest = knn(cloud, 2, cloud.points[picked])[1][:, 1]  # the first is the point itself
     variation = float(np.std(nearest) / max(float(np.mean(nearest)), 1e-300))
     return REGULAR_THINNING if variation < REGULAR else THINNING
