@@ -135,7 +135,7 @@ def check_cut_hole(
     ring = fine[np.abs(np.linalg.norm(fine - centre, axis=1) - (radius + 5) * d) <= 3 * d]
     reach = max(d, float(np.quantile(tv.knn(points, 1, ring)[1][:, 0], 0.99)))
     covered = np.mean(tv.knn(np.vstack([kept, new]), 1, truth)[1][:, 0] <= reach)
-    # At 0.3 d of noise a hole of 13 d on the sphere (a cap of 34°) was covered to 94 %.
+    # At 0.3 d of noise a 13 d hole on the sphere (a cap of 34°) is covered to 94 % (seed 4096).
     assert covered >= (0.95 if noise < 0.3 else 0.9)
     no_curtain(result, d)
 
