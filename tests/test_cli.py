@@ -92,7 +92,8 @@ def test_bad_input(holed_plane, tmp_path, case, command):
     assert result.returncode == 2
     assert expected in result.stderr.lower() or expected in result.stderr
     assert "Traceback" not in result.stderr
-    assert len(result.stderr.strip().splitlines()) == 1
+    problems = [line for line in result.stderr.splitlines() if not line.startswith("tvfill: ")]
+    assert len(problems) == 1  # one line of error; the others are progress ("tvfill: reading ...")
     assert scan.read_bytes() == before
     if case != "same":
         assert not out.exists()

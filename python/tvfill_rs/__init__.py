@@ -7,6 +7,7 @@ best read in multiples of the cloud's spacing ``d`` (see :func:`spacing`).
 
 from importlib.metadata import PackageNotFoundError, version
 
+from .attributes import filled_cloud, new_point_attributes
 from .boundary import Boundary, detect_boundary
 from .cloud import Cloud, knn, spacing
 from .curves import FeatureCurve, reconstruct_features
@@ -44,6 +45,7 @@ __all__ = [
     "detection_field",
     "fill_hole",
     "fill_holes",
+    "filled_cloud",
     "find_holes",
     "from_open3d",
     "from_trimesh",
@@ -52,6 +54,7 @@ __all__ = [
     "TvfillError",
     "eigh3",
     "knn",
+    "new_point_attributes",
     "read",
     "reconstruct_features",
     "spacing",

@@ -18,9 +18,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import io
+from .attributes import filled_cloud
 from .cloud import knn, spacing
 from .holes import Detection, detect_holes, detection_field
-from .pipeline import FillResult, fill_holes
+from .pipeline import fill_holes
+from .progress import Progress
 
 
 class UsageError(Exception):
@@ -156,9 +158,13 @@ def _detect(args: argparse.Namespace) -> None:
     outputs = _targets(sources, args.output, "holes")
     report_path = _output_path(args.json, [*sources, *outputs]) if args.json else None
 
+    progress = Progress()
+
     def detect_one(i: int) -> dict[str, Any]:
-        cloud = io.read(sources[i])
-        found = detect_holes(*detection_field(cloud.points))  # only what detection reads is voted
+        with progress.stage(f"reading {sources[i]}"):
+            cloud = io.read(sources[i])
+        with progress.stage("finding holes"):
+            found = detect_holes(*detection_field(cloud.points))  # only what detection reads is voted
         feature = np.zeros(len(cloud), dtype=np.uint8)
         feature[found.features.edge] = 1
         feature[found.features.corner] = 2
@@ -168,7 +174,8 @@ def _detect(args: argparse.Namespace) -> None:
             "hole_id": found.hole_ids().astype(np.int32),
             "stray": found.boundary.stray.astype(np.uint8),
         }
-        io.write(outputs[i], cloud, text=False, **attributes)
+        with progress.stage(f"writing {outputs[i]}"):
+            io.write(outputs[i], cloud, text=False, **attributes)
         rows = hole_table(found)
         if len(sources) > 1:
             print(f"{sources[i]} -> {outputs[i]}: ", end="")
@@ -186,27 +193,6 @@ def _detect(args: argparse.Namespace) -> None:
     _each("detect", sources, detect_one, report_path)
 
 
-def _filled_cloud(cloud: io.PointCloud, result: FillResult) -> io.PointCloud:
-    """The input cloud with the new points appended: every input attribute kept (new points get
-    zeros), normals added where the input had none, plus is_filled and confidence."""
-    added = int(result.is_filled.sum())
-    attributes: dict[str, np.ndarray] = {}
-    for name, values in cloud.attributes.items():
-        pad = np.zeros((added, *values.shape[1:]), dtype=values.dtype)
-        attributes[name] = np.concatenate([values, pad])
-    if cloud.normals is not None:
-        attributes["normals"][len(cloud) :] = result.normals[len(cloud) :]
-    else:
-        attributes["normals"] = result.normals
-    attributes["is_filled"] = result.is_filled.astype(np.uint8)
-    attributes["confidence"] = result.confidence
-    hole_id = np.concatenate([result.detection.hole_ids(), np.full(added, -1)]).astype(np.int32)
-    for h, hole in enumerate(result.holes):
-        hole_id[hole.new_points] = h
-    attributes["hole_id"] = hole_id
-    return io.PointCloud(result.points, attributes, cloud.metadata)
-
-
 def _fill(args: argparse.Namespace) -> None:
     sources = [Path(scan) for scan in args.input]
     outputs = _targets(sources, args.output, "filled")
@@ -216,16 +202,20 @@ def _fill(args: argparse.Namespace) -> None:
     if args.png:
         _output_path(args.png, [*sources, *outputs])
 
+    progress = Progress(not args.quiet)
+
     def fill_one(i: int) -> dict[str, Any]:
-        cloud = io.read(sources[i])
+        with progress.stage(f"reading {sources[i]}"):
+            cloud = io.read(sources[i])
         result = fill_holes(
             cloud.points,
             sigma=args.sigma,
             fill_unclosed=args.fill_unclosed,
             max_hole_radius=args.max_hole_radius,
-            progress=not args.quiet,
+            progress=progress,
         )
-        io.write(outputs[i], _filled_cloud(cloud, result))
+        with progress.stage(f"writing {outputs[i]}"):
+            io.write(outputs[i], filled_cloud(cloud, result))
         rows = hole_table(result.detection)
         for row, hole in zip(rows, result.holes):
             row["new_points"] = len(hole.new_points)
@@ -242,7 +232,8 @@ def _fill(args: argparse.Namespace) -> None:
         if args.png:
             from .render import render_holes
 
-            render_holes(result, args.png)
+            with progress.stage(f"drawing {args.png}"):
+                render_holes(result, args.png)
         return {
             "input": str(sources[i]),
             "output": str(outputs[i]),
@@ -293,7 +284,7 @@ def _demo(args: argparse.Namespace) -> None:
         )
         names[id(filled)] = f"{name} ({what})"
     cloud_path, picture = out / "demo_filled.ply", out / "demo.png"
-    io.write(cloud_path, _filled_cloud(io.PointCloud(cut), result))
+    io.write(cloud_path, filled_cloud(io.PointCloud(cut), result))
     shown = [h for h in result.holes if len(h.new_points)]  # the picture's columns
     render_holes(result, picture, names=[names.get(id(h), f"hole {i}") for i, h in enumerate(shown)])
     print("\nerrors: distance of the new points to the exact surface, in model units and in d; coverage:")

@@ -5,7 +5,6 @@ filled, side by side on a pool of threads, results taken in the holes' order.
 from __future__ import annotations
 
 import os
-import sys
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -21,6 +20,7 @@ from .fill import HoleFill, fill_hole, spacing_around
 from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
 from .holes.detection import Detection, detect_holes
+from .progress import Progress
 from .voting import TensorField, vote
 
 Array = NDArray[np.float64]
@@ -62,7 +62,7 @@ def fill_holes(
     sigma: float | None = None,
     fill_unclosed: bool = False,
     max_hole_radius: float | None = None,
-    progress: bool = False,
+    progress: bool | Progress = False,
     workers: int | None = None,
 ) -> FillResult:
     """Find every hole of a cloud and fill it (the whole pipeline in one call).
@@ -74,14 +74,17 @@ def fill_holes(
     sigma : voting scale in model units (default 2.8 d)
     fill_unclosed : also fill notches cut into the scan's border (left alone by default)
     max_hole_radius : leave holes larger than this (model units) unfilled
-    progress : show a progress bar on stderr, one step per hole
+    progress : report each stage on stderr (the field, detection, then each hole filled)
     """
+    report = Progress.of(progress)
     cloud = Cloud.of(points, min_count=17, workers=workers)
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
     limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
-    field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
-    detection = detect_holes(cloud, field, workers=workers)
+    with report.stage(f"tensor field of {len(cloud)} points"):
+        field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
+    with report.stage("finding holes"):
+        detection = detect_holes(cloud, field, workers=workers)
     points = cloud.points
     known_normals = field.normals.copy()
     all_points, all_normals, all_confidence = [points], [known_normals], [np.ones(len(points))]
@@ -106,6 +109,7 @@ def fill_holes(
     )
     pool = _hole_pool(workers, len(holes))
     futures = {number: pool.submit(fill_one, number) for number in longest_first}
+    steps = report.steps("filling holes", len(holes), "hole")
     try:
         for number, hole in enumerate(holes):
             found = futures[number].result()
@@ -115,10 +119,10 @@ def fill_holes(
             all_normals.append(found.normals)
             all_confidence.append(found.confidence)
             count += len(found)
-            if progress:
-                label = f"{hole.kind}, left unfilled" if found.method == "none" else hole.kind
-                _show_progress(number + 1, len(holes), label, len(found))
+            label = f"{hole.kind}, left unfilled" if found.method == "none" else hole.kind
+            steps.done(f"{label}, {len(found)} points")
     finally:  # an error or an interrupt: the holes not started yet are not filled in vain
+        steps.close()
         for future in futures.values():
             future.cancel()
     merged = np.vstack(all_points)
@@ -195,14 +199,3 @@ def _filled_from(cloud: Array, number: int, detection: Detection, workers: int |
     if len(found):
         room = knn(nearby, 1, found.points)[1][:, 0] >= ROOM * FRONT_SPACING * step
     return found.where(room)
-
-
-def _show_progress(done: int, total: int, kind: str, added: int) -> None:
-    """A progress bar on stderr (redrawn in place on a terminal, one line per hole otherwise)."""
-    width = 30
-    filled = width * done // max(total, 1)
-    text = f"filling holes [{'#' * filled}{'.' * (width - filled)}] {done}/{total} ({kind}, {added} points)"
-    if sys.stderr.isatty():
-        print("\r" + text.ljust(80), end="\n" if done == total else "", file=sys.stderr, flush=True)
-    else:
-        print(text, file=sys.stderr, flush=True)
