@@ -162,7 +162,7 @@ def _detect(args: argparse.Namespace) -> None:
 
     def detect_one(i: int) -> dict[str, Any]:
         with progress.stage(f"reading {sources[i]}"):
-            cloud = io.read(sources[i])
+            cloud = io.read(sources[i], scan=args.scan)
         with progress.stage("finding holes"):
             found = detect_holes(*detection_field(cloud.points))  # only what detection reads is voted
         feature = np.zeros(len(cloud), dtype=np.uint8)
@@ -206,7 +206,7 @@ def _fill(args: argparse.Namespace) -> None:
 
     def fill_one(i: int) -> dict[str, Any]:
         with progress.stage(f"reading {sources[i]}"):
-            cloud = io.read(sources[i])
+            cloud = io.read(sources[i], scan=args.scan)
         result = fill_holes(
             cloud.points,
             sigma=args.sigma,
@@ -337,12 +337,17 @@ def _eval(args: argparse.Namespace) -> None:
         print(f"coverage of the holes: {coverage:.1%}")
 
 
+_SCAN_HELP = (
+    "of an E57 file with several scans, only scan number SCAN (from 0); all, with scan_id, by default"
+)
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tvfill", description="Find and fill holes in 3-D scans.")
     commands = parser.add_subparsers(dest="command", required=True)
     detect = commands.add_parser("detect", help="find and classify the holes of a scan")
     detect.add_argument(
-        "scan", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)"
+        "scan", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .e57, .xyz, .txt, .csv)"
     )
     detect.add_argument(
         "-o",
@@ -352,11 +357,12 @@ def _parser() -> argparse.ArgumentParser:
         "inputs, a folder (each output named <stem>_holes<suffix>)",
     )
     detect.add_argument("--json", help="also write a JSON report of the holes")
+    detect.add_argument("--scan", type=int, help=_SCAN_HELP)
     detect.set_defaults(run=_detect)
 
     fill = commands.add_parser("fill", help="find the holes of a scan and fill them")
     fill.add_argument(
-        "input", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .xyz, .txt, .csv)"
+        "input", nargs="+", help="input point cloud(s) (.ply, .pcd, .las, .laz, .e57, .xyz, .txt, .csv)"
     )
     fill.add_argument(
         "-o",
@@ -376,6 +382,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     fill.add_argument("--report", help="write a JSON report of the holes (of every scan)")
     fill.add_argument("--png", help="write a picture of every hole before and after")
+    fill.add_argument("--scan", type=int, help=_SCAN_HELP)
     fill.add_argument("--quiet", action="store_true", help="print nothing but errors")
     fill.set_defaults(run=_fill)
 

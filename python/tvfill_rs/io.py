@@ -1,4 +1,5 @@
-"""Reading and writing point clouds: PLY and PCD (ascii and binary) and XYZ/TXT/CSV text.
+"""Reading and writing point clouds: PLY and PCD (ascii and binary), LAS/LAZ, E57 and
+XYZ/TXT/CSV text.
 
 Every per-point property survives a round trip: coordinates as float64, normals as
 ``nx ny nz``, every other vertex property under its own name and (in PLY) its own dtype.
@@ -20,11 +21,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _validate
+from ._e57 import read_e57, write_e57
 from .errors import FileFormatError, InvalidInputError
 
 _TEXT_SUFFIXES = {".xyz", ".txt", ".csv"}
 #: Every point cloud suffix read and written here.
-CLOUD_SUFFIXES = (".ply", ".pcd", ".las", ".laz", ".xyz", ".txt", ".csv")
+CLOUD_SUFFIXES = (".ply", ".pcd", ".las", ".laz", ".e57", ".xyz", ".txt", ".csv")
 _NORMAL_NAMES = ("nx", "ny", "nz")
 
 
@@ -110,13 +112,18 @@ def _format(path: Path) -> str:
         return "pcd"
     if suffix in (".las", ".laz"):
         return "las"
+    if suffix == ".e57":
+        return "e57"
     if suffix in _TEXT_SUFFIXES:
         return "csv" if suffix == ".csv" else "text"
     raise FileFormatError(f"{path}: unknown point cloud format {suffix!r} (use {', '.join(CLOUD_SUFFIXES)})")
 
 
-def read(path: str | os.PathLike[str]) -> PointCloud:
-    """Reads a point cloud from PLY or PCD (ascii or binary) or XYZ/TXT/CSV text.
+def read(path: str | os.PathLike[str], *, scan: int | None = None) -> PointCloud:
+    """Reads a point cloud from PLY or PCD (ascii or binary), LAS/LAZ, E57 or XYZ/TXT/CSV text.
+
+    An E57 file of several scans is read as one cloud with a ``scan_id`` attribute, or only
+    its scan number `scan` (from 0).
 
     Text files hold one point per line (``x y z [nx ny nz] [more...]``, separated by spaces,
     tabs or commas); a first line of names (optionally after ``#``) names the columns,
@@ -130,8 +137,15 @@ def read(path: str | os.PathLike[str]) -> PointCloud:
         raise FileFormatError(f"{path} is a directory, not a point cloud file")
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
-    reader = {"ply": _read_ply, "pcd": _read_pcd, "las": _read_las}.get(kind, _read_text)
-    cloud = reader(path)
+    if scan is not None and kind != "e57":
+        raise FileFormatError(f"{path}: only E57 files hold several scans to choose from")
+    if kind == "e57":
+        columns, names = read_e57(path, scan)
+        cloud = _from_columns(columns, str(path))
+        cloud.metadata["e57"] = {"scans": names}
+    else:
+        reader = {"ply": _read_ply, "pcd": _read_pcd, "las": _read_las}.get(kind, _read_text)
+        cloud = reader(path)
     finite = np.isfinite(cloud.points).all(axis=1)
     if not finite.all():
         row = int(np.argmin(finite))
@@ -193,26 +207,31 @@ def _read_text(path: Path) -> PointCloud:
 
 
 @contextmanager
-def atomic_file(path: Path, mode: str) -> Iterator[IO[Any]]:
-    """A file object whose content replaces `path` only once it is complete (the one place
-    where tvfill_rs writes files). The new file gets the usual permissions (0666 less the
-    umask), not the temporary file's private 0600."""
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary path beside `path` to write to (for writers that open files themselves);
+    it replaces `path` once the block is done, and is removed if the block fails. The new
+    file gets the usual permissions (0666 less the umask), not the temporary file's 0600."""
     folder = path.parent if str(path.parent) else Path(".")
-    handle = tempfile.NamedTemporaryFile(
-        mode, dir=folder, prefix=f".{path.name}.", suffix=".part", delete=False
-    )
+    descriptor, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".part")
+    os.close(descriptor)
     try:
-        with handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
+        yield Path(name)
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(handle.name, 0o666 & ~umask)
-        os.replace(handle.name, path)
+        os.chmod(name, 0o666 & ~umask)
+        os.replace(name, path)
     except BaseException:
-        Path(handle.name).unlink(missing_ok=True)
+        Path(name).unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def atomic_file(path: Path, mode: str) -> Iterator[IO[Any]]:
+    """A file object whose content replaces `path` only once it is complete (see atomic_path)."""
+    with atomic_path(path) as temporary, open(temporary, mode) as handle:
+        yield handle
+        handle.flush()
+        os.fsync(handle.fileno())
 
 
 def write(path: str | os.PathLike[str], points: Any, *, text: bool = False, **attributes: Any) -> None:
@@ -220,8 +239,8 @@ def write(path: str | os.PathLike[str], points: Any, *, text: bool = False, **at
 
     Parameters
     ----------
-    path : .ply or .pcd (binary, or ascii with ``text=True``), .xyz/.txt (space separated, with a
-        ``# x y z ...`` header line) or .csv (with a header line)
+    path : .ply or .pcd (binary, or ascii with ``text=True``), .las/.laz, .e57, .xyz/.txt
+        (space separated, with a ``# x y z ...`` header line) or .csv (with a header line)
     points : (n, 3) array-like, or a PointCloud (whose attributes are written too)
     **attributes : per-point arrays with n rows: ``normals=(n, 3)`` becomes ``nx ny nz``,
         ``(n,)`` arrays keep their name, ``(n, k)`` arrays become ``name_0 .. name_{k-1}``.
@@ -237,6 +256,9 @@ def write(path: str | os.PathLike[str], points: Any, *, text: bool = False, **at
         _write_pcd(path, columns, ascii_text=text)
     elif kind == "las":
         _write_las(path, cloud)
+    elif kind == "e57":
+        with atomic_path(path) as temporary:
+            write_e57(temporary, columns, cloud.metadata.get("e57", {}).get("scans"))
     else:
         _write_text(path, columns, ", " if kind == "csv" else " ", kind == "csv")
 
