@@ -196,11 +196,12 @@ def _detect(args: argparse.Namespace) -> None:
 def _fill(args: argparse.Namespace) -> None:
     sources = [Path(scan) for scan in args.input]
     outputs = _targets(sources, args.output, "filled")
-    if args.png and len(sources) > 1:
-        raise UsageError("--png draws one scan's holes; give it with a single input")
+    for option, value in (("--png", args.png), ("--html", args.html)):
+        if value and len(sources) > 1:
+            raise UsageError(f"{option} shows one scan's holes; give it with a single input")
+        if value:
+            _output_path(value, [*sources, *outputs])
     report = _output_path(args.report, [*sources, *outputs]) if args.report else None
-    if args.png:
-        _output_path(args.png, [*sources, *outputs])
 
     progress = Progress(not args.quiet)
 
@@ -215,11 +216,17 @@ def _fill(args: argparse.Namespace) -> None:
             progress=progress,
         )
         with progress.stage(f"writing {outputs[i]}"):
-            io.write(outputs[i], filled_cloud(cloud, result))
+            filled = filled_cloud(cloud, result)
+            io.write(outputs[i], filled)
         rows = hole_table(result.detection)
         for row, hole in zip(rows, result.holes):
             row["new_points"] = len(hole.new_points)
             row["method"], row["reason"] = hole.method, hole.reason
+        if args.html:
+            from .report import write_report
+
+            with progress.stage(f"writing the report {args.html}"):
+                write_report(args.html, filled, rows=rows, title=f"tvfill: {sources[i].name}")
         if not args.quiet:
             _print_table(rows, result.detection)
             for row in rows:
@@ -243,6 +250,46 @@ def _fill(args: argparse.Namespace) -> None:
         }
 
     _each("fill", sources, fill_one, report)
+
+
+def _view(args: argparse.Namespace) -> None:
+    import tempfile
+    import webbrowser
+
+    from .report import write_report
+
+    scan = Path(args.scan)
+    page = (
+        _output_path(args.html, [scan] + ([Path(args.filled)] if args.filled else [])) if args.html else None
+    )
+    progress = Progress()
+    with progress.stage(f"reading {scan}"):
+        cloud = io.read(scan, scan=args.scan_number)
+    title = f"tvfill: {scan.name}"
+    if args.filled:
+        with progress.stage(f"reading {args.filled}"):
+            filled = io.read(args.filled)
+        if "is_filled" not in filled.attributes:
+            raise UsageError(f"{args.filled} has no is_filled property; give a cloud written by tvfill fill")
+        inputs = int(np.count_nonzero(filled.attributes["is_filled"] == 0))
+        if inputs != len(cloud):
+            raise UsageError(
+                f"{args.filled} was not filled from {scan}: {inputs} input points, not {len(cloud)}"
+            )
+        cloud, title = filled, f"tvfill: {scan.name} and {Path(args.filled).name}"
+    elif "is_filled" not in cloud.attributes:
+        with progress.stage("finding holes"):
+            found = detect_holes(*detection_field(cloud.points))
+        cloud.attributes["hole_id"] = found.hole_ids().astype(np.int32)
+    if page is None:
+        handle, name = tempfile.mkstemp(prefix=f"tvfill-{scan.stem}-", suffix=".html")
+        os.close(handle)
+        page = Path(name)
+    with progress.stage(f"writing {page}"):
+        write_report(page, cloud, title=title)
+    print(f"wrote {page}")
+    if not args.no_open:
+        webbrowser.open(page.resolve().as_uri())
 
 
 def _demo(args: argparse.Namespace) -> None:
@@ -381,10 +428,21 @@ def _parser() -> argparse.ArgumentParser:
         help="leave holes larger than this (model units) unfilled, e.g. openings that belong to the part",
     )
     fill.add_argument("--report", help="write a JSON report of the holes (of every scan)")
-    fill.add_argument("--png", help="write a picture of every hole before and after")
+    fill.add_argument("--png", help="write a picture of every hole, each seen along its normal")
+    fill.add_argument(
+        "--html", help="write a report to look at: the hole table and each hole in 3-D, before and after"
+    )
     fill.add_argument("--scan", type=int, help=_SCAN_HELP)
     fill.add_argument("--quiet", action="store_true", help="print nothing but errors")
     fill.set_defaults(run=_fill)
+
+    view = commands.add_parser("view", help="look at a scan's holes, or at their fill, in the browser")
+    view.add_argument("scan", help="a point cloud (its holes are found, unless tvfill fill wrote it)")
+    view.add_argument("filled", nargs="?", help="the cloud tvfill fill wrote from it")
+    view.add_argument("--html", help="where to write the page (default: a temporary file)")
+    view.add_argument("--no-open", action="store_true", help="write the page, do not open a browser")
+    view.add_argument("--scan", dest="scan_number", type=int, help=_SCAN_HELP)
+    view.set_defaults(run=_view)
 
     demo = commands.add_parser("demo", help="fill the five kinds of hole in a built-in CAD-like part")
     demo.add_argument("--out", default="tvfill-demo", help="folder for the filled cloud and the picture")
