@@ -261,3 +261,58 @@ def test_batch_refuses_clashing_outputs_before_any_work(holed_plane, tmp_path):
     onto_a_file = tvfill("fill", scan, other, "-o", tmp_path / "x.ply")  # several inputs, one file
     assert onto_a_file.returncode == 2 and "folder" in onto_a_file.stderr
     assert not (tmp_path / "x.ply").exists()
+
+
+def test_progress_starts_within_a_second_on_a_large_scan(tmp_path):
+    """On a 4M-point scan the first progress line (reading) comes within a second of the start;
+    the run is stopped there."""
+    import time
+
+    grid = np.arange(2000.0)
+    u, v = np.meshgrid(grid, grid)
+    scan = tmp_path / "large.ply"
+    tv.write(scan, np.column_stack([u.ravel(), v.ravel(), np.zeros(u.size)]))
+    start = time.perf_counter()
+    with subprocess.Popen(
+        [sys.executable, "-m", "tvfill_rs.cli", "fill", str(scan), "-o", str(tmp_path / "out.ply")],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    ) as process:
+        try:
+            first = process.stderr.readline()
+            elapsed = time.perf_counter() - start
+        finally:
+            process.kill()
+    assert first.startswith("tvfill: reading") and str(scan) in first
+    assert elapsed < 1.0, elapsed
+
+
+def test_progress_on_a_terminal_and_in_a_pipe():
+    import io as text_io
+
+    from tvfill_rs.progress import Progress
+
+    class Terminal(text_io.StringIO):
+        def isatty(self):
+            return True
+
+    for stream in (Terminal(), text_io.StringIO()):
+        progress = Progress(stream=stream)
+        with progress.stage("reading scan.ply"):
+            pass
+        steps = progress.steps("filling holes", 2, "hole")
+        steps.done("closed, 40 points")
+        steps.done("island, 12 points")
+        steps.close()
+        text = stream.getvalue()
+        assert "reading scan.ply" in text and "filling holes" in text
+        if isinstance(stream, Terminal):
+            assert "2/2" in text and "\r" in text  # tqdm's bar, redrawn in place
+        else:
+            assert "\r" not in text and text.count("\n") == 4  # plain lines: start, end, two holes
+            assert "filling holes: 2/2 holes (island, 12 points)" in text
+    quiet = text_io.StringIO()
+    with Progress(False, stream=quiet).stage("reading"):
+        pass
+    assert quiet.getvalue() == ""

@@ -101,10 +101,11 @@ def new_point_attributes(attributes: dict[str, NDArray[Any]], result: FillResult
     extended: dict[str, NDArray[Any]] = {}
     if len(new) == 0:
         return {name: np.asarray(values) for name, values in attributes.items()}
-    nearest = knn(result.points[:n], 1, result.points[new])[0][:, 0]
+    index, distance = _neighbours(result.points, n)
+    nearest = _first_input(index, n)
     if measured:
         columns = np.column_stack([values.reshape(n, -1).astype(np.float64) for values in measured.values()])
-        interpolated = _interpolate(result, columns, nearest)
+        interpolated = _interpolate(result, columns, nearest, index, distance)
         start = 0
         for name, values in measured.items():
             width = int(np.prod(values.shape[1:], dtype=np.int64))
@@ -125,15 +126,40 @@ def _as_type(values: Array, dtype: np.dtype[Any]) -> NDArray[Any]:
     return values.astype(dtype)
 
 
-def _interpolate(result: FillResult, known: Array, nearest: Indices) -> Array:
-    """`known` (n, c) values of the input points interpolated at the new points (m, c)."""
+def _neighbours(points: Array, n: int) -> tuple[Indices, Array]:
+    """The nearest points (itself included) of each new point (`points[n:]`) among all
+    points, and their distances, from one tree of the input points and one of the new ones;
+    at least one input point among them."""
+    new = points[n:]
+    from_inputs = knn(points[:n], _NEIGHBOURS, new)
+    from_new = knn(new, min(_NEIGHBOURS + 1, len(new)), new)
+    index = np.concatenate([from_inputs[0], from_new[0] + n], axis=1)
+    distance = np.concatenate([from_inputs[1], from_new[1]], axis=1)
+    order = np.argsort(distance, axis=1, kind="stable")
+    index, distance = np.take_along_axis(index, order, 1), np.take_along_axis(distance, order, 1)
+    index, distance = index[:, : _NEIGHBOURS + 1], distance[:, : _NEIGHBOURS + 1]
+    far = ~(index < n).any(axis=1)  # deep in a hole: its nearest input point replaces the farthest
+    index[far, -1], distance[far, -1] = from_inputs[0][far, 0], from_inputs[1][far, 0]
+    return index, distance
+
+
+def _first_input(index: Indices, n: int) -> Indices:
+    """Per row, the first index below n (every row has one)."""
+    return index[np.arange(len(index)), np.argmax(index < n, axis=1)]
+
+
+def _interpolate(
+    result: FillResult, known: Array, nearest: Indices, index: Indices, distance: Array
+) -> Array:
+    """`known` (n, c) values of the input points interpolated at the new points (m, c), over
+    the new points' `index` and `distance` (see _neighbours)."""
     n = len(known)
     new = np.flatnonzero(result.is_filled)
     m = len(new)
     hole_of = np.full(m, -1, dtype=np.int64)
     for h, hole in enumerate(result.holes):
         hole_of[hole.new_points - n] = h
-    sources, targets, weights = _same_side_graph(result, new, hole_of)
+    sources, targets, weights = _same_side_graph(result, new, hole_of, index, distance)
     # Per hole, the affine function of position that fits its rim (the input points its new
     # points link to) best, weighted by how often they link; what it leaves (the residual) is
     # interpolated harmonically. The interpolation stays within the rim's range of values.
@@ -187,11 +213,12 @@ def _affine(offsets: Array) -> Array:
     return np.column_stack([np.ones(len(offsets)), offsets])
 
 
-def _same_side_graph(result: FillResult, new: Indices, hole_of: Indices) -> tuple[Indices, Indices, Array]:
+def _same_side_graph(
+    result: FillResult, new: Indices, hole_of: Indices, index: Indices, distance: Array
+) -> tuple[Indices, Indices, Array]:
     """Symmetric weighted edges from each new point (0..m-1) to its nearest points on the same
     side of the surface (indices into result.points: input points, and new points of the same
     hole), weight 1/distance."""
-    index, distance = knn(result.points, _NEIGHBOURS + 1, result.points[new])
     normals = result.normals
     n = len(result.points) - len(new)
     agree = np.abs(np.einsum("ij,ikj->ik", normals[new], normals[index])) >= _SAME_SIDE

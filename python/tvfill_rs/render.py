@@ -1,7 +1,10 @@
-"""Pictures of holes before and after filling (matplotlib, Agg backend, no display needed)."""
+"""A picture of the filled holes (matplotlib, Agg backend, no display needed): one panel per
+hole in a grid, each seen along the hole's normal, input points shaded by height along it and
+new points coloured by confidence."""
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -11,36 +14,61 @@ from numpy.typing import NDArray
 from .io import atomic_file
 from .pipeline import FillResult
 
+_PANEL_INCHES = 3.4
+
 
 def render_holes(
-    result: FillResult, path: str | os.PathLike[str], *, names: list[str] | None = None, max_holes: int = 8
+    result: FillResult, path: str | os.PathLike[str], *, names: list[str] | None = None, max_holes: int = 24
 ) -> None:
-    """A PNG with one column per hole: the points around it before (top) and after (bottom)
-    filling, new points in red. Written atomically."""
+    """A PNG of the filled holes (the first `max_holes` with new points; `names` titles them
+    in that order), written atomically."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     filled = [h for h in result.holes if len(h.new_points)][:max_holes]
-    columns = max(len(filled), 1)
-    figure = plt.figure(figsize=(3.2 * columns, 6.4), dpi=110)
+    columns = _columns(len(filled))
+    rows = max(math.ceil(len(filled) / columns), 1)
+    figure, grid = plt.subplots(
+        rows, columns, figsize=(_PANEL_INCHES * columns, _PANEL_INCHES * rows + 0.4), dpi=110, squeeze=False
+    )
     original = result.points[~result.is_filled]
-    for column, hole in enumerate(filled):
-        centre, reach = hole.hole.centroid, 1.8 * hole.hole.radius + 3 * result.field.spacing
+    d = result.field.spacing
+    middle = original.mean(axis=0)
+    for number, axes in enumerate(grid.flat):
+        axes.set_axis_off()
+        if number >= len(filled):
+            continue
+        hole = filled[number]
+        centre, reach = hole.hole.centroid, 1.6 * hole.hole.radius + 4 * d
         around = original[np.linalg.norm(original - centre, axis=1) <= reach]
         new = result.points[hole.new_points]
-        view = _view(hole.hole.normal)
-        for row, show_new in enumerate((False, True)):
-            axes = figure.add_subplot(2, columns, row * columns + column + 1, projection="3d")
-            axes.scatter(*around.T, s=2, c="0.45", depthshade=False)
-            if show_new:
-                axes.scatter(*new.T, s=5, c="#d62728", depthshade=False)
-            axes.view_init(*view)
-            _equal(axes, np.vstack([around, new]))
-            axes.set_axis_off()
-            title = names[column] if names and column < len(names) else f"hole {column}"
-            axes.set_title(f"{title}: {'after' if show_new else 'before'}", fontsize=9)
+        outward = np.dot(hole.hole.normal, centre - middle) >= 0  # look from outside the part
+        u, v, w = _frame(hole.hole.normal if outward else -hole.hole.normal)
+        # Dots about as wide as the points are apart (a panel spans 2 reach; sizes in points²).
+        dot = (_PANEL_INCHES * 72 / (2 * reach / d)) ** 2
+        # Farther points first, so nearer ones are drawn over them.
+        for points, colour in ((around, None), (new, result.confidence[hole.new_points])):
+            order = np.argsort((points - centre) @ w)
+            flat = (points[order] - centre) @ np.column_stack([u, v])
+            if colour is None:
+                height = (points[order] - centre) @ w
+                axes.scatter(
+                    *flat.T, s=0.35 * dot, c=height, cmap="Greys_r", vmin=-reach, vmax=reach, linewidths=0
+                )
+            else:
+                axes.scatter(
+                    *flat.T, s=0.5 * dot, c=colour[order], cmap="RdYlGn", vmin=0, vmax=1, linewidths=0
+                )
+        axes.set_aspect("equal")
+        axes.set_xlim(-reach, reach)
+        axes.set_ylim(-reach, reach)
+        title = names[number] if names and number < len(names) else f"hole {result.holes.index(hole)}"
+        axes.set_title(f"{title}\n{hole.hole.kind}, {len(new)} new points ({hole.method})", fontsize=9)
+    figure.suptitle(
+        "seen along each hole's normal; new points by confidence: red 0, yellow 0.5, green 1", fontsize=9
+    )
     figure.tight_layout()
     try:
         with atomic_file(Path(path), "wb") as handle:
@@ -49,17 +77,17 @@ def render_holes(
         plt.close(figure)
 
 
-def _view(normal: NDArray[np.float64]) -> tuple[float, float]:
-    """Elevation and azimuth (degrees) looking at the hole along its normal, tilted a little."""
-    x, y, z = normal
-    elevation = np.degrees(np.arcsin(np.clip(z, -1, 1)))
-    azimuth = np.degrees(np.arctan2(y, x))
-    return float(np.clip(elevation, -80, 80) * 0.8 + 10), float(azimuth + 20)
+def _columns(panels: int) -> int:
+    """Up to 4 columns, as few empty cells as can be (5 and 6 panels in 3 columns)."""
+    if panels <= 4:
+        return max(panels, 1)
+    return min((4, 3), key=lambda c: -panels % c)
 
 
-def _equal(axes, points: NDArray[np.float64]) -> None:
-    centre = (points.max(axis=0) + points.min(axis=0)) / 2
-    half = (points.max(axis=0) - points.min(axis=0)).max() / 2
-    axes.set_xlim(centre[0] - half, centre[0] + half)
-    axes.set_ylim(centre[1] - half, centre[1] + half)
-    axes.set_zlim(centre[2] - half, centre[2] + half)
+def _frame(normal: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Two axes across the normal and the normal itself (towards the viewer)."""
+    w = normal / np.linalg.norm(normal)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(w[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(helper, w)
+    u /= np.linalg.norm(u)
+    return u, np.cross(w, u), w
