@@ -151,6 +151,7 @@ def test_demo(tmp_path):
     for name in ("I", "II", "III", "IV", "V"):
         assert any(line.startswith(name + " ") for line in result.stdout.splitlines())
     assert (tmp_path / "demo" / "demo.png").stat().st_size > 10_000
+    assert "I (plane)" in (tmp_path / "demo" / "demo_report.html").read_text()
     cloud = tv.read(tmp_path / "demo" / "demo_filled.ply")
     assert cloud.attributes["is_filled"].sum() > 150
 

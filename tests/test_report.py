@@ -144,3 +144,46 @@ def test_png_has_one_panel_per_hole(scan_with_holes, tmp_path):
     assert result.returncode == 0, result.stderr
     height, width = image.imread(picture).shape[:2]
     assert width == pytest.approx(3 * 3.4 * 110, abs=2) and height == pytest.approx((3.4 + 0.4) * 110, abs=2)
+
+
+PROBE = """<script>
+setTimeout(() => {
+  const canvas = document.getElementById("after");
+  const pixels = () => canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data.slice();
+  const changed = (a, b) => a.reduce((count, value, i) => count + (value !== b[i]), 0);
+  const start = pixels(), box = canvas.getBoundingClientRect();
+  canvas.dispatchEvent(new MouseEvent("mousedown", {clientX: box.left + 100, clientY: box.top + 100}));
+  window.dispatchEvent(new MouseEvent("mousemove", {clientX: box.left + 160, clientY: box.top + 130}));
+  window.dispatchEvent(new MouseEvent("mouseup", {}));
+  setTimeout(() => {
+    const turned = pixels();
+    document.body.dataset.turned = changed(start, turned);
+    canvas.dispatchEvent(new WheelEvent("wheel", {deltaY: -300, cancelable: true}));
+    setTimeout(() => {
+      document.body.dataset.zoomed = changed(turned, pixels());
+      document.querySelectorAll("#holes tbody tr")[2].click();
+      document.body.dataset.title = document.getElementById("hole-title").textContent;
+    }, 200);
+  }, 200);
+}, 200);
+</script>"""
+
+
+def test_views_turn_zoom_and_follow_the_table(chromium, scan_with_holes, tmp_path):
+    """Mouse events on the page: a drag turns the view, the wheel zooms, a row shows its hole."""
+    page = tmp_path / "report.html"
+    result = tvfill("fill", scan_with_holes, "-o", tmp_path / "out.ply", "--html", page, "--quiet")
+    assert result.returncode == 0, result.stderr
+    probe = tmp_path / "probe.html"
+    probe.write_text(page.read_text().replace("</body>", PROBE + "</body>"))
+    common = [chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=5000"]
+    dom = subprocess.run(
+        [*common, *NO_NETWORK, f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", probe.as_uri()],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    ).stdout
+    assert int(re.search(r'data-turned="(\d+)"', dom).group(1)) > 1000
+    assert int(re.search(r'data-zoomed="(\d+)"', dom).group(1)) > 1000
+    assert re.search(r'data-title="hole 2\b', dom)

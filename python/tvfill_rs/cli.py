@@ -162,7 +162,7 @@ def _detect(args: argparse.Namespace) -> None:
 
     def detect_one(i: int) -> dict[str, Any]:
         with progress.stage(f"reading {sources[i]}"):
-            cloud = io.read(sources[i], scan=args.scan)
+            cloud = io.read(sources[i], scan=args.scan_number)
         with progress.stage("finding holes"):
             found = detect_holes(*detection_field(cloud.points))  # only what detection reads is voted
         feature = np.zeros(len(cloud), dtype=np.uint8)
@@ -207,7 +207,7 @@ def _fill(args: argparse.Namespace) -> None:
 
     def fill_one(i: int) -> dict[str, Any]:
         with progress.stage(f"reading {sources[i]}"):
-            cloud = io.read(sources[i], scan=args.scan)
+            cloud = io.read(sources[i], scan=args.scan_number)
         result = fill_holes(
             cloud.points,
             sigma=args.sigma,
@@ -297,6 +297,7 @@ def _demo(args: argparse.Namespace) -> None:
 
     from . import demo
     from .render import render_holes
+    from .report import write_report
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -316,7 +317,7 @@ def _demo(args: argparse.Namespace) -> None:
         f"{'hole':<5} {'what':<30} {'found':<22} {'new':>4} "
         f"{'max err':>9} {'mean err':>9} {'max (d)':>8} {'coverage':>9}"
     )
-    names: dict[int, str] = {}  # id of a filled hole -> its demo name
+    shown, names = [], []  # the picture's panels, in the demo's order
     for (name, what, centre, _), lost in zip(demo.HOLES, removed):
         filled = min(result.holes, key=lambda h: float(np.linalg.norm(h.hole.centroid - np.array(centre))))
         new = result.points[filled.new_points]
@@ -329,14 +330,22 @@ def _demo(args: argparse.Namespace) -> None:
             f"{name:<5} {what:<30} {found:<22} {len(new):>4} {error.max():>9.4f} {error.mean():>9.4f} "
             f"{error.max() / d:>8.3f} {coverage:>9.1%}"
         )
-        names[id(filled)] = f"{name} ({what})"
-    cloud_path, picture = out / "demo_filled.ply", out / "demo.png"
-    io.write(cloud_path, filled_cloud(io.PointCloud(cut), result))
-    shown = [h for h in result.holes if len(h.new_points)]  # the picture's columns
-    render_holes(result, picture, names=[names.get(id(h), f"hole {i}") for i, h in enumerate(shown)])
+        if len(new):
+            shown.append(filled)
+            names.append(f"{name} ({what})")
+    cloud_path, picture, page = out / "demo_filled.ply", out / "demo.png", out / "demo_report.html"
+    output = filled_cloud(io.PointCloud(cut), result)
+    io.write(cloud_path, output)
+    render_holes(result, picture, holes=shown, names=names)
+    rows = hole_table(result.detection)
+    for row, hole in zip(rows, result.holes):
+        row["new_points"], row["method"] = len(hole.new_points), hole.method
+        if hole in shown:
+            row["name"] = names[shown.index(hole)]
+    write_report(page, output, rows=rows, title="tvfill demo: the paper's five holes")
     print("\nerrors: distance of the new points to the exact surface, in model units and in d; coverage:")
     print("share of the removed points within 1 d of an output point.")
-    print(f"wrote {cloud_path} and {picture} ({time.perf_counter() - start:.1f} s in all)")
+    print(f"wrote {cloud_path}, {picture} and {page} ({time.perf_counter() - start:.1f} s in all)")
 
 
 def _eval(args: argparse.Namespace) -> None:
@@ -404,7 +413,7 @@ def _parser() -> argparse.ArgumentParser:
         "inputs, a folder (each output named <stem>_holes<suffix>)",
     )
     detect.add_argument("--json", help="also write a JSON report of the holes")
-    detect.add_argument("--scan", type=int, help=_SCAN_HELP)
+    detect.add_argument("--scan", dest="scan_number", type=int, help=_SCAN_HELP)
     detect.set_defaults(run=_detect)
 
     fill = commands.add_parser("fill", help="find the holes of a scan and fill them")
@@ -432,7 +441,7 @@ def _parser() -> argparse.ArgumentParser:
     fill.add_argument(
         "--html", help="write a report to look at: the hole table and each hole in 3-D, before and after"
     )
-    fill.add_argument("--scan", type=int, help=_SCAN_HELP)
+    fill.add_argument("--scan", dest="scan_number", type=int, help=_SCAN_HELP)
     fill.add_argument("--quiet", action="store_true", help="print nothing but errors")
     fill.set_defaults(run=_fill)
 

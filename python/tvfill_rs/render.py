@@ -12,22 +12,27 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .io import atomic_file
-from .pipeline import FillResult
+from .pipeline import FilledHole, FillResult
 
 _PANEL_INCHES = 3.4
 
 
 def render_holes(
-    result: FillResult, path: str | os.PathLike[str], *, names: list[str] | None = None, max_holes: int = 24
+    result: FillResult,
+    path: str | os.PathLike[str],
+    *,
+    holes: list[FilledHole] | None = None,
+    names: list[str] | None = None,
+    max_holes: int = 24,
 ) -> None:
-    """A PNG of the filled holes (the first `max_holes` with new points; `names` titles them
-    in that order), written atomically."""
+    """A PNG of the filled holes, written atomically: `holes` in their order (default: every
+    hole with new points), at most `max_holes`, titled by `names` (default: hole and number)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    filled = [h for h in result.holes if len(h.new_points)][:max_holes]
+    filled = [h for h in (result.holes if holes is None else holes) if len(h.new_points)][:max_holes]
     columns = _columns(len(filled))
     rows = max(math.ceil(len(filled) / columns), 1)
     figure, grid = plt.subplots(

@@ -146,7 +146,8 @@ def _row(h: int, hole: dict[str, Any], d: float) -> dict[str, Any]:
 
 def _title(row: dict[str, Any]) -> str:
     kind = row.get("kind", "")
-    return f"hole {row['id']}" + (f": {kind}" if kind else "") + (", featured" if row.get("featured") else "")
+    title = f"hole {row['id']}" + (f" {row['name']}" if row.get("name") else "")
+    return title + (f": {kind}" if kind else "") + (", featured" if row.get("featured") else "")
 
 
 def _within(points: Array, by_x: NDArray[np.int64], centre: Array, reach: float) -> NDArray[np.int64]:

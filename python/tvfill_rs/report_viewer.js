@@ -86,7 +86,7 @@ class View {
     const [cx, cy, cz] = set.centre;
     const count = this.showNew ? set.count : set.before;
     // Splats about as wide as the points are apart on screen, so the surface looks closed.
-    const radius = Math.min(Math.max(Math.ceil(0.55 * s * set.spacing), 1), 8);
+    const radius = Math.min(Math.max(Math.ceil(0.55 * s * set.spacing), 1), 14);
     let drawn = 0;
     for (let i = 0; i < count; i++) {
       const x = set.positions[3 * i] - cx, y = set.positions[3 * i + 1] - cy, z = set.positions[3 * i + 2] - cz;
@@ -172,6 +172,17 @@ function control(views, state) {
   }
 }
 
+// `draw` once after the events of this turn (a drag sends many), by a timer rather than an
+// animation frame: headless browsers, as in the tests, give no frames.
+function soon(draw) {
+  let pending = false;
+  return () => {
+    if (pending) return;
+    pending = true;
+    setTimeout(() => { pending = false; draw(); }, 0);
+  };
+}
+
 function colourNew(set, confidence) {
   for (let i = set.before; i < set.count; i++) {
     const c = confidenceColour(confidence[i - set.before] / 255);
@@ -188,7 +199,7 @@ function start() {
   const wholeState = {
     camera: lookingAlong(data.overview.normal),
     reset() { this.camera = lookingAlong(data.overview.normal); },
-    redraw() { requestAnimationFrame(() => whole.draw(overview, this.camera)); },
+    redraw: soon(() => whole.draw(overview, wholeState.camera)),
     pick: (id) => select(id),
   };
   control([whole], wholeState);
@@ -199,9 +210,7 @@ function start() {
   const holeState = {
     set: null, hole: null, camera: null,
     reset() { this.camera = lookingAlong(this.hole.normal); },
-    redraw() {
-      requestAnimationFrame(() => { before.draw(this.set, this.camera); after.draw(this.set, this.camera); });
-    },
+    redraw: soon(() => { before.draw(holeState.set, holeState.camera); after.draw(holeState.set, holeState.camera); }),
   };
   control([before, after], holeState);
   const sets = new Map();
