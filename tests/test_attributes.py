@@ -131,3 +131,17 @@ def test_fill_command_carries_colour_and_intensity(tmp_path, suffix):
     for name, top in (("red", top_colour), ("blue", top_colour), ("intensity", top_intensity)):
         error = np.abs(filled.attributes[name][new] / top - truth)
         assert error.max() <= 0.02, (name, error.max())
+
+
+def test_missing_values_and_mismatched_scans():
+    points, _, _ = holed_plane(4, [((30, 30), 6.0)])
+    result = tv.fill_holes(points)
+    intensity = np.arange(len(points), dtype=np.float64)
+    intensity[7] = np.nan  # a value the scanner did not measure
+    filled = tv.filled_cloud(tv.PointCloud(points, {"intensity": intensity}), result)
+    new = filled.attributes["intensity"][result.is_filled]
+    assert set(new) <= set(intensity[np.isfinite(intensity)])  # copied from the nearest point
+    with pytest.raises(tv.InvalidInputError, match="the fill's input had"):
+        tv.filled_cloud(points[:-1], result)
+    with pytest.raises(tv.InvalidInputError, match="rows"):
+        tv.new_point_attributes({"red": np.zeros(3)}, result)

@@ -6,7 +6,8 @@ hole: per hole, an affine function of position fitted to its rim (so a ramp cont
 plus the harmonic interpolation of what the function leaves (smooth inside, equal to the rim's
 values at the rim). Integers are then rounded and clipped to their type. Labels that cannot be
 averaged (classes, flags, ids, booleans; :func:`is_label`) take the value of the nearest input
-point. Neighbours count only on the same side of the surface (normals within 60 degrees).
+point, and so do values with NaN or infinity among them. Normals are the fill's. Neighbours
+count only on the same side of the surface (normals within 60 degrees).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .cloud import knn
+from .errors import InvalidInputError
 
 if TYPE_CHECKING:
     from .io import PointCloud
@@ -42,7 +44,7 @@ _LABELS = {
     "point_source_id",
 }
 _LABEL_ENDINGS = ("id", "flag", "flags", "class", "label", "index", "number", "mask")
-#: Written by tvfill itself: set for the new points, never interpolated.
+#: Written by tvfill itself (filled_cloud sets them), never interpolated.
 _OWN = ("normals", "is_filled", "confidence", "hole_id")
 _NEIGHBOURS = 8
 _SAME_SIDE = 0.5  # cos 60 degrees
@@ -69,15 +71,12 @@ def filled_cloud(scan: PointCloud | Any, result: FillResult) -> PointCloud:
     if not isinstance(scan, PointCloud):
         scan = PointCloud(np.asarray(scan, dtype=np.float64))
     n = len(scan)
-    attributes = {
-        name: values
-        for name, values in new_point_attributes(scan.attributes, result).items()
-        if name not in _OWN
-    }
-    if scan.normals is not None:
-        attributes["normals"] = np.concatenate([scan.normals, result.normals[n:]])
-    else:
-        attributes["normals"] = result.normals
+    if n != np.count_nonzero(~result.is_filled):
+        raise InvalidInputError(
+            f"the scan has {n} points, but the fill's input had {np.count_nonzero(~result.is_filled)}"
+        )
+    attributes = new_point_attributes(scan.attributes, result)
+    attributes.setdefault("normals", result.normals)
     attributes["is_filled"] = result.is_filled.astype(np.uint8)
     attributes["confidence"] = result.confidence
     added = len(result.points) - n
@@ -93,12 +92,19 @@ def new_point_attributes(attributes: dict[str, NDArray[Any]], result: FillResult
     points of `result` (see the module): each array gets ``len(result.points)`` rows."""
     n = int(np.count_nonzero(~result.is_filled))
     new = np.flatnonzero(result.is_filled)
+    for name, values in attributes.items():
+        if len(values) != n:
+            raise InvalidInputError(
+                f"attribute {name!r} has {len(values)} rows, but the fill's input had {n} points"
+            )
     measured = {
         name: np.asarray(values)
         for name, values in attributes.items()
-        if name not in _OWN and not is_label(name, np.asarray(values))
+        if name not in _OWN and not is_label(name, np.asarray(values)) and np.isfinite(values).all()
     }
     extended: dict[str, NDArray[Any]] = {}
+    if "normals" in attributes:
+        extended["normals"] = np.concatenate([attributes["normals"], result.normals[n:]])
     if len(new) == 0:
         return {name: np.asarray(values) for name, values in attributes.items()}
     index, distance = _neighbours(result.points, n)

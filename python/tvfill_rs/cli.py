@@ -21,7 +21,7 @@ from . import io
 from .attributes import filled_cloud
 from .cloud import knn, spacing
 from .holes import Detection, detect_holes, detection_field
-from .pipeline import fill_holes
+from .pipeline import FillResult, fill_holes
 from .progress import Progress
 
 
@@ -129,6 +129,15 @@ def hole_table(found: Detection) -> list[dict[str, Any]]:
     return rows
 
 
+def fill_table(result: FillResult) -> list[dict[str, Any]]:
+    """The hole table of a fill: each hole's row, with its new points and how it was filled."""
+    rows = hole_table(result.detection)
+    for row, hole in zip(rows, result.holes):
+        row["new_points"] = len(hole.new_points)
+        row["method"], row["reason"] = hole.method, hole.reason
+    return rows
+
+
 def _print_table(rows: list[dict[str, Any]], found: Detection) -> None:
     print(
         f"{len(rows)} hole(s), {len(found.borders)} border(s) "
@@ -218,10 +227,7 @@ def _fill(args: argparse.Namespace) -> None:
         with progress.stage(f"writing {outputs[i]}"):
             filled = filled_cloud(cloud, result)
             io.write(outputs[i], filled)
-        rows = hole_table(result.detection)
-        for row, hole in zip(rows, result.holes):
-            row["new_points"] = len(hole.new_points)
-            row["method"], row["reason"] = hole.method, hole.reason
+        rows = fill_table(result)
         if args.html:
             from .report import write_report
 
@@ -337,9 +343,8 @@ def _demo(args: argparse.Namespace) -> None:
     output = filled_cloud(io.PointCloud(cut), result)
     io.write(cloud_path, output)
     render_holes(result, picture, holes=shown, names=names)
-    rows = hole_table(result.detection)
+    rows = fill_table(result)
     for row, hole in zip(rows, result.holes):
-        row["new_points"], row["method"] = len(hole.new_points), hole.method
         if hole in shown:
             row["name"] = names[shown.index(hole)]
     write_report(page, output, rows=rows, title="tvfill demo: the paper's five holes")
