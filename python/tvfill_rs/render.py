@@ -1,5 +1,5 @@
-"""A picture of the filled holes (matplotlib, Agg backend, no display needed): one panel per
-hole in a grid, each seen along the hole's normal, input points shaded by height along it and
+"""A picture of the holes (matplotlib, Agg backend, no display needed): one panel per hole
+in a grid, each seen along the hole's normal, input points shaded by height along it and
 new points coloured by confidence."""
 
 from __future__ import annotations
@@ -25,14 +25,14 @@ def render_holes(
     names: list[str] | None = None,
     max_holes: int = 24,
 ) -> None:
-    """A PNG of the filled holes, written atomically: `holes` in their order (default: every
-    hole with new points), at most `max_holes`, titled by `names` (default: hole and number)."""
+    """A PNG of the holes, written atomically: `holes` in their order (default: every hole,
+    those left unfilled too), at most `max_holes`, titled by `names` (default: hole and number)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    filled = [h for h in (result.holes if holes is None else holes) if len(h.new_points)][:max_holes]
+    filled = list(result.holes if holes is None else holes)[:max_holes]
     columns = _columns(len(filled))
     rows = max(math.ceil(len(filled) / columns), 1)
     figure, grid = plt.subplots(
@@ -70,7 +70,8 @@ def render_holes(
         axes.set_xlim(-reach, reach)
         axes.set_ylim(-reach, reach)
         title = names[number] if names and number < len(names) else f"hole {result.holes.index(hole)}"
-        axes.set_title(f"{title}\n{hole.hole.kind}, {len(new)} new points ({hole.method})", fontsize=9)
+        what = f"{len(new)} new points ({hole.method})" if len(new) else "left unfilled"
+        axes.set_title(f"{title}\n{hole.hole.kind}, {what}", fontsize=9)
     figure.suptitle(
         "seen along each hole's normal; new points by confidence: red 0, yellow 0.5, green 1", fontsize=9
     )
