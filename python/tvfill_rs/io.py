@@ -10,6 +10,7 @@ once it is complete, so a failed write never leaves a half-written file behind.
 from __future__ import annotations
 
 import os
+import struct
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -301,6 +302,9 @@ _PCD_TYPES = {
 }
 
 
+_PCD_MAX_COUNT = 1 << 16  # values of one field per point (PCL's histograms hold a few hundred)
+
+
 def _read_pcd(path: Path) -> PointCloud:
     raw = path.read_bytes()
     header: dict[str, list[str]] = {}
@@ -328,9 +332,14 @@ def _read_pcd(path: Path) -> PointCloud:
                 for n, z, t, c in zip(names, sizes, types, counts, strict=True)
             ]
         )
-    except (KeyError, ValueError, IndexError) as error:
+        data = header["DATA"][0].lower()
+    except (KeyError, ValueError, IndexError, TypeError) as error:
         raise FileFormatError(f"{path}: malformed PCD header ({error})") from None
-    data = header["DATA"][0].lower()
+    if count < 0 or not all(1 <= c <= _PCD_MAX_COUNT for c in counts):
+        raise FileFormatError(
+            f"{path}: malformed PCD header (POINTS {count}, COUNT {' '.join(map(str, counts))}: "
+            f"points must be at least 0, counts 1 to {_PCD_MAX_COUNT})"
+        )
     if data == "binary":
         if len(raw) - offset < count * dtype.itemsize:
             raise FileFormatError(
@@ -348,12 +357,25 @@ def _read_pcd(path: Path) -> PointCloud:
             flat = np.array(rows, dtype=np.float64).reshape(count, -1)
         except ValueError as error:
             raise FileFormatError(f"{path}: a data line is not all numbers ({error})") from None
+        if flat.shape[1] != sum(counts):
+            raise FileFormatError(
+                f"{path}: the header names {sum(counts)} values per point, data lines hold {flat.shape[1]}"
+            )
         column = 0
         for name, c in zip(names, counts, strict=True):
-            table[name] = flat[:, column] if c == 1 else flat[:, column : column + c]
+            given = flat[:, column] if c == 1 else flat[:, column : column + c]
+            kind = table.dtype[name].base
+            if kind.kind in "iu" and not _fits(given, kind):
+                raise FileFormatError(f"{path}: a value of field {name!r} is not a {kind} integer")
+            with np.errstate(over="ignore"):  # a float too large for float32 becomes inf
+                table[name] = given
             column += c
+    elif data == "binary_compressed":
+        table = _pcd_compressed(raw[offset:], dtype, count, path)
     else:
-        raise FileFormatError(f"{path}: PCD data '{data}' is not supported (use ascii or binary)")
+        raise FileFormatError(
+            f"{path}: PCD data '{data}' is not supported (use ascii, binary or binary_compressed)"
+        )
     columns: dict[str, NDArray[Any]] = {}
     for name, c in zip(names, counts, strict=True):
         values: NDArray[Any] = np.array(table[name])
@@ -365,6 +387,85 @@ def _read_pcd(path: Path) -> PointCloud:
         for pcl, ours in zip(_PCD_NORMALS, _NORMAL_NAMES, strict=True):
             columns[ours] = columns.pop(pcl)
     return _from_columns(columns, str(path))
+
+
+def _fits(values: NDArray[np.float64], kind: np.dtype[Any]) -> bool:
+    """Whether every value is an integer within the range of the integer type `kind`."""
+    limits = np.iinfo(kind)
+    return bool(np.all((values >= limits.min) & (values <= limits.max) & (values == np.round(values))))
+
+
+def _pcd_compressed(body: bytes, dtype: np.dtype[Any], count: int, path: Path) -> NDArray[Any]:
+    """The points of PCL's binary_compressed data: two little-endian uint32 sizes, then the
+    LZF-compressed columns (each field's values for all points, one field after the other)."""
+    if len(body) < 8:
+        raise FileFormatError(f"{path}: truncated PCD file (no compressed sizes after the header)")
+    packed_size, size = struct.unpack("<II", body[:8])
+    if packed_size > len(body) - 8:
+        raise FileFormatError(
+            f"{path}: truncated PCD file: {packed_size} compressed bytes claimed, {len(body) - 8} present"
+        )
+    if size != count * dtype.itemsize:
+        raise FileFormatError(
+            f"{path}: the header's {count} points need {count * dtype.itemsize} bytes, "
+            f"the compressed data holds {size}"
+        )
+    columns = _lzf_decompress(body[8 : 8 + packed_size], size, path)
+    table = np.empty(count, dtype=dtype)
+    start = 0
+    for name in dtype.names or ():
+        field = dtype[name]  # a scalar type, or a subarray for COUNT > 1
+        values = np.frombuffer(
+            columns, dtype=field.base, count=count * int(np.prod(field.shape)), offset=start
+        )
+        table[name] = values.reshape(count, *field.shape)
+        start += count * field.itemsize
+    return table
+
+
+# LZF can expand a byte of input to at most 88 of output (a 3-byte back reference copies 264).
+_LZF_MAX_RATIO = 88
+
+
+def _lzf_decompress(packed: bytes, size: int, path: Path) -> bytes:
+    """LZF (the format of PCL's compressed PCD data) decompressed to exactly `size` bytes."""
+    if size > _LZF_MAX_RATIO * len(packed):
+        raise FileFormatError(f"{path}: {len(packed)} compressed bytes cannot hold {size} (a lying header)")
+    out = bytearray()
+    at, end = 0, len(packed)
+    while at < end:
+        control = packed[at]
+        at += 1
+        if control < 32:  # a run of control + 1 literal bytes
+            run = control + 1
+            if at + run > end:
+                raise FileFormatError(f"{path}: corrupt compressed PCD data (a literal run past the end)")
+            out += packed[at : at + run]
+            at += run
+        else:  # a copy of earlier output: length in the top 3 bits (7: one more byte), offset
+            length = control >> 5
+            if length == 7:
+                if at >= end:
+                    raise FileFormatError(f"{path}: corrupt compressed PCD data (cut in a back reference)")
+                length += packed[at]
+                at += 1
+            length += 2
+            if at >= end:
+                raise FileFormatError(f"{path}: corrupt compressed PCD data (cut in a back reference)")
+            offset = ((control & 31) << 8) + packed[at] + 1
+            at += 1
+            start = len(out) - offset
+            if start < 0:
+                raise FileFormatError(f"{path}: corrupt compressed PCD data (a reference before the start)")
+            if offset >= length:
+                out += out[start : start + length]
+            else:  # the copy overlaps what it writes: a repeated pattern
+                out += (out[start:] * (length // offset + 1))[:length]
+        if len(out) > size:
+            raise FileFormatError(f"{path}: corrupt compressed PCD data (more than the {size} bytes claimed)")
+    if len(out) != size:
+        raise FileFormatError(f"{path}: truncated compressed PCD data ({len(out)} of {size} bytes)")
+    return bytes(out)
 
 
 def _write_pcd(path: Path, columns: list[tuple[str, NDArray[Any]]], ascii_text: bool) -> None:
@@ -468,27 +569,87 @@ def _laspy() -> Any:
 
 
 def _read_las(path: Path) -> PointCloud:
+    """Reads a LAS/LAZ file in chunks (so a header that lies about its point count costs no
+    more memory than the file holds), once its header has been checked against the file."""
     laspy = _laspy()
+    _check_las_header(path)
+    parts: dict[str, list[NDArray[Any]]] = {}
     try:
-        las = laspy.read(str(path))
+        with laspy.open(str(path)) as reader:
+            header = reader.header
+            names = [n for n in header.point_format.dimension_names if n not in _LAS_COORDINATES]
+            for chunk in reader.chunk_iterator(_LAS_CHUNK):
+                for name, values in (("x", chunk.x), ("y", chunk.y), ("z", chunk.z)):
+                    parts.setdefault(name, []).append(np.asarray(values, np.float64))
+                for name in names:
+                    parts.setdefault(name, []).append(np.array(chunk[name]))
     except Exception as error:  # laspy raises many types for a malformed file
-        raise FileFormatError(f"{path}: not a readable LAS/LAZ file ({error})") from None
-    points = np.column_stack(
-        [np.asarray(las.x, np.float64), np.asarray(las.y, np.float64), np.asarray(las.z, np.float64)]
-    )
-    columns = {
-        name: np.asarray(las[name])
-        for name in las.point_format.dimension_names
-        if name not in _LAS_COORDINATES
-    }
-    cloud = _from_columns({"x": points[:, 0], "y": points[:, 1], "z": points[:, 2], **columns}, str(path))
+        raise FileFormatError(f"{path}: not a readable LAS/LAZ file ({_first_line(error)})") from None
+    empty = {name: np.zeros(0) for name in ("x", "y", "z")}
+    columns = {name: np.concatenate(values) for name, values in parts.items()} if parts else empty
+    cloud = _from_columns(columns, str(path))
     cloud.metadata["las"] = {
-        "point_format": las.header.point_format.id,
-        "version": str(las.header.version),
-        "scales": np.asarray(las.header.scales).tolist(),
-        "offsets": np.asarray(las.header.offsets).tolist(),
+        "point_format": header.point_format.id,
+        "version": str(header.version),
+        "scales": np.asarray(header.scales).tolist(),
+        "offsets": np.asarray(header.offsets).tolist(),
     }
     return cloud
+
+
+_LAS_CHUNK = 1 << 20  # points per chunk read
+_LAS_VLR_HEADER = 54  # bytes of a variable-length record's header
+
+
+def _check_las_header(path: Path) -> None:
+    """The counts and offsets of a LAS header (the public header block's fixed layout) fit in
+    the file: its header, the variable-length records, and (uncompressed) the points."""
+    size = path.stat().st_size
+    with open(path, "rb") as handle:
+        head = handle.read(375)
+    if len(head) < 227 or head[:4] != b"LASF":
+        raise FileFormatError(f"{path}: not a LAS/LAZ file (no LASF header)")
+    minor = head[25]
+    header_size, offset, vlrs = struct.unpack_from("<HII", head, 94)
+    point_format, record_length, count = struct.unpack_from("<BHI", head, 104)
+    if minor >= 4 and len(head) >= 255:
+        count = max(count, struct.unpack_from("<Q", head, 247)[0])
+    problem = ""
+    if not header_size <= offset <= size:
+        problem = f"points at byte {offset}, after a {header_size}-byte header, in a {size}-byte file"
+    elif vlrs * _LAS_VLR_HEADER > offset - header_size:
+        problem = f"{vlrs} variable-length records in {offset - header_size} bytes"
+    elif point_format & 0xC0 == 0 and count * record_length > size - offset:
+        problem = f"{count} points of {record_length} bytes, {size - offset} bytes of points in the file"
+    elif point_format & 0xC0:
+        problem = _laz_chunk_problem(path, offset, size)
+    if problem:
+        raise FileFormatError(f"{path}: the LAS header does not fit the file ({problem})")
+
+
+def _laz_chunk_problem(path: Path, offset: int, size: int) -> str:
+    """What is wrong with a LAZ file's chunk table (its place, and its number of chunks, which
+    the decompressor allocates for), or "" if nothing."""
+    with open(path, "rb") as handle:
+        handle.seek(offset)
+        start = handle.read(8)
+        if len(start) < 8:
+            return "no chunk table offset after the header"
+        (table,) = struct.unpack("<q", start)
+        if table == -1:  # the writer did not finish it: the decompressor does without
+            return ""
+        if not offset + 8 <= table <= size - 8:
+            return f"a chunk table at byte {table} of a {size}-byte file"
+        handle.seek(table)
+        _, chunks = struct.unpack("<II", handle.read(8))
+    if chunks > size - offset:
+        return f"{chunks} chunks in {size - offset} bytes"
+    return ""
+
+
+def _first_line(error: Exception) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
 
 
 def _write_las(path: Path, cloud: PointCloud) -> None:
