@@ -9,7 +9,10 @@ mod common;
 fuzz_target!(|data: &[u8]| {
     let Some((&k, rest)) = data.split_first() else { return };
     let points = common::cloud(rest, 1.0);
-    let Ok(criteria) = Cloud::new(&points).and_then(|cloud| boundary_criteria(&cloud, k as usize % 20)) else { return };
+    let Ok(criteria) = Cloud::new(&points).and_then(|cloud| boundary_criteria(&cloud, k as usize % 20))
+    else {
+        return;
+    };
     for values in [&criteria.angle, &criteria.half_disc, &criteria.shape] {
         assert!(values.iter().all(|v| (0.0..=1.0).contains(v)), "{values:?}");
     }

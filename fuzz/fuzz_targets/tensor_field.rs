@@ -21,8 +21,9 @@ fuzz_target!(|data: &[u8]| {
     // Voted near two of the points: the stick field there, zero or the same elsewhere.
     if params.stick_field && params.first_pass_only {
         let around = [0, points.len() as u32 / 2];
-        let near =
-            Cloud::new(&points).and_then(|cloud| stick_field_near(&cloud, &around, f64::from(choice % 7), field.sigma)).expect("valid input");
+        let near = Cloud::new(&points)
+            .and_then(|cloud| stick_field_near(&cloud, &around, f64::from(choice % 7), field.sigma))
+            .expect("valid input");
         let whole = field.stick_field.as_ref().expect("asked for");
         assert!(near.iter().zip(whole).all(|(a, b)| a == b || *a == Sym3::ZERO));
     }

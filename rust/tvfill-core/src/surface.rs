@@ -100,10 +100,14 @@ fn height(
             normal[r][c] = normal[c][r];
         }
     }
+    // A ridge relative to the equations' own scale, which keeps a degenerate plane solvable:
+    // an absolute one outweighed the equations where the weights are tiny (voters far from
+    // the guess) and pulled the plane's height towards 0 (found by the differential fuzzer).
+    let ridge = 1e-12 * (normal[0][0] + normal[1][1] + normal[2][2]) / 3.0;
     let mut plane3 = [[0.0; 3]; 3];
     for r in 0..3 {
         for c in 0..3 {
-            plane3[r][c] = normal[r][c] + if r == c { 1e-12 } else { 0.0 };
+            plane3[r][c] = normal[r][c] + if r == c { ridge } else { 0.0 };
         }
     }
     let plane = solve::<3>(plane3, [right[0], right[1], right[2]]).map(|p| [p[0], p[1], p[2], 0.0, 0.0, 0.0]);
@@ -309,5 +313,20 @@ mod tests {
         // Both answers occur, and the bounds alone decide most matrices.
         assert!(well > 5_000 && ill > 5_000, "well {well}, ill {ill}");
         assert!(decided > 15_000, "decided by the bounds: {decided}");
+    }
+
+    /// Voters far from the guess (weights about 1e-9): the plane through them is still found
+    /// exactly (the fuzzer's case: an absolute ridge gave a height 40 times too small).
+    #[test]
+    fn a_plane_of_far_voters_keeps_its_height() {
+        let voters: Vec<DVec3> = (0..8)
+            .map(|i| {
+                let angle = f64::from(i) * std::f64::consts::TAU / 8.0;
+                DVec3::new(13.0 * angle.cos(), 13.0 * angle.sin(), 0.5 + 0.01 * angle.cos())
+            })
+            .collect();
+        let cloud = Cloud::new(&voters).unwrap();
+        let heights = quadric_heights(&cloud, &[1.0; 8], &[DVec3::ZERO], &[DVec3::Z], 1.0, None).unwrap();
+        assert!((heights[0] - 0.5).abs() < 1e-9, "{}", heights[0]);
     }
 }
