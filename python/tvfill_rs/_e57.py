@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .attributes import eight_bit
 from .errors import FileFormatError
 
 _EXTENSION, _EXTENSION_URI = "tvfill", "https://github.com/tvfill-rs/tvfill-rs/e57"
@@ -203,7 +204,7 @@ def _write_scan(libe57: Any, image: Any, data3d: Any, name: str, table: dict[str
     if all(colour in table for colour in _COLOURS):
         for ours, theirs in _COLOURS.items():
             prototype.set(theirs, libe57.IntegerNode(image, 0, 0, 255))
-            fields[theirs] = _eight_bit(table.pop(ours))
+            fields[theirs] = eight_bit(table.pop(ours))
     for name_, values in table.items():
         field = "intensity" if name_ == "intensity" else f"{_EXTENSION}:{name_}"
         if values.dtype.kind == "f":
@@ -227,14 +228,3 @@ def _write_scan(libe57: Any, image: Any, data3d: Any, name: str, table: dict[str
     writer = points.writer(buffers)
     writer.write(count)
     writer.close()
-
-
-def _eight_bit(values: NDArray[Any]) -> NDArray[np.uint8]:
-    """Colour as E57's usual 0-255: 8-bit as it is, 16-bit (LAS) scaled down, floats of 0-1
-    (Open3D) scaled up."""
-    values = np.asarray(values)
-    if values.dtype.kind == "f" and len(values) and values.max() <= 1.0:
-        values = values * 255.0
-    elif values.dtype.kind in "iu" and len(values) and values.max() > 255:
-        values = values / 257.0
-    return np.clip(np.rint(values), 0, 255).astype(np.uint8)

@@ -61,6 +61,18 @@ def is_label(name: str, values: NDArray[Any]) -> bool:
     return lowered in _LABELS or (values.dtype.kind in "iu" and lowered.endswith(_LABEL_ENDINGS))
 
 
+def eight_bit(colour: NDArray[Any]) -> NDArray[np.uint8]:
+    """A colour channel as 0-255: 8-bit as it is, 16-bit (LAS) scaled down, floats of 0-1
+    (Open3D) scaled up, anything else clipped."""
+    values = np.asarray(colour)
+    top = values.max() if len(values) else 0
+    if values.dtype.kind == "f" and top <= 1.0:
+        values = values * 255.0
+    elif top > 255:
+        values = values / 257.0
+    return np.clip(np.rint(values), 0, 255).astype(np.uint8)
+
+
 def filled_cloud(scan: PointCloud | Any, result: FillResult) -> PointCloud:
     """The scan with the new points of `result` appended, every input point and attribute
     kept: new points get interpolated attributes (see the module), their normals, ``is_filled``

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .attributes import eight_bit
 from .cloud import knn, spacing
 from .io import PointCloud, atomic_file
 
@@ -96,17 +97,10 @@ def _attribute(cloud: PointCloud, name: str, default: NDArray[Any]) -> NDArray[A
 
 
 def _colours(cloud: PointCloud) -> NDArray[np.uint8] | None:
-    """The scan's own colours as 8-bit RGB, if it has them (8- or 16-bit integers, or 0-1 floats)."""
-    names = [name for name in ("red", "green", "blue") if name in cloud.attributes]
-    if len(names) < 3:
+    """The scan's own colours as 8-bit RGB, if it has them."""
+    if not all(name in cloud.attributes for name in ("red", "green", "blue")):
         return None
-    rgb = np.column_stack([np.asarray(cloud.attributes[name], dtype=np.float64) for name in names])
-    top = rgb.max() if len(rgb) else 0
-    if top > 255:
-        rgb = rgb / 257.0
-    elif 0 < top <= 1.0:
-        rgb = rgb * 255.0
-    return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+    return np.column_stack([eight_bit(cloud.attributes[name]) for name in ("red", "green", "blue")])
 
 
 def _hole_geometry(
