@@ -152,9 +152,13 @@ def test_pcd_malformed(tmp_path, cloud):
     (tmp_path / "huge.pcd").write_bytes(huge)
     with pytest.raises(ValueError, match="truncated"):
         tv.read(tmp_path / "huge.pcd")
+    # Binary data read as compressed: its first bytes make no sense as the compressed sizes.
     (tmp_path / "compressed.pcd").write_bytes(raw.replace(b"DATA binary", b"DATA binary_compressed"))
-    with pytest.raises(ValueError, match="not supported"):
+    with pytest.raises(ValueError, match="compressed bytes claimed"):
         tv.read(tmp_path / "compressed.pcd")
+    (tmp_path / "zstd.pcd").write_bytes(raw.replace(b"DATA binary", b"DATA binary_zstd"))
+    with pytest.raises(ValueError, match="not supported"):
+        tv.read(tmp_path / "zstd.pcd")
     (tmp_path / "noheader.pcd").write_bytes(b"hello\n")
     with pytest.raises(ValueError, match="PCD"):
         tv.read(tmp_path / "noheader.pcd")

@@ -1,5 +1,6 @@
 """Properties of the whole fill over analytic shapes, moved anywhere: a cloud without a hole
-gets no new point, and one or two workers give the same bytes."""
+gets no new point, one or two workers give the same bytes, and a permutation of the input
+gives the same holes and the same new points."""
 
 import numpy as np
 from hypothesis import given, settings
@@ -29,6 +30,21 @@ def moved(points, seed, offset, scale):
     return scale * points @ rotation.T + translation
 
 
+def holed(kind, seed, radius, holes=2):
+    points = closed_shape(kind, 16.0, seed)
+    rng = np.random.default_rng(seed + 1)
+    for centre in points[rng.choice(len(points), holes, replace=False)]:
+        points = shapes.cut(points, centre, radius)
+    return points
+
+
+def set_distance(a, b):
+    """The largest distance from a point of either set to the other set."""
+    if len(a) == 0 or len(b) == 0:
+        return 0.0 if len(a) == len(b) else np.inf
+    return max(tv.knn(a, 1, b)[1].max(), tv.knn(b, 1, a)[1].max())
+
+
 @settings(max_examples=12)
 @given(
     kind=st.sampled_from(KINDS),
@@ -47,13 +63,21 @@ def test_no_hole_no_new_point(kind, size, seed, offset, scale):
 @settings(max_examples=8)
 @given(kind=st.sampled_from(KINDS), seed=seeds, offset=offsets, radius=st.floats(3.5, 7))
 def test_one_and_two_workers_give_the_same_bytes(kind, seed, offset, radius):
-    points = closed_shape(kind, 16.0, seed)
-    rng = np.random.default_rng(seed + 1)
-    for centre in points[rng.choice(len(points), 2, replace=False)]:
-        points = shapes.cut(points, centre, radius)
-    points = moved(points, seed, offset, 1.0)
+    points = moved(holed(kind, seed, radius), seed, offset, 1.0)
     one, two = tv.fill_holes(points, workers=1), tv.fill_holes(points, workers=2)
     assert one.points.tobytes() == two.points.tobytes()
     assert one.normals.tobytes() == two.normals.tobytes()
     assert one.confidence.tobytes() == two.confidence.tobytes()
     assert [len(h.new_points) for h in one.holes] == [len(h.new_points) for h in two.holes]
+
+
+@settings(max_examples=10)
+@given(kind=st.sampled_from(KINDS), seed=seeds, offset=offsets, radius=st.floats(3.5, 7))
+def test_a_permutation_of_the_input_gives_the_same_holes_and_new_points(kind, seed, offset, radius):
+    points = moved(holed(kind, seed, radius), seed, offset, 1.0)
+    order = np.random.default_rng(seed).permutation(len(points))
+    first, second = tv.fill_holes(points), tv.fill_holes(points[order])
+    rims = sorted(tuple(np.sort(h.hole.boundary)) for h in first.holes)
+    assert rims == sorted(tuple(np.sort(order[h.hole.boundary])) for h in second.holes)
+    assert len(first.new_points) == len(second.new_points)
+    assert set_distance(first.new_points, second.new_points) <= 1e-9 * first.field.spacing

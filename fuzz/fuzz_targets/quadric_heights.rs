@@ -1,6 +1,6 @@
 //! The quadric surface projection against a direct reference: for fuzzed voters, strengths,
 //! guesses, directions and scale, `quadric_heights` equals the same weighted least-squares
-//! fit computed independently (brute-force neighbours, another in-plane frame, nalgebra's SVD,
+//! fit computed independently (brute-force neighbours, another in-plane frame, nalgebra's LU,
 //! the condition number from nalgebra's eigenvalues), wherever the inputs are not on a knife
 //! edge (a tie at the k-th neighbour, a condition number near the limit).
 #![no_main]
@@ -71,11 +71,15 @@ fn reference(voters: &[DVec3], strength: &[f64], guess: DVec3, w: DVec3, scale: 
         heights.push(o.dot(w));
         weights.push((-d2 / (9.0 * scale * scale)).exp() * strength[j]);
     }
-    // The fit does not change with a common factor of the weights: scaled to a largest of 1,
-    // so that the SVD's absolute cut-off for small singular values means the same everywhere.
+    // The fit does not change with a common factor of the weights: scaled to a largest of 1.
     let largest = weights.iter().fold(0.0f64, |m, w| m.max(*w));
     if !(largest > 1e-250) {
         return None; // every weight underflows
+    }
+    let mut ranked = weights.clone();
+    ranked.sort_by(|a, b| b.total_cmp(a));
+    if ranked.len() < 6 || ranked[5] < 1e-8 * largest {
+        return None; // fewer than six voters count: the fit is ill posed either way
     }
     let rows = DMatrix::from_row_slice(k, 6, &design);
     let root = DVector::from_iterator(k, weights.iter().map(|w| (w / largest).sqrt()));
@@ -90,13 +94,15 @@ fn reference(voters: &[DVec3], strength: &[f64], guess: DVec3, w: DVec3, scale: 
     }
     let columns = if condition < MAX_CONDITION { 6 } else { 3 };
     let used = scaled.columns(0, columns).into_owned();
-    // The plane of the code has a ridge of 1e-12 on its normal equations; nearly singular
-    // planes differ with it.
+    // The plane of the code has a ridge of 1e-12 (of its equations' scale) on its normal
+    // equations: planes whose condition number reaches 1e4 differ with it by more than 1e-8.
     let plane_normal = used.transpose() * &used;
     let plane_values = SymmetricEigen::new(plane_normal).eigenvalues;
-    if columns == 3 && plane_values.min() < 1e-6 * plane_values.max().max(1e-300) {
+    if columns == 3 && plane_values.min() < 1e-4 * plane_values.max().max(1e-300) {
         return None;
     }
-    let solution = used.svd(true, true).solve(&target, 1e-14).ok()?;
+    // The normal equations by LU with full pivoting (nalgebra's SVD solve was off by 7e-4
+    // on a well-conditioned 7 x 6 fit that numpy's lstsq, the code and this agree on).
+    let solution = (used.transpose() * &used).full_piv_lu().solve(&(used.transpose() * &target))?;
     Some(solution[0] * scale)
 }

@@ -323,11 +323,14 @@ def _linked_to_rims(cloud: Array, around: Indices, rims: Indices, d: float) -> N
 
 def _around_rims(cloud: Array, hole: Hole, radius: float, margin: float) -> tuple[Indices, Indices, Indices]:
     """The indices of a hole's rim points (its islands' too), of every point within `radius`
-    plus `margin` of its centroid's farthest rim point (`nearby`), and of those of them within
-    `radius` of a rim point (`around`)."""
+    plus `margin` of its centroid's farthest rim point (`nearby`, ordered by coordinates), and
+    of those of them within `radius` of a rim point (`around`, in the same order)."""
     rims = np.concatenate([hole.boundary, *hole.islands])
     reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + radius + margin
     nearby = within(cloud, hole.centroid, reach)
+    # In the order of their coordinates, not their indices: the fill's greedy steps break ties
+    # by this order, and it makes the fill the same for any order of the input points.
+    nearby = nearby[np.lexsort(cloud[nearby].T[::-1])]
     around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= radius]
     return rims, nearby, around
 

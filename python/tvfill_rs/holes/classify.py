@@ -154,6 +154,10 @@ def hole_of_loop(
     near_corner = any(
         _creased_corner(cloud, normals, corner, features, d) for corner in corners[corner_to_rim <= 2 * d]
     )
+    normal = _oriented(sample, frame.normal, centroid, radius)
+    if kind != "unclosed":
+        loop = canonical_loop(cloud, loop, normal)
+        islands = [canonical_loop(cloud, island, normal) for island in islands]
     return Hole(
         boundary=loop,
         kind=kind,
@@ -161,9 +165,24 @@ def hole_of_loop(
         featured=len(ends) > 0 or near_corner,
         feature_ends=ends,
         centroid=centroid,
-        normal=_oriented(sample, frame.normal, centroid, radius),
+        normal=normal,
         radius=radius,
     )
+
+
+def canonical_loop(cloud: Array, loop: Indices, normal: Array) -> Indices:
+    """A closed loop in an order of its own geometry, not of the points' indices: counter-
+    clockwise about `normal`, from the point farthest from its centroid (of points equally
+    far, to rounding, the first by coordinates). So the fill, which starts from the rim in
+    this order, is the same for any order of the input points."""
+    rim = cloud[loop] - cloud[loop].mean(axis=0)
+    turning = np.einsum("ij,j->i", np.cross(rim, np.roll(rim, -1, axis=0)), normal).sum()
+    if turning < 0:
+        loop, rim = loop[::-1], rim[::-1]
+    reach = np.linalg.norm(rim, axis=1)
+    candidates = np.flatnonzero(reach >= reach.max() * (1 - 1e-9))
+    start = candidates[np.lexsort(cloud[loop[candidates]].T[::-1])[0]]
+    return np.roll(loop, -start)
 
 
 def _creased_corner(cloud: Array, normals: Array, corner: int, features: Features, d: float) -> bool:

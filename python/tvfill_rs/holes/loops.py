@@ -93,6 +93,9 @@ def order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) 
     continue the previous step: no oriented normals are needed. Members the walk stepped over
     (the boundary band is often two points thick) are placed beside their nearest walked point.
     """
+    # Walked in an order of their coordinates, not their indices (the walk starts at the first
+    # and breaks ties by it): the same loop for any order of the input points.
+    members = members[np.lexsort(cloud[members].T[::-1])]
     positions = cloud[members]
     tangent = np.cross(boundary.normals[members], boundary.gap_directions[members])
     k = min(24, len(members) - 1)

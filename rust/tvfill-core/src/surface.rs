@@ -100,6 +100,19 @@ fn height(
             normal[r][c] = normal[c][r];
         }
     }
+    // Scaled by a power of two (exactly) to a largest diagonal entry in [1, 2): with weights of
+    // 1e-168 (voters far from the guess) the squares in the eigenvalue sweeps underflowed to 0,
+    // and a singular system passed for well conditioned (found by the differential fuzzer).
+    let largest = (0..6).map(|r| normal[r][r]).fold(0.0f64, f64::max);
+    if largest > 0.0 && largest.is_finite() {
+        let factor = 2f64.powi(-(largest.log2().floor() as i32));
+        for r in 0..6 {
+            right[r] *= factor;
+            for c in 0..6 {
+                normal[r][c] *= factor;
+            }
+        }
+    }
     // A ridge relative to the equations' own scale, which keeps a degenerate plane solvable:
     // an absolute one outweighed the equations where the weights are tiny (voters far from
     // the guess) and pulled the plane's height towards 0 (found by the differential fuzzer).
@@ -313,6 +326,45 @@ mod tests {
         // Both answers occur, and the bounds alone decide most matrices.
         assert!(well > 5_000 && ill > 5_000, "well {well}, ill {ill}");
         assert!(decided > 15_000, "decided by the bounds: {decided}");
+    }
+
+    /// Voters so far from the guess that their weights are 1e-168, three of them (four, one
+    /// doubled) outweighing the rest by 1e16: the plane through those three (a fuzzer's case;
+    /// the quadric, numerically singular, had passed for well conditioned).
+    #[test]
+    fn voters_of_tiny_weight_give_the_plane_they_define() {
+        let heavy = [[1.75, -7.375, 1.75], [-7.375, 1.75, 1.75], [1.75, 1.75, -7.375], [1.75, -7.375, 1.75]];
+        let light =
+            [[-8.0, -8.0, -8.0], [-6.5625, -5.25, -5.3125], [-4.6875, -4.875, -5.0], [5.4375, -7.375, -8.0]];
+        let voters: Vec<DVec3> = heavy.iter().chain(&light).map(|&p| DVec3::from_array(p)).collect();
+        let cloud = Cloud::new(&voters).unwrap();
+        let guess = DVec3::splat(6.0);
+        let heights = quadric_heights(&cloud, &[0.1; 8], &[guess], &[DVec3::ONE], 0.25, None).unwrap();
+        // The plane x + y + z = -3.875 lies (6 · 3 + 3.875) / √3 below the guess along (1, 1, 1).
+        let expected = -(18.0 + 3.875) / 3f64.sqrt();
+        assert!((heights[0] - expected).abs() < 1e-6, "{} against {expected}", heights[0]);
+    }
+
+    /// Seven voters, six unknowns, weights over six orders of magnitude (a fuzzer's case):
+    /// the height numpy's `lstsq` gives, 4.330455611149715.
+    #[test]
+    fn a_seven_point_fit_matches_least_squares() {
+        let voters = [
+            [-5.5, 4.0625, -5.0625],
+            [-3.8125, -5.5, 5.5],
+            [-4.125, -4.125, 4.4375],
+            [-5.375, 4.0625, 5.375],
+            [-2.0, 5.375, -8.0],
+            [-7.8125, -8.0, -2.875],
+            [-8.0, -8.0, -8.0],
+        ]
+        .map(DVec3::from_array);
+        let strength = [0.1, 0.4, 0.8, 0.8, 0.1, 0.7, 0.3];
+        let cloud = Cloud::new(&voters).unwrap();
+        let guess = DVec3::splat(-5.5);
+        let heights =
+            quadric_heights(&cloud, &strength, &[guess], &[DVec3::splat(-88.0)], 1.25, None).unwrap();
+        assert!((heights[0] - 4.330455611149715).abs() < 1e-9, "{}", heights[0]);
     }
 
     /// Voters far from the guess (weights about 1e-9): the plane through them is still found
