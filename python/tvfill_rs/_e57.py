@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .attributes import eight_bit
-from .errors import FileFormatError
+from .errors import FileFormatError, first_line
 
 _EXTENSION, _EXTENSION_URI = "tvfill", "https://github.com/tvfill-rs/tvfill-rs/e57"
 _COLOURS = {"red": "colorRed", "green": "colorGreen", "blue": "colorBlue"}
@@ -41,7 +41,7 @@ def read_e57(path: Path, scan: int | None = None) -> tuple[dict[str, NDArray[Any
     try:
         image = libe57.ImageFile(str(path), "r")
     except Exception as error:  # libE57Format reports every problem as an E57Exception
-        raise FileFormatError(f"{path}: not a readable E57 file ({_reason(error)})") from None
+        raise FileFormatError(f"{path}: not a readable E57 file ({first_line(error)})") from None
     try:
         data3d = image.root()["data3D"]
         count = data3d.childCount()
@@ -52,7 +52,7 @@ def read_e57(path: Path, scan: int | None = None) -> tuple[dict[str, NDArray[Any
         parts = [_read_scan(libe57, image, node, path) for node in nodes]
         names = [n["name"].value() if n.isDefined("name") else "" for n in nodes]
     except libe57.E57Exception as error:
-        raise FileFormatError(f"{path}: not a readable E57 file ({_reason(error)})") from None
+        raise FileFormatError(f"{path}: not a readable E57 file ({first_line(error)})") from None
     finally:
         image.close()
     if not parts:
@@ -63,10 +63,6 @@ def read_e57(path: Path, scan: int | None = None) -> tuple[dict[str, NDArray[Any
             [np.full(len(part["x"]), i, dtype=np.int32) for i, part in enumerate(parts)]
         )
     return columns, names
-
-
-def _reason(error: Exception) -> str:
-    return str(error).splitlines()[0] if str(error) else type(error).__name__
 
 
 def _read_scan(libe57: Any, image: Any, node: Any, path: Path) -> dict[str, NDArray[Any]]:

@@ -16,3 +16,9 @@ the same classes.
 from ._core import FileFormatError, InvalidInputError, InvalidParameterError, TvfillError
 
 __all__ = ["FileFormatError", "InvalidInputError", "InvalidParameterError", "TvfillError"]
+
+
+def first_line(error: Exception) -> str:
+    """The first line of an error's message (another library's, in one of ours), or its type."""
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__

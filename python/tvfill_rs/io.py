@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from . import _validate
 from ._e57 import read_e57, write_e57
-from .errors import FileFormatError, InvalidInputError
+from .errors import FileFormatError, InvalidInputError, first_line
 
 _TEXT_SUFFIXES = {".xyz", ".txt", ".csv"}
 #: Every point cloud suffix read and written here.
@@ -584,7 +584,7 @@ def _read_las(path: Path) -> PointCloud:
                 for name in names:
                     parts.setdefault(name, []).append(np.array(chunk[name]))
     except Exception as error:  # laspy raises many types for a malformed file
-        raise FileFormatError(f"{path}: not a readable LAS/LAZ file ({_first_line(error)})") from None
+        raise FileFormatError(f"{path}: not a readable LAS/LAZ file ({first_line(error)})") from None
     empty = {name: np.zeros(0) for name in ("x", "y", "z")}
     columns = {name: np.concatenate(values) for name, values in parts.items()} if parts else empty
     cloud = _from_columns(columns, str(path))
@@ -645,11 +645,6 @@ def _laz_chunk_problem(path: Path, offset: int, size: int) -> str:
     if chunks > size - offset:
         return f"{chunks} chunks in {size - offset} bytes"
     return ""
-
-
-def _first_line(error: Exception) -> str:
-    text = str(error).strip()
-    return text.splitlines()[0] if text else type(error).__name__
 
 
 def _write_las(path: Path, cloud: PointCloud) -> None:
