@@ -101,8 +101,8 @@ fn reference(voters: &[DVec3], strength: &[f64], guess: DVec3, w: DVec3, scale: 
     if columns == 3 && plane_values.min() < 1e-4 * plane_values.max().max(1e-300) {
         return None;
     }
-    // The normal equations by LU with full pivoting (nalgebra's SVD solve was off by 7e-4
-    // on a well-conditioned 7 x 6 fit that numpy's lstsq, the code and this agree on).
+    // The normal equations by LU with full pivoting (nalgebra's SVD solve disagrees with
+    // numpy's lstsq by 7e-4 on a well-conditioned 7 x 6 fit that this agrees with).
     let solution = (used.transpose() * &used).full_piv_lu().solve(&(used.transpose() * &target))?;
     Some(solution[0] * scale)
 }

@@ -100,9 +100,9 @@ fn height(
             normal[r][c] = normal[c][r];
         }
     }
-    // Scaled by a power of two (exactly) to a largest diagonal entry in [1, 2): with weights of
-    // 1e-168 (voters far from the guess) the squares in the eigenvalue sweeps underflowed to 0,
-    // and a singular system passed for well conditioned (found by the differential fuzzer).
+    // Scaled by a power of two (exactly) to a largest diagonal entry in [1, 2): weights can be
+    // as small as 1e-168 (voters far from the guess), whose squares in the eigenvalue sweeps
+    // underflow to 0 and would let a singular system pass for well conditioned.
     let largest = (0..6).map(|r| normal[r][r]).fold(0.0f64, f64::max);
     if largest > 0.0 && largest.is_finite() {
         let factor = 2f64.powi(-(largest.log2().floor() as i32));
@@ -113,9 +113,8 @@ fn height(
             }
         }
     }
-    // A ridge relative to the equations' own scale, which keeps a degenerate plane solvable:
-    // an absolute one outweighed the equations where the weights are tiny (voters far from
-    // the guess) and pulled the plane's height towards 0 (found by the differential fuzzer).
+    // A ridge relative to the equations' own scale keeps a degenerate plane solvable without
+    // outweighing equations of tiny weights (which would pull the height towards 0).
     let ridge = 1e-12 * (normal[0][0] + normal[1][1] + normal[2][2]) / 3.0;
     let mut plane3 = [[0.0; 3]; 3];
     for r in 0..3 {
@@ -329,8 +328,8 @@ mod tests {
     }
 
     /// Voters so far from the guess that their weights are 1e-168, three of them (four, one
-    /// doubled) outweighing the rest by 1e16: the plane through those three (a fuzzer's case;
-    /// the quadric, numerically singular, had passed for well conditioned).
+    /// doubled) outweighing the rest by 1e16: the plane through those three, not the
+    /// numerically singular quadric (an input the differential fuzzer found).
     #[test]
     fn voters_of_tiny_weight_give_the_plane_they_define() {
         let heavy = [[1.75, -7.375, 1.75], [-7.375, 1.75, 1.75], [1.75, 1.75, -7.375], [1.75, -7.375, 1.75]];
@@ -367,8 +366,8 @@ mod tests {
         assert!((heights[0] - 4.330455611149715).abs() < 1e-9, "{}", heights[0]);
     }
 
-    /// Voters far from the guess (weights about 1e-9): the plane through them is still found
-    /// exactly (the fuzzer's case: an absolute ridge gave a height 40 times too small).
+    /// Voters far from the guess (weights about 1e-9): the plane through them is found exactly,
+    /// the ridge not outweighing their equations (an input the differential fuzzer found).
     #[test]
     fn a_plane_of_far_voters_keeps_its_height() {
         let voters: Vec<DVec3> = (0..8)
