@@ -516,7 +516,7 @@ def test_bad_input(call, message):
 def numpy_quadric_height(guess, search, voters, strength, d):
     """The weighted quadric fit of `fill._quadric_height`, written in numpy (the reference)."""
     neighbours, distances = tv.knn(voters, min(64, len(voters)), guess)
-    u, v = tangent_axes(search)
+    u, v = tangent_axes(search, np.array([1.0, 0, 0]), np.array([0.0, 1, 0]))  # any frame
     offsets = voters[neighbours] - guess[:, None, :]
     a, b, h = (np.einsum("mkj,mj->mk", offsets, axis) / d for axis in (u, v, search))
     weight = np.exp(-((distances / (3 * d)) ** 2)) * strength[neighbours]

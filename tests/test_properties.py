@@ -1,6 +1,6 @@
 """Properties of the whole fill over analytic shapes, moved anywhere: a cloud without a hole
-gets no new point, one or two workers give the same bytes, and a permutation of the input
-gives the same holes and the same new points."""
+gets no new point, one or two workers give the same bytes, a permutation of the input gives
+the same holes and the same new points."""
 
 import numpy as np
 from hypothesis import given, settings

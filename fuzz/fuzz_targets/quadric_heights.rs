@@ -87,6 +87,9 @@ fn reference(voters: &[DVec3], strength: &[f64], guess: DVec3, w: DVec3, scale: 
     let target = DVector::from_iterator(k, heights.iter().zip(root.iter()).map(|(h, r)| h * r));
     let normal = scaled.transpose() * &scaled;
     let values = SymmetricEigen::new(normal).eigenvalues;
+    if !values.iter().all(|v| v.is_finite()) {
+        return None; // nalgebra's eigensolver gives NaN on weights spanning 1e-160: no reference
+    }
     let (low, high) = (values.min(), values.max());
     let condition = if low > 0.0 { high / low } else { f64::INFINITY };
     if (MAX_CONDITION / 20.0..MAX_CONDITION * 20.0).contains(&condition) {
@@ -98,7 +101,9 @@ fn reference(voters: &[DVec3], strength: &[f64], guess: DVec3, w: DVec3, scale: 
     // equations: planes whose condition number reaches 1e4 differ with it by more than 1e-8.
     let plane_normal = used.transpose() * &used;
     let plane_values = SymmetricEigen::new(plane_normal).eigenvalues;
-    if columns == 3 && plane_values.min() < 1e-4 * plane_values.max().max(1e-300) {
+    let plane_solid = plane_values.iter().all(|v| v.is_finite())
+        && plane_values.min() >= 1e-4 * plane_values.max().max(1e-300);
+    if columns == 3 && !plane_solid {
         return None;
     }
     // The normal equations by LU with full pivoting (nalgebra's SVD solve disagrees with

@@ -13,13 +13,36 @@ Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
 
 
-def tangent_axes(normals: Array) -> tuple[Array, Array]:
+def tangent_axes(normals: Array, toward: Array, otherwise: Array | None = None) -> tuple[Array, Array]:
     """Two unit axes completing each unit normal (rows of `normals`, or one (3,) normal) to a
-    right-handed orthonormal frame."""
-    helper = np.where(np.abs(normals[..., :1]) < 0.6, [1.0, 0, 0], [0, 1.0, 0])
-    a = np.cross(normals, helper)
-    a /= np.linalg.norm(a, axis=-1, keepdims=True)
+    right-handed orthonormal frame, the first along `toward` (one (3,) direction or one per
+    row) laid into the normal's plane. The frames are the cloud's own, not its coordinates':
+    they turn with it, so a turned cloud gets the same fill, turned. Where `toward` lies
+    within 30° of the normal it says little about the plane and `otherwise` is laid in
+    instead; a coordinate axis only where both fail (nothing but the normal to go by)."""
+
+    def laid_in(direction: Array) -> tuple[Array, NDArray[np.bool_]]:
+        flat = direction - np.sum(direction * normals, axis=-1, keepdims=True) * normals
+        length = np.linalg.norm(flat, axis=-1, keepdims=True)
+        return flat, length >= 0.5 * np.linalg.norm(direction, axis=-1, keepdims=True) + 1e-300
+
+    a, good = laid_in(np.asarray(toward, dtype=np.float64))
+    if otherwise is not None:
+        second, second_good = laid_in(np.asarray(otherwise, dtype=np.float64))
+        a, good = np.where(good, a, second), good | second_good
+    if not np.all(good):
+        helper = np.where(np.abs(normals[..., :1]) < 0.6, [1.0, 0, 0], [0, 1.0, 0])
+        a = np.where(good, a, np.cross(normals, helper))
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
     return a, np.cross(normals, a)
+
+
+def farthest(points: Array, origin: Array) -> int:
+    """The index of the point of `points` farthest from `origin`: a choice of the points'
+    own geometry (of points equally far, to rounding, the first by coordinates)."""
+    reach = np.linalg.norm(points - origin, axis=1)
+    candidates = np.flatnonzero(reach >= reach.max() * (1 - 1e-9))
+    return int(candidates[np.lexsort(points[candidates].T[::-1])[0]])
 
 
 def signed_like(vectors: Array, reference: Array) -> Array:
@@ -64,7 +87,7 @@ class Frame:
         aligned = normals[members] * np.sign(normals[members] @ least + 1e-300)[:, None]
         normal = aligned.sum(axis=0)
         normal = normal / np.linalg.norm(normal) if np.linalg.norm(normal) > 0 else least
-        return Frame(origin, normal, *tangent_axes(normal))
+        return Frame.facing(origin, normal, points)
 
     @staticmethod
     def enclosing(cloud: Array, loop: Indices) -> Frame | None:
@@ -77,7 +100,15 @@ class Frame:
         if np.linalg.norm(area) < 0.1 * perimeter**2 / (4 * np.pi):  # a circle's ratio is 1
             return None
         normal = area / np.linalg.norm(area)
-        return Frame(origin, normal, *tangent_axes(normal))
+        return Frame.facing(origin, normal, cloud[loop])
+
+    @staticmethod
+    def facing(origin: Array, normal: Array, points: Array) -> Frame:
+        """The frame at `origin` with that unit normal whose first axis points at the one of
+        `points` farthest from the origin in its plane (see `tangent_axes`)."""
+        offsets = points - origin
+        flat = offsets - np.outer(offsets @ normal, normal)
+        return Frame(origin, normal, *tangent_axes(normal, flat[farthest(flat, np.zeros(3))]))
 
     def project(self, points: Array) -> Array:
         """(m, 2) in-plane coordinates."""

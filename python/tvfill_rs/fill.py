@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _graph, _validate
-from ._geometry import Frame, signed_like, tangent_axes, within
+from ._geometry import Frame, signed_like, within
 from ._graph import near_pairs
 from .cloud import Cloud, knn
 from .curves import FeatureCurve, following, in_hole, reconstruct_features
@@ -84,7 +84,7 @@ def fill_hole(
         )
     field = detection.field
     d, sigma = field.spacing, field.sigma
-    frame = Frame(hole.centroid, hole.normal, *tangent_axes(hole.normal))
+    frame = Frame.facing(hole.centroid, hole.normal, cloud[hole.boundary])
     # The surface around the hole: points within 3σ of its rim (not of its centroid, which on
     # a deep hole would also take in the far side of the object).
     # `nearby`: a superset of those points and of their neighbours within 3 d, so that no
@@ -323,14 +323,16 @@ def _linked_to_rims(cloud: Array, around: Indices, rims: Indices, d: float) -> N
 
 def _around_rims(cloud: Array, hole: Hole, radius: float, margin: float) -> tuple[Indices, Indices, Indices]:
     """The indices of a hole's rim points (its islands' too), of every point within `radius`
-    plus `margin` of its centroid's farthest rim point (`nearby`, ordered by coordinates), and
-    of those of them within `radius` of a rim point (`around`, in the same order)."""
+    plus `margin` of its centroid's farthest rim point (`nearby`, nearest the centroid first),
+    and of those of them within `radius` of a rim point (`around`, in the same order)."""
     rims = np.concatenate([hole.boundary, *hole.islands])
     reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + radius + margin
     nearby = within(cloud, hole.centroid, reach)
-    # In the order of their coordinates, not their indices: the fill's greedy steps break ties
-    # by this order, and it makes the fill the same for any order of the input points.
-    nearby = nearby[np.lexsort(cloud[nearby].T[::-1])]
+    # In an order of their geometry, not of their indices or coordinates: the fill's greedy
+    # steps break ties by this order, and so the fill is the same for any order of the input
+    # points and turns with them (points equally far, to rounding, by their coordinates).
+    reach_from_centroid = np.linalg.norm(cloud[nearby] - hole.centroid, axis=1)
+    nearby = nearby[np.lexsort((*cloud[nearby].T[::-1], reach_from_centroid))]
     around = nearby[knn(cloud[rims], 1, cloud[nearby])[1][:, 0] <= radius]
     return rims, nearby, around
 

@@ -131,7 +131,7 @@ def advance(
     placed: list[tuple[Array, Array, Array]] = []  # (points, normals, confidence) of each step
     for _ in range(int(4 * region.radius / spacing) + 8):  # bounded; stops when the front dies
         grown = _grow(
-            *_hexagon_guesses(front, front_normals, spacing),
+            *_hexagon_guesses(front, front_normals, region.frame, spacing),
             known,
             region,
             side,
@@ -149,7 +149,7 @@ def advance(
         points = np.vstack([rim, *(p for p, _, _ in placed)])
         normals = np.vstack([rim_normals, *(n for _, n, _ in placed)])
         grown = _grow(
-            *_void_guesses(points, normals, known, spacing),
+            *_void_guesses(points, normals, known, region.frame, spacing),
             known,
             region,
             side,
@@ -168,16 +168,16 @@ def advance(
     return points, normals, confidence, np.zeros(len(points), bool)
 
 
-def _hexagon_guesses(front: Array, normals: Array, spacing: float) -> tuple[Array, Array]:
-    """Six guesses around each front point, `spacing` away in its tangent plane, with the
-    point's normal as their search direction."""
-    a, b = tangent_axes(normals)
+def _hexagon_guesses(front: Array, normals: Array, frame: Frame, spacing: float) -> tuple[Array, Array]:
+    """Six guesses around each front point, `spacing` away in its tangent plane (the first
+    along the hole's first axis), with the point's normal as their search direction."""
+    a, b = tangent_axes(normals, frame.u, frame.v)
     directions = np.cos(_STEPS)[None, :, None] * a[:, None, :] + np.sin(_STEPS)[None, :, None] * b[:, None, :]
     return (front[:, None, :] + spacing * directions).reshape(-1, 3), np.repeat(normals, len(_STEPS), axis=0)
 
 
 def _void_guesses(
-    points: Array, normals: Array, surface: KnownSurface, spacing: float
+    points: Array, normals: Array, surface: KnownSurface, frame: Frame, spacing: float
 ) -> tuple[Array, Array]:
     """Guesses in the voids among `points`: a point whose eight nearest known points leave a
     gap wider than 90° around it (60° in a hexagonal pattern) proposes one spacing into the
@@ -187,7 +187,7 @@ def _void_guesses(
     0.92 spacings from its nearest points, one spacing needed, and the face got no point)."""
     known = surface.everything
     index = surface.nearest(points, min(9, len(known)))[0][:, 1:]  # the point itself first
-    a, b = tangent_axes(normals)
+    a, b = tangent_axes(normals, frame.u, frame.v)
     offsets = known[index] - points[:, None, :]
     angles = np.sort(
         np.arctan2(np.einsum("nkc,nc->nk", offsets, b), np.einsum("nkc,nc->nk", offsets, a)), axis=1
@@ -241,7 +241,13 @@ def _grow(
     fresh = (np.linalg.norm(points - guess, axis=1) <= 0.5 * spacing) & region.holds(points, side, spacing)
     clear = known.room(points)
     fresh &= clear >= room
-    order = np.flatnonzero(fresh)[np.argsort(-clear[fresh], kind="stable")]  # a void gets its middle
+    # The roomiest first (a void gets its middle). Many guesses lie exactly one spacing from
+    # the point that proposed them, their room equal but for rounding: they are taken nearest
+    # the hole's centre first, an order of the points themselves rather than of the rounding
+    # or of the order they were proposed in (which follows the normals' signs).
+    room_rank = np.round(clear[fresh] / (1e-6 * spacing))  # 1e8 d from the origin, rounding is 1e-8 d
+    from_centre = np.linalg.norm(points[fresh] - region.centroid, axis=1)
+    order = np.flatnonzero(fresh)[np.lexsort((from_centre, -room_rank))]
     points, search = points[order], search[order]
     kept = spaced_subset(points, 0.75 * spacing)
     points, search = points[kept], search[kept]

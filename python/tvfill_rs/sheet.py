@@ -115,11 +115,16 @@ def sheet_fill(sheet: RimSheet, outline: Array, islands: list[Array], known: Arr
     that in the plane, lifted onto the sheet and thinned there, so steep parts are not
     sparser), with at least `room` steps from every `known` point."""
     fine = FRONT_SPACING * step / 2
+    rise = fine * np.sqrt(3) / 2
     low, high = outline.min(axis=0), outline.max(axis=0)
+    # Rows through the frame's origin, every other one shifted: a lattice symmetric about the
+    # frame's first axis, the same points whichever way the hole's normal (and so the second
+    # axis) points.
     rows = []
-    for i, y in enumerate(np.arange(low[1], high[1] + fine, fine * np.sqrt(3) / 2)):
-        x = np.arange(low[0] + (i % 2) * fine / 2, high[0] + fine, fine)  # every other row shifted
-        rows.append(np.column_stack([x, np.full(len(x), y)]))
+    for row in range(int(np.floor(low[1] / rise)), int(np.ceil(high[1] / rise)) + 1):
+        shift = (row % 2) * fine / 2
+        x = shift + fine * np.arange(np.floor((low[0] - shift) / fine), np.ceil((high[0] - shift) / fine) + 1)
+        rows.append(np.column_stack([x, np.full(len(x), row * rise)]))
     lattice = np.vstack(rows)
     inside = _in_hole(lattice, outline, islands)
     if not inside.any():
@@ -130,6 +135,9 @@ def sheet_fill(sheet: RimSheet, outline: Array, islands: list[Array], known: Arr
         points, normals = points[clear], normals[clear]
     if len(points) == 0:
         return points, normals
+    # Thinned nearest the hole's centre first: an order of the points, not of the lattice's rows.
+    by_reach = np.lexsort((*points.T[::-1], np.linalg.norm(points - sheet.frame.origin, axis=1)))
+    points, normals = points[by_reach], normals[by_reach]
     kept = spaced_subset(points, FRONT_SPACING * step)
     return points[kept], normals[kept]
 

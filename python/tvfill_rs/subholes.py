@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _graph
-from ._geometry import Frame, inside_polygon, mean_axis, tangent_axes
+from ._geometry import Frame, inside_polygon, mean_axis
 from ._graph import near_pairs
 from .cloud import knn
 from .curves import FeatureCurve
@@ -135,7 +135,7 @@ class SubHoles:
                 normal = mean_axis(face_normals)
             else:
                 normal = np.linalg.eigh(np.cov((outline - outline.mean(axis=0)).T))[1][:, 0]
-            frame = Frame(outline.mean(axis=0), normal, *tangent_axes(normal))
+            frame = Frame.facing(outline.mean(axis=0), normal, outline)
             faces.append(_Face(face.arcs, face.paths, frame, frame.project(outline)))
         return SubHoles(curve, self.loop, faces, self.rim_faces)
 

@@ -11,7 +11,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .._geometry import Frame, convex_hull, inside_polygon, polygon_area
+from .._geometry import Frame, convex_hull, farthest, inside_polygon, polygon_area
 from ..cloud import knn
 from ..features import Features, is_crease
 
@@ -179,10 +179,7 @@ def canonical_loop(cloud: Array, loop: Indices, normal: Array) -> Indices:
     turning = np.einsum("ij,j->i", np.cross(rim, np.roll(rim, -1, axis=0)), normal).sum()
     if turning < 0:
         loop, rim = loop[::-1], rim[::-1]
-    reach = np.linalg.norm(rim, axis=1)
-    candidates = np.flatnonzero(reach >= reach.max() * (1 - 1e-9))
-    start = candidates[np.lexsort(cloud[loop[candidates]].T[::-1])[0]]
-    return np.roll(loop, -start)
+    return np.roll(loop, -farthest(cloud[loop], cloud[loop].mean(axis=0)))
 
 
 def _creased_corner(cloud: Array, normals: Array, corner: int, features: Features, d: float) -> bool:

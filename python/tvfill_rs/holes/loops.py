@@ -94,7 +94,9 @@ def order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) 
     (the boundary band is often two points thick) are placed beside their nearest walked point.
     """
     # Walked in an order of their coordinates, not their indices (the walk starts at the first
-    # and breaks ties by it): the same loop for any order of the input points.
+    # and breaks ties by it): the same loop for any order of the input points. The walk is
+    # greedy and its start matters, so a turned cloud's rim can be walked otherwise (README,
+    # Limits).
     members = members[np.lexsort(cloud[members].T[::-1])]
     positions = cloud[members]
     tangent = np.cross(boundary.normals[members], boundary.gap_directions[members])
@@ -134,6 +136,11 @@ def order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) 
 
     def from_start(start: int) -> tuple[Indices, bool]:
         initial = tangent[start] if np.any(tangent[start]) else np.array([1.0, 0, 0])
+        # First toward the nearer of the nearest members either way: a choice of the loop's
+        # own (the tangent's sign is the unoriented normal's, which follows the coordinates).
+        along = (positions[neighbours[start]] - positions[start]) @ initial
+        if distances[start][along < 0].min(initial=np.inf) < distances[start][along > 0].min(initial=np.inf):
+            initial = -initial
         visited = np.zeros(len(members), dtype=bool)
         forward, closed = walk(start, initial, visited)
         if not closed:

@@ -143,7 +143,11 @@ fn height(
             let (sum_w, sum_w2) = samples.iter().fold((0.0, 0.0), |(a, b), s| (a + s.2, b + s.2 * s.2));
             let effective = sum_w * sum_w / sum_w2;
             let f = ((rp - rq) / 3.0) / (rq / (effective - 6.0).max(1.0));
-            if f > threshold {
+            // On exact data both residuals are rounding (the ratio of two roundings decides
+            // nothing, and would differ for the same data moved): curvature that explains less
+            // than 1e-10 of the scale, rms, is none.
+            let explained = rp - rq > 1e-20 * sum_w;
+            if explained && f > threshold {
                 Some(q) // NaN (both exact) keeps the plane
             } else {
                 Some(p)
