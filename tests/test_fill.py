@@ -148,7 +148,7 @@ def test_randomly_sampled_cube_edge_hole(seed):
 @example(seed=86, radius=5.0625, twice=1.0, jitter=0.0)  # the rim read as two open chains
 def test_duplicated_points_change_nothing_but_the_density(seed, radius, twice, jitter):
     """Merged scans repeat points (all or some, exactly or nearly): still one hole, filled on
-    the plane, at the density around it."""
+    the plane, at the density around it (exact copies count once)."""
     rng = np.random.default_rng(seed)
     plane, _ = shapes.plane(40.0, 1.0, rng)
     kept, removed = shapes.cut(plane, [0.0, 0.0, 0.0], radius), inside(plane, [0.0, 0.0, 0.0], radius)
@@ -160,7 +160,8 @@ def test_duplicated_points_change_nothing_but_the_density(seed, radius, twice, j
     assert d == pytest.approx(tv.spacing(kept), rel=0.01)
     truth = inside(shapes.plane(40.0, 0.25, np.random.default_rng(seed))[0], [0.0, 0.0, 0.0], radius)
     assert covered(doubled, new, truth, d) >= 0.97
-    assert 0.7 <= len(new) / (len(removed) * len(doubled) / len(kept)) <= 1.5  # the density around it
+    density = len(np.unique(doubled, axis=0)) / len(kept)
+    assert 0.7 <= len(new) / (len(removed) * density) <= 1.5  # the density around it
 
 
 @given(seed=seeds, radius=st.floats(3, 8), offset=offsets)

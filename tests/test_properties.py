@@ -1,6 +1,6 @@
 """Properties of the whole fill over analytic shapes, moved anywhere: a cloud without a hole
 gets no new point, one or two workers give the same bytes, a permutation of the input gives
-the same holes and the same new points."""
+the same holes and the same new points, and copies of input points change nothing."""
 
 import numpy as np
 from hypothesis import given, settings
@@ -81,3 +81,26 @@ def test_a_permutation_of_the_input_gives_the_same_holes_and_new_points(kind, se
     assert rims == sorted(tuple(np.sort(order[h.hole.boundary])) for h in second.holes)
     assert len(first.new_points) == len(second.new_points)
     assert set_distance(first.new_points, second.new_points) <= 1e-9 * first.field.spacing
+
+
+@settings(max_examples=8)
+@given(
+    kind=st.sampled_from(KINDS),
+    seed=seeds,
+    offset=offsets,
+    radius=st.floats(3.5, 7),
+    copies=st.integers(1, 400),
+)
+def test_duplicated_input_points_change_nothing(kind, seed, offset, radius, copies):
+    points = moved(holed(kind, seed, radius), seed, offset, 1.0)
+    rng = np.random.default_rng(seed)
+    doubled = np.vstack([points, points[rng.choice(len(points), copies)]])
+    doubled = doubled[rng.permutation(len(doubled))]
+    first, second = tv.fill_holes(points), tv.fill_holes(doubled)
+    np.testing.assert_array_equal(second.points[: len(doubled)], doubled)  # every input point kept
+    assert sorted(len(h.new_points) for h in first.holes) == sorted(len(h.new_points) for h in second.holes)
+    assert set_distance(first.new_points, second.new_points) <= 1e-9 * first.field.spacing
+    # A copy carries its original's values.
+    copy_of = tv.knn(points, 1, doubled)[0][:, 0]
+    np.testing.assert_array_equal(second.normals[: len(doubled)], first.normals[copy_of])
+    np.testing.assert_array_equal(second.detection.boundary.mask, first.detection.boundary.mask[copy_of])

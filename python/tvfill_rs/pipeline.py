@@ -8,7 +8,7 @@ import os
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -16,10 +16,11 @@ from numpy.typing import NDArray
 
 from . import _validate
 from .cloud import Cloud, knn
+from .errors import InvalidInputError
 from .fill import HoleFill, fill_hole, spacing_around
 from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
-from .holes.detection import Detection, detect_holes
+from .holes.detection import Detection, detect_holes, spread_detection
 from .progress import Progress
 from .voting import TensorField, vote
 
@@ -75,12 +76,32 @@ def fill_holes(
     fill_unclosed : also fill notches cut into the scan's border (left alone by default)
     max_hole_radius : leave holes larger than this (model units) unfilled
     progress : report each stage on stderr (the field, detection, then each hole filled)
+
+    Points given more than once are filled without their copies, and each copy takes the
+    values of the point it repeats: the same fill as without them.
     """
     report = Progress.of(progress)
     cloud = Cloud.of(points, min_count=17, workers=workers)
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
     limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
+    distinct, owner = _distinct(cloud.points)
+    if len(distinct) < len(cloud):
+        # Points given twice (merged or re-exported scans repeat some exactly) would vote
+        # twice and lower the spacing: the cloud is filled without the copies, and each copy
+        # takes the values of the point it repeats.
+        if len(distinct) < 17:
+            raise InvalidInputError(f"points has {len(distinct)} distinct points, at least 17 are needed")
+        inner = fill_holes(
+            cloud.points[distinct],
+            None if given is None else given[distinct],
+            sigma=chosen,
+            fill_unclosed=fill_unclosed,
+            max_hole_radius=limit,
+            progress=report,
+            workers=workers,
+        )
+        return _with_copies(inner, cloud.points, distinct, owner)
     with report.stage(f"tensor field of {len(cloud)} points"):
         field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
     with report.stage("finding holes"):
@@ -130,6 +151,66 @@ def fill_holes(
     is_filled[len(points) :] = True
     return FillResult(
         merged, np.vstack(all_normals), is_filled, np.concatenate(all_confidence), filled, detection, field
+    )
+
+
+def _distinct(points: Array) -> tuple[Indices, Indices]:
+    """The indices (increasing) of the first of each set of equal points, and each point's
+    index among those."""
+    n = len(points)
+    # Only points that share their x with another can be equal: few, unless coordinates are
+    # quantised, and sorting those alone is most of the time saved.
+    by_x = np.argsort(points[:, 0], kind="stable")
+    tie = points[by_x[1:], 0] == points[by_x[:-1], 0]
+    shared = np.zeros(n, dtype=bool)
+    shared[1:] |= tie
+    shared[:-1] |= tie
+    first_equal = np.arange(n)
+    if shared.any():
+        order = np.sort(by_x[shared])
+        order = order[np.lexsort(points[order].T[::-1])]  # stable: equal points by index
+        starts = np.ones(len(order), dtype=bool)
+        starts[1:] = np.any(points[order[1:]] != points[order[:-1]], axis=1)
+        first_equal[order] = order[starts][np.cumsum(starts) - 1]
+    is_first = first_equal == np.arange(n)
+    return np.flatnonzero(is_first), (np.cumsum(is_first) - 1)[first_equal]
+
+
+def _with_copies(inner: FillResult, points: Array, distinct: Indices, owner: Indices) -> FillResult:
+    """`inner`, the fill of `points[distinct]`, for all of `points`: each point given the
+    values of its `owner` (its index in `distinct`), indices mapped back."""
+    n, m = len(points), len(distinct)
+    f = inner.field
+    field = replace(
+        f,
+        tensors=f.tensors[owner],
+        eigenvalues=f.eigenvalues[owner],
+        eigenvectors=f.eigenvectors[owner],
+        stick_field=None if f.stick_field is None else f.stick_field[owner],
+    )
+    found = inner.detection
+    detection = spread_detection(
+        found,
+        distinct,
+        owner,
+        field,
+        even=None if found.sample is None else distinct[found.sample],
+        on_even=found.on_sample,
+    )
+    shift = n - m
+    holes = [
+        replace(h, hole=hole, new_points=h.new_points + shift, feature_points=h.feature_points + shift)
+        for h, hole in zip(inner.holes, detection.holes)
+    ]
+    added = len(inner.points) - m
+    return FillResult(
+        np.vstack([points, inner.points[m:]]),
+        np.vstack([inner.normals[:m][owner], inner.normals[m:]]),
+        np.concatenate([np.zeros(n, dtype=bool), np.ones(added, dtype=bool)]),
+        np.concatenate([inner.confidence[:m][owner], inner.confidence[m:]]),
+        holes,
+        detection,
+        field,
     )
 
 

@@ -193,11 +193,29 @@ def field_near_rims(cloud: Cloud, boundary: Boundary, threshold: float, workers:
 def _expanded(inner: Detection, sample: Indices, field: TensorField) -> Detection:
     """A detection made on the subset `sample` of a cloud, for the whole cloud: indices mapped
     back, masks false and measurements NaN off the subset."""
-    n = len(field)
+    owner = np.full(len(field), -1, dtype=np.int64)
+    owner[sample] = np.arange(len(sample))
+    return spread_detection(inner, sample, owner, field, even=sample, on_even=inner)
+
+
+def spread_detection(
+    inner: Detection,
+    sample: Indices,
+    owner: Indices,
+    field: TensorField,
+    *,
+    even: Indices | None,
+    on_even: Detection | None,
+) -> Detection:
+    """A detection made on the subset `sample` of a cloud, for the whole cloud: indices mapped
+    back, and each point given the values of its `owner` (its index in the subset), masks
+    false and measurements NaN where that is -1. `even`, `on_even`: the whole cloud's
+    ``Detection.sample`` and ``Detection.on_sample``."""
+    off = owner < 0
 
     def spread(values: NDArray[Any], blank: Any) -> NDArray[Any]:
-        out = np.full((n, *values.shape[1:]), blank, dtype=values.dtype)
-        out[sample] = values
+        out = values[np.where(off, 0, owner)]
+        out[off] = blank
         return out
 
     b, f = inner.boundary, inner.features
@@ -231,8 +249,8 @@ def _expanded(inner: Detection, sample: Indices, field: TensorField) -> Detectio
         features,
         field,
         [sample[loop] for loop in inner.loops],
-        sample,
-        inner,
+        even,
+        on_even,
     )
 
 
