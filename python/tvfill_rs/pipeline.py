@@ -85,7 +85,7 @@ def fill_holes(
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
     limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
-    distinct, owner = _distinct(cloud.points)
+    distinct, owner = _distinct(cloud, workers)
     if len(distinct) < len(cloud):
         # Points given twice (merged or re-exported scans repeat some exactly) would vote
         # twice and lower the spacing: the cloud is filled without the copies, and each copy
@@ -154,25 +154,11 @@ def fill_holes(
     )
 
 
-def _distinct(points: Array) -> tuple[Indices, Indices]:
+def _distinct(cloud: Cloud, workers: int | None) -> tuple[Indices, Indices]:
     """The indices (increasing) of the first of each set of equal points, and each point's
     index among those."""
-    n = len(points)
-    # Only points that share their x with another can be equal: few, unless coordinates are
-    # quantised, and sorting those alone is most of the time saved.
-    by_x = np.argsort(points[:, 0], kind="stable")
-    tie = points[by_x[1:], 0] == points[by_x[:-1], 0]
-    shared = np.zeros(n, dtype=bool)
-    shared[1:] |= tie
-    shared[:-1] |= tie
-    first_equal = np.arange(n)
-    if shared.any():
-        order = np.sort(by_x[shared])
-        order = order[np.lexsort(points[order].T[::-1])]  # stable: equal points by index
-        starts = np.ones(len(order), dtype=bool)
-        starts[1:] = np.any(points[order[1:]] != points[order[:-1]], axis=1)
-        first_equal[order] = order[starts][np.cumsum(starts) - 1]
-    is_first = first_equal == np.arange(n)
+    first_equal = cloud.index.first_equal(_validate.workers(workers))
+    is_first = first_equal == np.arange(len(cloud))
     return np.flatnonzero(is_first), (np.cumsum(is_first) - 1)[first_equal]
 
 

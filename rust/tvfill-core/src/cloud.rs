@@ -92,6 +92,37 @@ impl Cloud {
         Ok(*self.spacing.get_or_init(|| tree_spacing(&self.tree, self.sampling().duplicate_floor2)))
     }
 
+    /// For every point (in input order), the smallest index of a point equal to it: its own
+    /// where no earlier point repeats it exactly. One search of radius 0 per point, in the
+    /// tree's spatial order.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use tvfill_core::Cloud;
+    ///
+    /// let points = [DVec3::X, DVec3::Y, DVec3::X, DVec3::Y, DVec3::Z];
+    /// assert_eq!(Cloud::new(&points)?.first_equal(), vec![0, 1, 0, 1, 4]);
+    /// # Ok::<(), tvfill_core::Error>(())
+    /// ```
+    pub fn first_equal(&self) -> Vec<u32> {
+        let tree = &self.tree;
+        let original = tree.original();
+        let by_position: Vec<u32> = (0..tree.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|p| {
+                let mut first = original[p];
+                tree.for_each_within(tree.points()[p], 0.0, |j, _| first = first.min(original[j]));
+                first
+            })
+            .collect();
+        let mut first = vec![0u32; tree.len()];
+        for (p, &f) in by_position.iter().enumerate() {
+            first[original[p] as usize] = f;
+        }
+        first
+    }
+
     /// Keeps `spacing` as the cloud's spacing where a stage computed it in its own search
     /// (the same sum, in the same order, as [`Cloud::spacing`]).
     pub(crate) fn remember_spacing(&self, spacing: f64) {

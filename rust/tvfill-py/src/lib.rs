@@ -253,6 +253,17 @@ impl Cloud {
         run(py, workers, self.cloud.len(), || self.cloud.spacing())
     }
 
+    /// `(n,)` int64: for every point, the smallest index of a point equal to it.
+    #[pyo3(signature = (workers=None))]
+    fn first_equal<'py>(
+        &self,
+        py: Python<'py>,
+        workers: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let first = run(py, workers, self.cloud.len(), || Ok(self.cloud.first_equal()))?;
+        Ok(PyArray1::from_vec(py, first.into_iter().map(i64::from).collect()))
+    }
+
     /// What up to 1024 points spread over the cloud tell of its sampling (computed once).
     fn sampling(&self, py: Python<'_>) -> Sampling {
         let sampled = py.detach(|| self.cloud.sampling());
