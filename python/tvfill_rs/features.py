@@ -244,10 +244,11 @@ def is_crease(cloud: Array, normals: Array, members: Indices, d: float) -> bool:
     2.5-5 d from them (past the band where normals blend across the edge) and beside them (not
     past the set's ends, where a corner's third face would be) fall into two groups of normals
     whose mean directions differ by CREASE_ANGLE or more and by CREASE_CONTRAST times the
-    groups' rms spread about their means. On a curved surface (a sphere, a bunny's ear) the
-    normals turn smoothly, and two groups of smoothly turning normals lie a few times their
-    spread apart (up to 12 on the bunny's and armadillo's edge sets); on a crease the faces'
-    normals barely spread (20-900 times on Fandisk's)."""
+    groups' rms spread about their means, as they are or carried along the edge to its middle
+    (`_carried_along`: a face's normals turn with a curved edge). On a curved surface (a
+    sphere, a bunny's ear) the normals turn smoothly, and two groups of smoothly turning
+    normals lie a few times their spread apart (up to 12 on the bunny's and armadillo's edge
+    sets); on a crease the faces' normals barely spread (20-900 times on Fandisk's)."""
     if len(members) < 3:
         return False
     centre, direction = line_through(cloud[members])
@@ -259,6 +260,14 @@ def is_crease(cloud: Array, normals: Array, members: Indices, d: float) -> bool:
     if len(ring) < 8:
         return False
     unit = normals[ring] / np.linalg.norm(normals[ring], axis=1, keepdims=True)
+    # As they are (a straight edge: carrying would only add the noise of the edge's direction)
+    # or carried along the edge to its middle (a face's normals turn with a curved edge).
+    return any(_two_faces(normals) for normals in (unit, _carried_along(unit, cloud[ring], cloud[members])))
+
+
+def _two_faces(unit: Array) -> bool:
+    """Whether unit normals fall into two groups CREASE_ANGLE apart and CREASE_CONTRAST times
+    their own rms spread."""
     labels = normal_groups(unit, 2)
     if labels is None:
         return False
@@ -267,3 +276,26 @@ def is_crease(cloud: Array, normals: Array, members: Indices, d: float) -> bool:
     spread = np.degrees(np.arccos(np.clip(np.abs(np.sum(unit * means[labels], axis=1)), 0, 1)))
     rms = float(np.sqrt(np.mean(spread**2)))
     return apart >= CREASE_ANGLE and apart >= CREASE_CONTRAST * max(rms, 0.5)
+
+
+def _carried_along(normals: Array, places: Array, edge: Array) -> Array:
+    """`normals` (at `places` beside the edge points `edge`) turned by the least rotation that
+    takes the edge's direction at the nearest edge point to its direction at the edge point
+    nearest its centroid: along a curved edge (a cylinder's cap, radius 8 d) a face's normals
+    turn with the edge, and would spread each group as much as a curved surface does."""
+    if len(edge) < 3:
+        return normals
+    neighbours = knn(edge, min(4, len(edge) - 1))[0]
+    tangents = np.array([line_through(edge[np.append(row, i)])[1] for i, row in enumerate(neighbours)])
+    reference = tangents[int(np.argmin(np.linalg.norm(edge - edge.mean(axis=0), axis=1)))]
+    tangent = tangents[knn(edge, 1, places)[0][:, 0]]
+    tangent *= np.where(tangent @ reference < 0, -1.0, 1.0)[:, None]  # unoriented: the nearer way
+    axis = np.cross(tangent, reference)
+    cosine = tangent @ reference
+    # Rodrigues' formula for the rotation taking `tangent` to `reference` (cosine >= 0 here).
+    turned = (
+        normals * cosine[:, None]
+        + np.cross(axis, normals)
+        + axis * (np.sum(axis * normals, axis=1) / (1 + cosine))[:, None]
+    )
+    return turned / np.linalg.norm(turned, axis=1, keepdims=True)
