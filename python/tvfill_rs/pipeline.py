@@ -92,16 +92,29 @@ def fill_holes(
         # takes the values of the point it repeats.
         if len(distinct) < 17:
             raise InvalidInputError(f"points has {len(distinct)} distinct points, at least 17 are needed")
-        inner = fill_holes(
-            cloud.points[distinct],
+        inner = _fill_distinct(
+            Cloud.of(cloud.points[distinct], workers=workers),
             None if given is None else given[distinct],
-            sigma=chosen,
-            fill_unclosed=fill_unclosed,
-            max_hole_radius=limit,
-            progress=report,
-            workers=workers,
+            chosen,
+            fill_unclosed,
+            limit,
+            report,
+            workers,
         )
         return _with_copies(inner, cloud.points, distinct, owner)
+    return _fill_distinct(cloud, given, chosen, fill_unclosed, limit, report, workers)
+
+
+def _fill_distinct(
+    cloud: Cloud,
+    given: Array | None,
+    chosen: float | None,
+    fill_unclosed: bool,
+    limit: float | None,
+    report: Progress,
+    workers: int | None,
+) -> FillResult:
+    """`fill_holes` of a checked cloud without copies of its points."""
     with report.stage(f"tensor field of {len(cloud)} points"):
         field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
     with report.stage("finding holes"):
