@@ -1,9 +1,10 @@
 """Properties of the whole fill over analytic shapes, moved anywhere: a cloud without a hole
 gets no new point, one or two workers give the same bytes, a permutation of the input gives
-the same holes and the same new points, and copies of input points change nothing."""
+the same holes and the same new points, a rigid motion and a scale move the new points with
+the cloud, and copies of input points change nothing."""
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import tvfill_rs as tv
@@ -81,6 +82,29 @@ def test_a_permutation_of_the_input_gives_the_same_holes_and_new_points(kind, se
     assert rims == sorted(tuple(np.sort(order[h.hole.boundary])) for h in second.holes)
     assert len(first.new_points) == len(second.new_points)
     assert set_distance(first.new_points, second.new_points) <= 1e-9 * first.field.spacing
+
+
+@settings(max_examples=10)
+@given(
+    kind=st.sampled_from(KINDS),
+    seed=seeds,
+    offset=offsets,
+    radius=st.floats(3.5, 7),
+    scale=st.floats(1e-2, 1e2),
+)
+# Two holes joined across a sliver at a cube's corner, whose edges' crossings of the rim
+# turned on a rounding.
+@example(kind="cube", seed=15, offset=1e5, radius=5.55, scale=3.0)
+def test_a_rigid_motion_and_a_scale_move_the_new_points_with_the_cloud(kind, seed, offset, radius, scale):
+    points = holed(kind, seed, radius)
+    rotation, translation = motion(seed + 1000, offset)
+    first, second = tv.fill_holes(points), tv.fill_holes(scale * points @ rotation.T + translation)
+    assert sorted(tuple(np.sort(h.hole.boundary)) for h in first.holes) == sorted(
+        tuple(np.sort(h.hole.boundary)) for h in second.holes
+    )
+    assert sorted(len(h.new_points) for h in first.holes) == sorted(len(h.new_points) for h in second.holes)
+    moved_back = ((second.new_points - translation) / scale) @ rotation
+    assert set_distance(first.new_points, moved_back) <= 1e-6 * first.field.spacing
 
 
 @settings(max_examples=8)

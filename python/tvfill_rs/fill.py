@@ -82,6 +82,19 @@ def fill_hole(
         raise InvalidInputError(
             f"points has {len(cloud)} points but the detection is of {len(detection.field)}"
         )
+    return _fill(cloud, hole, detection, surface, workers, spacing, rebuild_edges=hole.featured)
+
+
+def _fill(
+    cloud: Array,
+    hole: Hole,
+    detection: Detection,
+    surface: str,
+    workers: int | None,
+    spacing: float | None,
+    rebuild_edges: bool,
+) -> HoleFill:
+    """`fill_hole` on checked input, with its edges rebuilt or not."""
     field = detection.field
     d, sigma = field.spacing, field.sigma
     frame = Frame.facing(hole.centroid, hole.normal, cloud[hole.boundary])
@@ -95,7 +108,7 @@ def fill_hole(
     strength = surface_share(field.eigenvalues[around])
     step = _sample_spacing(cloud[nearby], cloud[around], 3 * d) if spacing is None else spacing
     rim = _Rim.of(cloud, field.normals, hole, rims, around, frame, d)
-    curve = reconstruct_features(cloud, hole, detection) if hole.featured else None
+    curve = reconstruct_features(cloud, hole, detection) if rebuild_edges else None
     # Where the edges leave the rim: from the whole pieces, before their stretches outside
     # the hole are dropped (at a cube corner cut to 3.5 d a leg kept two points, the nearest
     # rim point to the first was on the next face, and a face lost three quarters of its points).
@@ -187,6 +200,11 @@ def fill_hole(
         results = trimmed_faces(
             results, [(seeds, normals) for _, seeds, normals, _ in faces if len(seeds) >= 3], step, bystanders
         )
+    if curve is not None and not any(len(grown[0]) for grown in results):
+        # Edges that cut the hole into faces none of which grows (two holes joined across a
+        # sliver of a cube's corner, three faces round it, the edges bounding two): filled
+        # face by face across the whole hole instead.
+        return _fill(cloud, hole, detection, surface, workers, spacing, rebuild_edges=False)
     if curve is not None:
         feature_normals = np.tile(hole.normal, (len(curve_points), 1))
         results.append(

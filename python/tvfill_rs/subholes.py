@@ -66,6 +66,18 @@ class SubHoles:
             curve.pieces[i] if end == 0 else curve.pieces[i][::-1] for i, end in exits
         ]  # from the exit
         at = [_crossing(cloud[loop], piece, d) for piece in leaving]
+        # An edge that leaves the rim at or beside the point where it entered only grazes
+        # the hole and bounds no face: at a cube corner cut to 5.6 d a stub of three points
+        # crossed at neighbouring rim points, which of the two by a rounding, and cut out a
+        # face with no point to grow from.
+        crossings: dict[int, list[int]] = {}
+        for (piece, _), position in zip(exits, at):
+            crossings.setdefault(piece, []).append(position)
+        grazing = {
+            piece for piece, both in crossings.items() if len(both) == 2 and _apart(*both, len(loop)) <= 1
+        }
+        kept = [m for m, (piece, _) in enumerate(exits) if piece not in grazing]
+        exits, leaving, at = [exits[m] for m in kept], [leaving[m] for m in kept], [at[m] for m in kept]
         if len(exits) < 2 or len(set(at)) < len(at):
             return None
         order = np.argsort(at)
@@ -160,6 +172,11 @@ class SubHoles:
             _walked(self.curve, [step for path in self.faces[side].paths for step in path])
             or [np.empty((0, 3))]
         )
+
+
+def _apart(a: int, b: int, count: int) -> int:
+    """How many steps apart two positions of a closed loop of `count` points are."""
+    return min(abs(a - b), count - abs(a - b))
 
 
 def _crossing(rim: Array, piece: Array, d: float) -> int:

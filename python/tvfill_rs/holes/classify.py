@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from .._geometry import Frame, convex_hull, farthest, inside_polygon, polygon_area
 from ..cloud import knn
 from ..features import Features, is_crease
+from .loops import empty_sides_face_centre
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -51,10 +52,7 @@ def hole_frame(cloud: Array, gap_directions: Array, loop: Indices, frame: Frame,
     mostly on one side, in the first. And in 3-D: the empty sides must face the loop's
     centre on average, so that a projection that folds a border cannot make it a hole.
     """
-    gaps = gap_directions[loop]
-    towards = cloud[loop].mean(axis=0) - cloud[loop]
-    towards /= np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-300)
-    if np.mean(np.sum(gaps * towards, axis=1)) <= 0:
+    if not empty_sides_face_centre(cloud, gap_directions, loop):
         return None
     for seen in (Frame.enclosing(cloud, loop), frame):
         if seen is not None and _empty_inside(cloud, gap_directions, loop, seen, d):

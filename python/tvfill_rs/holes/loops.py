@@ -48,10 +48,17 @@ def closed_with_weak_points(
             near = candidates[knn(cloud[loop], 1, cloud[candidates])[1][:, 0] <= link]
             if len(near):
                 retry, closed_now = order_loop(cloud, np.concatenate([loop, near]), boundary, link)
-                if closed_now:
+                if closed_now and empty_sides_face_centre(cloud, boundary.gap_directions, retry):
                     loop, closed = retry, True
         result.append((loop, closed))
     return result
+
+
+def empty_sides_face_centre(cloud: Array, gap_directions: Array, loop: Indices) -> bool:
+    """Whether the empty sides of a loop's points face its centre on average, as a hole's do."""
+    towards = cloud[loop].mean(axis=0) - cloud[loop]
+    towards /= np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-300)
+    return bool(np.mean(np.sum(gap_directions[loop] * towards, axis=1)) > 0)
 
 
 def joined_chains(cloud: Array, loops: list[tuple[Indices, bool]], link: float) -> list[tuple[Indices, bool]]:
@@ -93,11 +100,14 @@ def order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) 
     continue the previous step: no oriented normals are needed. Members the walk stepped over
     (the boundary band is often two points thick) are placed beside their nearest walked point.
     """
-    # Walked in an order of their coordinates, not their indices (the walk starts at the first
-    # and breaks ties by it): the same loop for any order of the input points. The walk is
-    # greedy and its start matters, so a turned cloud's rim can be walked otherwise (README,
-    # Limits).
+    # Walked in an order of the loop's own, not of the indices (the walk starts at the first
+    # and breaks ties by it): farthest from the members' centroid first, distances equal to
+    # 1e-9 link (roundings of a moved cloud) taken in the order of their coordinates. The walk
+    # is greedy and its start matters: so the loop is the same for any order, motion or scale
+    # of the input points.
     members = members[np.lexsort(cloud[members].T[::-1])]
+    reach = np.linalg.norm(cloud[members] - cloud[members].mean(axis=0), axis=1)
+    members = members[np.argsort(-np.round(reach / (1e-9 * link)), kind="stable")]
     positions = cloud[members]
     tangent = np.cross(boundary.normals[members], boundary.gap_directions[members])
     k = min(24, len(members) - 1)
