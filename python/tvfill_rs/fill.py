@@ -367,12 +367,15 @@ def _sample_spacing(nearby: Array, around: Array, radius: float) -> float:
     the area per point, counted within `radius` (median over the points `around` the hole;
     `nearby` holds every point within `radius` of them; up to 128 are counted)."""
     k = min(128, len(nearby))
+    # Points at the radius to 1e-9 of it are counted in: on a lattice many lie at it exactly,
+    # and a rounding of a moved cloud would put them either side.
+    reach = radius * (1 + 1e-9)
     # Counted among the 64 nearest first (an even sampling has about 33 within 3 d), among all
     # 128 only where the 64th is still within `radius`: the same counts, in half the time.
     first = min(64, k)
     distances = knn(nearby, first, around)[1]
-    count = np.count_nonzero(distances <= radius, axis=1)
-    more = distances[:, -1] <= radius
+    count = np.count_nonzero(distances <= reach, axis=1)
+    more = distances[:, -1] <= reach
     if first < k and np.any(more):
-        count[more] = np.count_nonzero(knn(nearby, k, around[more])[1] <= radius, axis=1)
+        count[more] = np.count_nonzero(knn(nearby, k, around[more])[1] <= reach, axis=1)
     return float(np.sqrt(np.median(np.pi * radius**2 / (count + 1))))  # + the point itself
