@@ -71,12 +71,14 @@ class SubHoles:
         # crossed at neighbouring rim points, which of the two by a rounding, and cut out a
         # face with no point to grow from.
         crossings: dict[int, list[int]] = {}
-        for (piece, _), position in zip(exits, at):
-            crossings.setdefault(piece, []).append(position)
+        for (edge, _), position in zip(exits, at):
+            crossings.setdefault(edge, []).append(position)
         grazing = {
-            piece for piece, both in crossings.items() if len(both) == 2 and _apart(*both, len(loop)) <= 1
+            edge
+            for edge, both in crossings.items()
+            if len(both) == 2 and _apart(both[0], both[1], len(loop)) <= 1
         }
-        kept = [m for m, (piece, _) in enumerate(exits) if piece not in grazing]
+        kept = [m for m, (edge, _) in enumerate(exits) if edge not in grazing]
         exits, leaving, at = [exits[m] for m in kept], [leaving[m] for m in kept], [at[m] for m in kept]
         if len(exits) < 2 or len(set(at)) < len(at):
             return None
