@@ -7,6 +7,7 @@ best read in multiples of the cloud's spacing ``d`` (see :func:`spacing`).
 
 from importlib.metadata import PackageNotFoundError, version
 
+from . import distributed
 from .attributes import filled_cloud, new_point_attributes
 from .boundary import Boundary, detect_boundary
 from .cloud import Cloud, knn, spacing
@@ -17,6 +18,7 @@ from .fill import HoleFill, fill_hole
 from .holes import Detection, Hole, detect_holes, detection_field, find_holes
 from .io import PointCloud, from_open3d, from_trimesh, read, to_open3d, to_trimesh, write
 from .pipeline import FilledHole, FillResult, fill_holes
+from .scans import FillOptions, fill_file
 from .voting import DEFAULT_SIGMA_PER_SPACING, VOTE_REACH, TensorField, eigh3, vote, vote_at
 
 try:
@@ -33,6 +35,7 @@ __all__ = [
     "FeatureCurve",
     "FileFormatError",
     "Features",
+    "FillOptions",
     "FillResult",
     "FilledHole",
     "Hole",
@@ -40,9 +43,11 @@ __all__ = [
     "InvalidInputError",
     "InvalidParameterError",
     "detect_boundary",
+    "distributed",
     "detect_features",
     "detect_holes",
     "detection_field",
+    "fill_file",
     "fill_hole",
     "fill_holes",
     "filled_cloud",

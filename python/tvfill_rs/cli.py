@@ -21,8 +21,9 @@ from . import io
 from .attributes import filled_cloud
 from .cloud import knn, spacing
 from .holes import Detection, detect_holes, detection_field
-from .pipeline import FillResult, fill_holes
+from .pipeline import fill_holes
 from .progress import Progress
+from .scans import FillOptions, ScanFill, fill_file, fill_table, hole_table, output_is_current, outputs_in
 
 
 class UsageError(Exception):
@@ -58,13 +59,7 @@ def _targets(inputs: Sequence[Path], output: str, tag: str) -> list[Path]:
         not folder.exists() and folder.suffix.lower() in io.CLOUD_SUFFIXES
     ):
         raise UsageError(f"{folder} is a file name; with several inputs, give a folder for the outputs")
-    targets = [folder / f"{source.stem}_{tag}{source.suffix}" for source in inputs]
-    seen: dict[Path, Path] = {}
-    for source, target in zip(inputs, targets):
-        if target in seen:
-            raise UsageError(f"{seen[target]} and {source} would both be written to {target}; rename one")
-        seen[target] = source
-        _output_path(target, inputs)
+    targets = outputs_in(folder, list(inputs), tag)
     folder.mkdir(parents=True, exist_ok=True)
     return targets
 
@@ -87,10 +82,15 @@ def _each(
                 message = message if str(source) in message else f"{source}: {message}"
                 print(f"tvfill {command}: error: {message}", file=sys.stderr)
                 reports.append({"input": str(source), "error": message})
+    _summarise(reports, report)
+
+
+def _summarise(reports: list[dict[str, Any]], report: Path | None) -> None:
+    """The batch's last line (with several scans) and its JSON report; status 2 if a scan failed."""
     failed = sum("error" in r for r in reports)
-    if len(inputs) > 1:
+    if len(reports) > 1:
         print(
-            f"{len(inputs) - failed} of {len(inputs)} scans done" + (f", {failed} failed" if failed else "")
+            f"{len(reports) - failed} of {len(reports)} scans done" + (f", {failed} failed" if failed else "")
         )
     if report:
         _write_json(report, reports[0] if len(reports) == 1 else {"scans": reports})
@@ -105,37 +105,6 @@ class _BatchFailed(Exception):
 def _write_json(path: Path, report: dict[str, Any]) -> None:
     with io.atomic_file(path, "w") as handle:
         handle.write(json.dumps(report, indent=2) + "\n")
-
-
-def hole_table(found: Detection) -> list[dict[str, Any]]:
-    """One row per hole (and per border), for printing and for the JSON report."""
-    d = found.boundary.spacing
-    rows = []
-    for h, hole in enumerate(found.holes):
-        rows.append(
-            {
-                "id": h,
-                "kind": hole.kind,
-                "featured": hole.featured,
-                "feature_ends": len(hole.feature_ends),
-                "islands": len(hole.islands),
-                "boundary_points": len(hole.boundary),
-                "radius": hole.radius,
-                "radius_d": hole.radius / d,
-                "centroid": hole.centroid.tolist(),
-                "normal": hole.normal.tolist(),
-            }
-        )
-    return rows
-
-
-def fill_table(result: FillResult) -> list[dict[str, Any]]:
-    """The hole table of a fill: each hole's row, with its new points and how it was filled."""
-    rows = hole_table(result.detection)
-    for row, hole in zip(rows, result.holes):
-        row["new_points"] = len(hole.new_points)
-        row["method"], row["reason"] = hole.method, hole.reason
-    return rows
 
 
 def _print_table(rows: list[dict[str, Any]], found: Detection) -> None:
@@ -204,58 +173,84 @@ def _detect(args: argparse.Namespace) -> None:
 
 def _fill(args: argparse.Namespace) -> None:
     sources = [Path(scan) for scan in args.input]
-    outputs = _targets(sources, args.output, "filled")
+    on_cluster = args.scheduler is not None or args.workers is not None
+    if on_cluster and len(sources) == 1 and Path(args.output).suffix.lower() in io.CLOUD_SUFFIXES:
+        raise UsageError("with --scheduler or --workers, -o is a folder for the outputs")
+    outputs = (
+        outputs_in(args.output, sources, "filled") if on_cluster else _targets(sources, args.output, "filled")
+    )
     for option, value in (("--png", args.png), ("--html", args.html)):
-        if value and len(sources) > 1:
-            raise UsageError(f"{option} shows one scan's holes; give it with a single input")
+        if value and (len(sources) > 1 or on_cluster):
+            raise UsageError(f"{option} shows one scan's holes; give it with a single input, run here")
         if value:
             _output_path(value, [*sources, *outputs])
     report = _output_path(args.report, [*sources, *outputs]) if args.report else None
+    options = FillOptions(args.sigma, args.fill_unclosed, args.max_hole_radius, args.scan_number)
+    if on_cluster:
+        _fill_on_cluster(args, sources, options, report)
+        return
 
     progress = Progress(not args.quiet)
 
     def fill_one(i: int) -> dict[str, Any]:
-        with progress.stage(f"reading {sources[i]}"):
-            cloud = io.read(sources[i], scan=args.scan_number)
-        result = fill_holes(
-            cloud.points,
-            sigma=args.sigma,
-            fill_unclosed=args.fill_unclosed,
-            max_hole_radius=args.max_hole_radius,
-            progress=progress,
-        )
-        with progress.stage(f"writing {outputs[i]}"):
-            filled = filled_cloud(cloud, result)
-            io.write(outputs[i], filled)
-        rows = fill_table(result)
+        if args.resume and output_is_current(sources[i], outputs[i]):
+            if not args.quiet:
+                print(f"{outputs[i]} is complete: skipped")
+            return {"input": str(sources[i]), "output": str(outputs[i]), "skipped": "its output is complete"}
+        done = fill_file(sources[i], outputs[i], options, progress=progress)
+        rows = fill_table(done.result)
         if args.html:
             from .report import write_report
 
             with progress.stage(f"writing the report {args.html}"):
-                write_report(args.html, filled, rows=rows, title=f"tvfill: {sources[i].name}")
+                write_report(args.html, done.filled, rows=rows, title=f"tvfill: {sources[i].name}")
         if not args.quiet:
-            _print_table(rows, result.detection)
-            for row in rows:
-                if row["reason"]:
-                    print(
-                        f"hole {row['id']}: {'left unfilled' if row['method'] == 'none' else row['method']}: "
-                        f"{row['reason']}"
-                    )
-            print(f"wrote {outputs[i]}: {len(cloud)} input points + {int(result.is_filled.sum())} new")
+            _print_fill(done, rows)
         if args.png:
             from .render import render_holes
 
             with progress.stage(f"drawing {args.png}"):
-                render_holes(result, args.png)
-        return {
-            "input": str(sources[i]),
-            "output": str(outputs[i]),
-            "points": len(cloud),
-            "new_points": int(result.is_filled.sum()),
-            "holes": rows,
-        }
+                render_holes(done.result, args.png)
+        return done.report()
 
     _each("fill", sources, fill_one, report)
+
+
+def _print_fill(done: ScanFill, rows: list[dict[str, Any]]) -> None:
+    _print_table(rows, done.result.detection)
+    for row in rows:
+        if row["reason"]:
+            print(
+                f"hole {row['id']}: {'left unfilled' if row['method'] == 'none' else row['method']}: "
+                f"{row['reason']}"
+            )
+    print(f"wrote {done.target}: {len(done.cloud)} input points + {int(done.result.is_filled.sum())} new")
+
+
+def _fill_on_cluster(
+    args: argparse.Namespace, sources: list[Path], options: FillOptions, report: Path | None
+) -> None:
+    """`tvfill fill` with --scheduler or --workers: every scan a task on a Dask cluster."""
+    from .distributed import connected_client, fill_files
+
+    with connected_client(args.scheduler) as client:
+        reports = fill_files(
+            sources,
+            args.output,
+            client=client,
+            workers=args.workers,
+            resume=args.resume,
+            options=options,
+            progress=Progress(not args.quiet),
+        )
+    for entry in reports:
+        if "error" in entry:
+            print(f"tvfill fill: error: {entry['error']}", file=sys.stderr)
+        elif "skipped" in entry and not args.quiet:
+            print(f"{entry['output']} is complete: skipped")
+        elif not args.quiet:
+            print(f"wrote {entry['output']}: {entry['points']} input points + {entry['new_points']} new")
+    _summarise(reports, report)
 
 
 def _view(args: argparse.Namespace) -> None:
@@ -448,6 +443,16 @@ def _parser() -> argparse.ArgumentParser:
     )
     fill.add_argument("--scan", dest="scan_number", type=int, help=_SCAN_HELP)
     fill.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    fill.add_argument(
+        "--resume", action="store_true", help="skip the scans whose output exists and is newer than the scan"
+    )
+    fill.add_argument(
+        "--scheduler",
+        help="fill on this Dask cluster (e.g. tcp://10.0.0.5:8786), each scan a task; -o a folder",
+    )
+    fill.add_argument(
+        "--workers", type=int, help="fill on a local Dask cluster of this many processes; -o a folder"
+    )
     fill.set_defaults(run=_fill)
 
     view = commands.add_parser("view", help="look at a scan's holes, or at their fill, in the browser")

@@ -1,0 +1,131 @@
+"""One scan from file to file: read it, fill its holes, write the filled cloud atomically, and
+the table of its holes. The unit of work of ``tvfill fill`` and of a batch on a cluster
+(:mod:`tvfill_rs.distributed`), so that both write the same bytes."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import io
+from .attributes import filled_cloud
+from .errors import InvalidParameterError
+from .holes import Detection
+from .pipeline import FillResult, fill_holes
+from .progress import Progress
+
+
+@dataclass(frozen=True)
+class FillOptions:
+    """What ``fill_holes`` is asked for each scan of a batch (see its parameters)."""
+
+    sigma: float | None = None
+    fill_unclosed: bool = False
+    max_hole_radius: float | None = None
+    scan: int | None = None  #: which scan of a file that holds several (E57); None: all as one
+
+
+@dataclass(frozen=True)
+class ScanFill:
+    """One scan filled and written."""
+
+    source: Path
+    target: Path
+    cloud: io.PointCloud  #: as read
+    result: FillResult
+    filled: io.PointCloud  #: as written: the input points and attributes, then the new points
+
+    def report(self) -> dict[str, Any]:
+        """The scan's entry in a JSON report."""
+        return {
+            "input": str(self.source),
+            "output": str(self.target),
+            "points": len(self.cloud),
+            "new_points": int(self.result.is_filled.sum()),
+            "holes": fill_table(self.result),
+        }
+
+
+def fill_file(
+    source: str | os.PathLike[str],
+    target: str | os.PathLike[str],
+    options: FillOptions = FillOptions(),
+    *,
+    workers: int | None = None,
+    progress: Progress | None = None,
+) -> ScanFill:
+    """Reads `source`, fills its holes and writes `target` atomically (a temporary file
+    renamed once complete, so that an output that exists is whole)."""
+    source, target = Path(source), Path(target)
+    progress = progress if progress is not None else Progress(False)
+    with progress.stage(f"reading {source}"):
+        cloud = io.read(source, scan=options.scan)
+    result = fill_holes(
+        cloud.points,
+        sigma=options.sigma,
+        fill_unclosed=options.fill_unclosed,
+        max_hole_radius=options.max_hole_radius,
+        workers=workers,
+        progress=progress,
+    )
+    with progress.stage(f"writing {target}"):
+        filled = filled_cloud(cloud, result)
+        io.write(target, filled)
+    return ScanFill(source, target, cloud, result, filled)
+
+
+def output_is_current(source: Path, target: Path) -> bool:
+    """Whether `target` exists and is newer than `source`: written from it, and complete (the
+    outputs are written atomically)."""
+    return target.exists() and source.exists() and target.stat().st_mtime >= source.stat().st_mtime
+
+
+def outputs_in(folder: str | os.PathLike[str], inputs: list[Path], tag: str) -> list[Path]:
+    """Where each input's output goes in `folder`: ``<stem>_<tag><suffix>``. Refused: two
+    inputs with the same output, and an output that is an input."""
+    targets = [Path(folder) / f"{source.stem}_{tag}{source.suffix}" for source in inputs]
+    seen: dict[Path, Path] = {}
+    for source, target in zip(inputs, targets):
+        if target in seen:
+            raise InvalidParameterError(
+                f"{seen[target]} and {source} would both be written to {target}; rename one"
+            )
+        seen[target] = source
+        if any(target.exists() and s.exists() and target.resolve() == s.resolve() for s in inputs):
+            raise InvalidParameterError(
+                f"refusing to overwrite the input {target}; choose another output folder"
+            )
+    return targets
+
+
+def hole_table(found: Detection) -> list[dict[str, Any]]:
+    """One row per hole, for printing and for the JSON report."""
+    d = found.boundary.spacing
+    rows = []
+    for h, hole in enumerate(found.holes):
+        rows.append(
+            {
+                "id": h,
+                "kind": hole.kind,
+                "featured": hole.featured,
+                "feature_ends": len(hole.feature_ends),
+                "islands": len(hole.islands),
+                "boundary_points": len(hole.boundary),
+                "radius": hole.radius,
+                "radius_d": hole.radius / d,
+                "centroid": hole.centroid.tolist(),
+                "normal": hole.normal.tolist(),
+            }
+        )
+    return rows
+
+
+def fill_table(result: FillResult) -> list[dict[str, Any]]:
+    """The hole table of a fill: each hole's row, with its new points and how it was filled."""
+    rows = hole_table(result.detection)
+    for row, hole in zip(rows, result.holes):
+        row["new_points"] = len(hole.new_points)
+        row["method"], row["reason"] = hole.method, hole.reason
+    return rows
