@@ -185,7 +185,9 @@ def _fill(args: argparse.Namespace) -> None:
         if value:
             _output_path(value, [*sources, *outputs])
     report = _output_path(args.report, [*sources, *outputs]) if args.report else None
-    options = FillOptions(args.sigma, args.fill_unclosed, args.max_hole_radius, args.scan_number)
+    options = FillOptions(
+        args.sigma, args.fill_unclosed, args.max_hole_radius, args.scan_number, args.tile_points
+    )
     if on_cluster:
         _fill_on_cluster(args, sources, options, report)
         return
@@ -442,6 +444,11 @@ def _parser() -> argparse.ArgumentParser:
         "--html", help="write a report to look at: the hole table and each hole in 3-D, before and after"
     )
     fill.add_argument("--scan", dest="scan_number", type=int, help=_SCAN_HELP)
+    fill.add_argument(
+        "--tile-points",
+        type=int,
+        help="fill a larger scan in tiles of about this many points, each with a halo (the same result)",
+    )
     fill.add_argument("--quiet", action="store_true", help="print nothing but errors")
     fill.add_argument(
         "--resume", action="store_true", help="skip the scans whose output exists and is newer than the scan"

@@ -3,7 +3,7 @@ built once (in Rust), and the public neighbour search and spacing."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -26,6 +26,11 @@ class Cloud:
 
     points: Array  #: (n, 3) float64
     index: _core.Cloud  #: the kd-tree and statistics, in Rust
+    #: For a tile of a larger cloud (`part`): that cloud, and the indices of these points in it.
+    whole: Cloud | None = field(default=None, repr=False)
+    indices: NDArray[np.int64] | None = field(default=None, repr=False)
+    #: What parts of this cloud share: its even subsets (by thinning distance), each with its Cloud.
+    subsets: dict[float, tuple[NDArray[np.int64], Cloud]] = field(default_factory=dict, repr=False)
 
     @staticmethod
     def of(points: Any, *, min_count: int = 1, workers: int | None = None) -> Cloud:
@@ -37,6 +42,24 @@ class Cloud:
             return points
         array = _validate.points(points, min_count=min_count)
         return Cloud(array, _core.Cloud(array, _validate.workers(workers)))
+
+    def part(self, indices: Any, workers: int | None = None) -> Cloud:
+        """The cloud of the points at `indices` (a tile), searched as a part of this cloud:
+        with its spacing, sampling statistics and even subsets, not ones of its own."""
+        indices = np.asarray(indices, dtype=np.int64)
+        points = np.ascontiguousarray(self.points[indices])
+        in_root = indices if self.indices is None else self.indices[indices]
+        return Cloud(points, self.index.part(points, _validate.workers(workers)), self.root, in_root)
+
+    @property
+    def root(self) -> Cloud:
+        """The cloud this is a tile of, or itself."""
+        return self if self.whole is None else self.whole
+
+    def spread(self, count: int) -> Array:
+        """About `count` points spread over the whole cloud (every n/count-th)."""
+        points = self.root.points
+        return points[:: max(1, len(points) // count)]
 
     def __len__(self) -> int:
         return len(self.points)

@@ -16,13 +16,14 @@ from numpy.typing import NDArray
 
 from . import _validate
 from .cloud import Cloud, knn
-from .errors import InvalidInputError
+from .errors import InvalidInputError, InvalidParameterError
 from .fill import HoleFill, fill_hole, spacing_around
 from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
 from .holes.detection import Detection, detect_holes, spread_detection
 from .progress import Progress
-from .voting import TensorField, vote
+from .tiles import TILE_HOLE_RADIUS, fill_in_tiles, halo_width, tiles_of
+from .voting import DEFAULT_SIGMA_PER_SPACING, TensorField, vote
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -65,6 +66,7 @@ def fill_holes(
     max_hole_radius: float | None = None,
     progress: bool | Progress = False,
     workers: int | None = None,
+    tile_points: int | None = None,
 ) -> FillResult:
     """Find every hole of a cloud and fill it (the whole pipeline in one call).
 
@@ -76,6 +78,10 @@ def fill_holes(
     fill_unclosed : also fill notches cut into the scan's border (left alone by default)
     max_hole_radius : leave holes larger than this (model units) unfilled
     progress : report each stage on stderr (the field, detection, then each hole filled)
+    tile_points : fill a cloud of more points in tiles of about this many, each with a halo
+        (the same holes and points as untiled; notches of the scan's border are not found,
+        and a hole reaching farther out of its tile than twice `max_hole_radius`, or 40 d,
+        is left unfilled with the reason; :mod:`tvfill_rs.tiles`)
 
     Points given more than once are filled without their copies, and each copy takes the
     values of the point it repeats: the same fill as without them.
@@ -85,6 +91,12 @@ def fill_holes(
     given = None if normals is None else _validate.normals(normals, len(cloud))
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
     limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
+    if tile_points is not None:
+        tile_points = _validate.count(tile_points, "tile_points", minimum=1000)
+        if fill_unclosed:
+            raise InvalidParameterError(
+                "fill_unclosed needs the scan's whole border: it cannot be used with tiles"
+            )
     distinct, owner = _distinct(cloud, workers)
     if len(distinct) < len(cloud):
         # Points given twice (merged or re-exported scans repeat some exactly) would vote
@@ -100,9 +112,10 @@ def fill_holes(
             limit,
             report,
             workers,
+            tile_points,
         )
         return _with_copies(inner, cloud.points, distinct, owner)
-    return _fill_distinct(cloud, given, chosen, fill_unclosed, limit, report, workers)
+    return _fill_distinct(cloud, given, chosen, fill_unclosed, limit, report, workers, tile_points)
 
 
 def _fill_distinct(
@@ -113,8 +126,46 @@ def _fill_distinct(
     limit: float | None,
     report: Progress,
     workers: int | None,
+    tile_points: int | None,
 ) -> FillResult:
-    """`fill_holes` of a checked cloud without copies of its points."""
+    """`fill_holes` of a checked cloud without copies of its points, in tiles if asked."""
+    if tile_points is None or len(cloud) <= tile_points:
+        return _fill_cloud(cloud, given, chosen, fill_unclosed, limit, report, workers)
+    d = cloud.spacing(workers)
+    sigma = chosen if chosen is not None else DEFAULT_SIGMA_PER_SPACING * d
+    rim_reach = 2 * (limit if limit is not None else TILE_HOLE_RADIUS * d)
+    tiles = tiles_of(cloud.points, tile_points, halo_width(sigma, d, rim_reach))
+    steps = report.steps("filling tiles", len(tiles), "tile")
+    quiet = Progress(False)
+
+    def fill_part(
+        part: Cloud, refuse: Callable[[Hole], str | None], owns: Callable[[Hole], bool]
+    ) -> FillResult:
+        assert part.indices is not None
+        part_normals = None if given is None else given[part.indices]
+        result = _fill_cloud(part, part_normals, chosen, False, limit, quiet, workers, owns, refuse)
+        steps.done(f"{len(part)} points, {len(result.holes)} holes")
+        return result
+
+    try:
+        return fill_in_tiles(cloud, tiles, rim_reach, fill_part)
+    finally:
+        steps.close()
+
+
+def _fill_cloud(
+    cloud: Cloud,
+    given: Array | None,
+    chosen: float | None,
+    fill_unclosed: bool,
+    limit: float | None,
+    report: Progress,
+    workers: int | None,
+    owns: Callable[[Hole], bool] | None = None,
+    refuse: Callable[[Hole], str | None] | None = None,
+) -> FillResult:
+    """The field, detection and fill of a checked cloud without copies: of all its holes, or
+    (a tile) of those it `owns`, leaving unfilled those `refuse` gives a reason for."""
     with report.stage(f"tensor field of {len(cloud)} points"):
         field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
     with report.stage("finding holes"):
@@ -123,7 +174,8 @@ def _fill_distinct(
     known_normals = field.normals.copy()
     all_points, all_normals, all_confidence = [points], [known_normals], [np.ones(len(points))]
     filled, count = [], len(points)
-    holes = detection.holes
+    holes = detection.holes if owns is None else [hole for hole in detection.holes if owns(hole)]
+    numbers = {id(hole): number for number, hole in enumerate(detection.holes)}
 
     def fill_one(number: int) -> HoleFill:
         hole = holes[number]
@@ -131,7 +183,10 @@ def _fill_distinct(
             return HoleFill.unfilled("an unclosed hole (fill_unclosed is off)")
         if limit is not None and hole.radius > limit:
             return HoleFill.unfilled("larger than max_hole_radius")
-        return _filled_from(points, number, detection, workers)
+        reason = None if refuse is None else refuse(hole)
+        if reason is not None:
+            return HoleFill.unfilled(reason)
+        return _filled_from(points, numbers[id(hole)], detection, workers)
 
     # Holes are filled side by side, one per core: most of a hole's work is many small steps
     # (each a few Rust calls on a few thousand points, too small to share among threads), so a

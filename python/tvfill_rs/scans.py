@@ -25,6 +25,7 @@ class FillOptions:
     fill_unclosed: bool = False
     max_hole_radius: float | None = None
     scan: int | None = None  #: which scan of a file that holds several (E57); None: all as one
+    tile_points: int | None = None  #: fill in tiles of about this many points (see fill_holes)
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ def fill_file(
         sigma=options.sigma,
         fill_unclosed=options.fill_unclosed,
         max_hole_radius=options.max_hole_radius,
+        tile_points=options.tile_points,
         workers=workers,
         progress=progress,
     )

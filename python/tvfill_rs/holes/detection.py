@@ -28,7 +28,7 @@ from ..features import (
 from ..voting import DEFAULT_SIGMA_PER_SPACING, TensorField, unit_sticks_near, vote
 from .classify import Hole, SortedByX, enclosing_hole, hole_frame, hole_of_loop, notches_of, outline_area
 from .loops import closed_with_weak_points, joined_chains, linked_pairs, order_loop
-from .sampling import clearly_irregular_subset, even_subset
+from .sampling import clearly_irregular_subset, even_subset, subset_cloud
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -169,7 +169,7 @@ def _detection(
         boundary = boundary_of(cloud, k, weights, threshold, workers)
         sample = even_subset(cloud, boundary)
     if sample is not None and len(sample) > k:
-        cloud = Cloud.of(cloud.points[sample], workers=workers)
+        cloud = subset_cloud(cloud, sample, workers)
         boundary = boundary_of(cloud, k, weights, threshold, workers)
         field = None  # the whole cloud's field is not the subset's
     else:
@@ -321,7 +321,7 @@ def _detect(
             islands[host].append(loop)
 
     holes = []
-    sample = SortedByX.of(cloud[:: max(1, len(cloud) // 50_000)])  # enough to tell which side is outside
+    sample = SortedByX.of(prepared.spread(50_000))  # enough to tell which side is outside
     for (loop, frame), inner in zip(holes_loops, islands):
         holes.append(
             hole_of_loop(

@@ -57,7 +57,7 @@ def clearly_irregular_subset(cloud: Cloud) -> Indices | None:
     unit = np.sqrt(cloud.area_per_point)
     if cloud.spacing_estimate >= CLEARLY_IRREGULAR * unit:
         return None
-    return spaced_subset(cloud.points, _thinning(cloud) * unit)
+    return _thinned(cloud, _thinning(cloud) * unit)
 
 
 def even_subset(points: Cloud | Array, boundary: Boundary) -> Indices | None:
@@ -78,15 +78,74 @@ def even_subset(points: Cloud | Array, boundary: Boundary) -> Indices | None:
     cloud = Cloud.of(points)  # a Cloud keeps its tree for `_thinning`
     unit = np.sqrt(boundary.area_per_point)
     if boundary.spacing < IRREGULAR * unit:
-        return spaced_subset(cloud.points, _thinning(cloud) * unit)
+        return _thinned(cloud, _thinning(cloud) * unit)
     if boundary.duplicate_share >= DUPLICATED:
         # Half the spacing: no two duplicates kept, every other point of an even sampling.
-        return spaced_subset(cloud.points, 0.5 * boundary.spacing)
+        return _thinned(cloud, 0.5 * boundary.spacing)
     return None
+
+
+def _thinned(cloud: Cloud, distance: float) -> Indices:
+    """Indices (increasing) of points at least `distance` apart, each kept unless a point
+    before it in `own_order` was kept nearer. A tile's are those of its whole cloud."""
+    if cloud.whole is not None and cloud.indices is not None:
+        return np.flatnonzero(np.isin(cloud.indices, _whole_subset(cloud.whole, distance)[0]))
+    order = own_order(cloud)
+    return np.sort(order[spaced_subset(cloud.points[order], distance)])
+
+
+def _whole_subset(whole: Cloud, distance: float) -> tuple[Indices, Cloud]:
+    """The even subset of a cloud that has tiles, and its Cloud: made once, for all of them."""
+    if distance not in whole.subsets:
+        sample = _thinned(whole, distance)
+        whole.subsets[distance] = (sample, Cloud.of(whole.points[sample]))
+    return whole.subsets[distance]
+
+
+def subset_cloud(cloud: Cloud, sample: Indices, workers: int | None = None) -> Cloud:
+    """The Cloud of ``cloud.points[sample]``, an even subset; for a tile, the tile of its
+    whole cloud's subset (searched with that subset's spacing, as the whole is)."""
+    if cloud.whole is not None and cloud.indices is not None:
+        for whole_sample, whole_cloud in cloud.whole.subsets.values():
+            chosen = cloud.indices[sample]
+            positions = np.searchsorted(whole_sample, chosen)
+            if np.all(positions < len(whole_sample)) and np.array_equal(
+                whole_sample[np.minimum(positions, len(whole_sample) - 1)], chosen
+            ):
+                return whole_cloud.part(positions, workers=workers)
+    return Cloud.of(cloud.points[sample], workers=workers)
+
+
+def own_order(cloud: Cloud) -> Indices:
+    """The points in an order of the cloud's own: by a hash of each point's distances to its
+    two nearest neighbours (in spacings, to 1e-9 of one), ties by index.
+
+    The same subset for any order, motion or scale of the points, and a local one: whether a
+    point is kept depends on the points before it within reach, and theirs on the points
+    before them; in an order that is random in space those chains end within a few steps, so
+    a tile of a cloud with a margin of a few dozen spacings is thinned as the whole cloud is.
+    (In input order they run along a scan's rows, across the whole cloud.)"""
+    if len(cloud) < 3:
+        return np.arange(len(cloud), dtype=np.int64)
+    distances = knn(cloud, 2)[1]
+    steps = np.round(distances / (1e-9 * cloud.spacing())).astype(np.uint64)
+    key = _mixed(_mixed(steps[:, 0]) ^ steps[:, 1])
+    return np.argsort(key, kind="stable").astype(np.int64)
+
+
+def _mixed(values: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    """splitmix64's finaliser: a bijection of 64-bit integers that scatters neighbouring
+    values."""
+    with np.errstate(over="ignore"):
+        z = values + np.uint64(0x9E3779B97F4A7C15)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        return z ^ (z >> np.uint64(31))
 
 
 def _thinning(cloud: Cloud) -> float:
     """THINNING, or REGULAR_THINNING for a regular cloud (REGULAR; from up to 2,048 points)."""
+    cloud = cloud.root  # a tile is thinned as its whole cloud is
     picked = np.linspace(0, len(cloud) - 1, min(2048, len(cloud))).astype(np.int64)
     nearest = knn(cloud, 2, cloud.points[picked])[1][:, 1]  # the first is the point itself
     variation = float(np.std(nearest) / max(float(np.mean(nearest)), 1e-300))

@@ -57,6 +57,17 @@ impl Cloud {
         Ok(Cloud { points: points.to_vec(), tree, sampling: OnceLock::new(), spacing: OnceLock::new() })
     }
 
+    /// The cloud of `points` with the spacing and sampling statistics of `whole` (a cloud they
+    /// are part of): a tile of a large cloud, searched as the whole cloud is.
+    pub fn part_of(whole: &Cloud, points: &[DVec3]) -> Result<Cloud> {
+        let part = Cloud::new(points)?;
+        let _ = part.sampling.set(whole.sampling());
+        if let Ok(spacing) = whole.spacing() {
+            let _ = part.spacing.set(spacing);
+        }
+        Ok(part)
+    }
+
     /// Number of points.
     pub fn len(&self) -> usize {
         self.points.len()

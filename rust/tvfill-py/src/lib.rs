@@ -243,6 +243,20 @@ impl Cloud {
         Ok(Cloud { cloud })
     }
 
+    /// A cloud of `points` (part of this one) with this cloud's spacing and sampling statistics.
+    #[pyo3(signature = (points, workers=None))]
+    fn part(
+        &self,
+        py: Python<'_>,
+        points: PyReadonlyArray2<'_, f64>,
+        workers: Option<usize>,
+    ) -> PyResult<Cloud> {
+        let points = as_points(&points, "points")?;
+        let whole = &self.cloud;
+        let cloud = run(py, workers, points.len(), || core::Cloud::part_of(whole, points))?;
+        Ok(Cloud { cloud })
+    }
+
     fn __len__(&self) -> usize {
         self.cloud.len()
     }
