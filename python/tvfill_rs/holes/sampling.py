@@ -117,20 +117,23 @@ def subset_cloud(cloud: Cloud, sample: Indices, workers: int | None = None) -> C
 
 
 def own_order(cloud: Cloud) -> Indices:
-    """The points in an order of the cloud's own: by a hash of each point's distances to its
-    two nearest neighbours (in spacings, to 1e-9 of one), ties by index.
+    """The points in an order of the cloud's own: by a hash of each point's distance to its
+    nearest neighbour in steps of 0.01 d, then by that distance and the second nearest.
 
     The same subset for any order, motion or scale of the points, and a local one: whether a
     point is kept depends on the points before it within reach, and theirs on the points
     before them; in an order that is random in space those chains end within a few steps, so
     a tile of a cloud with a margin of a few dozen spacings is thinned as the whole cloud is.
-    (In input order they run along a scan's rows, across the whole cloud.)"""
+    (In input order they run along a scan's rows, across the whole cloud.) The hash's steps
+    are coarse, so that the roundings of a moved cloud (1e-16 of its coordinates, 1e-8 d at a
+    million units from the origin and d = 5 mm) almost never move a point to another step;
+    within a step the distances themselves decide, and two points tie only as mutual nearest
+    neighbours, whose second distances then decide."""
     if len(cloud) < 3:
         return np.arange(len(cloud), dtype=np.int64)
     distances = knn(cloud, 2)[1]
-    steps = np.round(distances / (1e-9 * cloud.spacing())).astype(np.uint64)
-    key = _mixed(_mixed(steps[:, 0]) ^ steps[:, 1])
-    return np.argsort(key, kind="stable").astype(np.int64)
+    steps = np.floor(distances[:, 0] / (0.01 * cloud.spacing())).astype(np.uint64)
+    return np.lexsort((distances[:, 1], distances[:, 0], _mixed(steps))).astype(np.int64)
 
 
 def _mixed(values: NDArray[np.uint64]) -> NDArray[np.uint64]:
