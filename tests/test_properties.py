@@ -23,8 +23,6 @@ def closed_shape(kind, size, seed):
         return shapes.sphere(size, 1.0)[0]
     if kind == "cylinder":
         return shapes.capped_cylinder(size / 2, 2 * size, 1.0, rng)
-    if kind == "random plane":  # sampled irregularly: searched on an even subset
-        return shapes.random_plane(2 * size, rng)
     return shapes.cube(size, 1.0, rng)
 
 
@@ -75,7 +73,7 @@ def test_one_and_two_workers_give_the_same_bytes(kind, seed, offset, radius):
 
 
 @settings(max_examples=10)
-@given(kind=st.sampled_from([*KINDS, "random plane"]), seed=seeds, offset=offsets, radius=st.floats(3.5, 7))
+@given(kind=st.sampled_from(KINDS), seed=seeds, offset=offsets, radius=st.floats(3.5, 7))
 def test_a_permutation_of_the_input_gives_the_same_holes_and_new_points(kind, seed, offset, radius):
     points = moved(holed(kind, seed, radius), seed, offset, 1.0)
     order = np.random.default_rng(seed).permutation(len(points))

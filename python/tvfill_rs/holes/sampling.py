@@ -87,11 +87,13 @@ def even_subset(points: Cloud | Array, boundary: Boundary) -> Indices | None:
 
 def _thinned(cloud: Cloud, distance: float) -> Indices:
     """Indices (increasing) of points at least `distance` apart, each kept unless a point
-    before it in `own_order` was kept nearer. A tile's are those of its whole cloud."""
+    before it (in input order) was kept nearer. A tile's are those of its whole cloud: greedy
+    thinning is not local (along a scan's rows whether a point is kept hangs on every point
+    before it in the row), and in an order random in space the subset is less even (scans
+    with scan lines then show spurious gaps)."""
     if cloud.whole is not None and cloud.indices is not None:
         return np.flatnonzero(np.isin(cloud.indices, _whole_subset(cloud.whole, distance)[0]))
-    order = own_order(cloud)
-    return np.sort(order[spaced_subset(cloud.points[order], distance)])
+    return np.sort(spaced_subset(cloud.points, distance))
 
 
 def _whole_subset(whole: Cloud, distance: float) -> tuple[Indices, Cloud]:
@@ -114,36 +116,6 @@ def subset_cloud(cloud: Cloud, sample: Indices, workers: int | None = None) -> C
             ):
                 return whole_cloud.part(positions, workers=workers)
     return Cloud.of(cloud.points[sample], workers=workers)
-
-
-def own_order(cloud: Cloud) -> Indices:
-    """The points in an order of the cloud's own: by a hash of each point's distance to its
-    nearest neighbour in steps of 0.01 d, then by that distance and the second nearest.
-
-    The same subset for any order, motion or scale of the points, and a local one: whether a
-    point is kept depends on the points before it within reach, and theirs on the points
-    before them; in an order that is random in space those chains end within a few steps, so
-    a tile of a cloud with a margin of a few dozen spacings is thinned as the whole cloud is.
-    (In input order they run along a scan's rows, across the whole cloud.) The hash's steps
-    are coarse, so that the roundings of a moved cloud (1e-16 of its coordinates, 1e-8 d at a
-    million units from the origin and d = 5 mm) almost never move a point to another step;
-    within a step the distances themselves decide, and two points tie only as mutual nearest
-    neighbours, whose second distances then decide."""
-    if len(cloud) < 3:
-        return np.arange(len(cloud), dtype=np.int64)
-    distances = knn(cloud, 2)[1]
-    steps = np.floor(distances[:, 0] / (0.01 * cloud.spacing())).astype(np.uint64)
-    return np.lexsort((distances[:, 1], distances[:, 0], _mixed(steps))).astype(np.int64)
-
-
-def _mixed(values: NDArray[np.uint64]) -> NDArray[np.uint64]:
-    """splitmix64's finaliser: a bijection of 64-bit integers that scatters neighbouring
-    values."""
-    with np.errstate(over="ignore"):
-        z = values + np.uint64(0x9E3779B97F4A7C15)
-        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-        return z ^ (z >> np.uint64(31))
 
 
 def _thinning(cloud: Cloud) -> float:
