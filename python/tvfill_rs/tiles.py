@@ -120,12 +120,11 @@ def fill_in_tiles(
     for tile, result in results:
         core = np.isin(tile.region, tile.core)
         normals[tile.region[core]] = result.normals[: len(tile.region)][core]
-    # The holes in the order of their first rim points (by index), as the whole cloud's are.
-    owned = [(tile, filled) for tile, result in results for filled in result.holes]
-    owned.sort(key=lambda pair: int(pair[0].region[pair[1].hole.boundary].min()))
+    # The holes in the order of their first rim points (by index): the same for any tiling.
+    owned = [(tile, result, filled) for tile, result in results for filled in result.holes]
+    owned.sort(key=lambda each: int(each[0].region[each[2].hole.boundary].min()))
     points, new_normals, confidence, holes, count = [cloud.points], [normals], [np.ones(n)], [], n
-    for tile, filled in owned:
-        result = next(r for t, r in results if t is tile)
+    for tile, result, filled in owned:
         hole = _mapped_hole(filled.hole, tile.region)
         added = np.arange(count, count + len(filled.new_points))
         on_feature = np.isin(filled.new_points, filled.feature_points)
