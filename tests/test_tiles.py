@@ -81,3 +81,20 @@ def test_tiles_refuse_what_needs_the_whole_border():
         tv.fill_holes(points, tile_points=5000, fill_unclosed=True)
     with pytest.raises(tv.InvalidParameterError, match="tile_points"):
         tv.fill_holes(points, tile_points=10)
+
+
+def test_a_hole_too_large_for_the_halo_is_reported_not_cut():
+    """A hole of radius 50 in a plane of 240 x 240, tiles of 60 x 60 and a halo made for holes
+    of 5: no tile holds its rim whole. It is reported with its reason, as untiled (where it is
+    larger than max_hole_radius), and left unfilled; the small hole is filled as untiled."""
+    points, _ = shapes.plane(240.0, 1.0, np.random.default_rng(4))
+    points = shapes.cut(shapes.cut(points, [5.0, -3.0, 0.0], 50.0), [-90.0, 85.0, 0.0], 4.0)
+    whole = tv.fill_holes(points, max_hole_radius=5.0)
+    tiled = tv.fill_holes(points, max_hole_radius=5.0, tile_points=4000)
+    rims = [tuple(np.sort(h.hole.boundary)) for h in whole.holes if h.hole.kind != "unclosed"]
+    assert sorted(rims) == sorted(tuple(np.sort(h.hole.boundary)) for h in tiled.holes)
+    large = [h for h in tiled.holes if h.hole.radius > 20]
+    assert len(large) == 1 and large[0].method == "none" and len(large[0].new_points) == 0
+    assert "no tile holds the whole hole" in large[0].reason, large[0].reason
+    assert len(tiled.new_points) == len(whole.new_points) > 0
+    assert set_distance(whole.new_points, tiled.new_points) <= 1e-6

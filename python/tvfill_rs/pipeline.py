@@ -81,7 +81,7 @@ def fill_holes(
     tile_points : fill a cloud of more points in tiles of about this many, each with a halo
         (the same holes and points as untiled; notches of the scan's border are not found,
         and a hole reaching farther out of its tile than twice `max_hole_radius`, or 40 d,
-        is left unfilled with the reason; :mod:`tvfill_rs.tiles`)
+        is reported and left unfilled with the reason; :mod:`tvfill_rs.tiles`)
 
     Points given more than once are filled without their copies, and each copy takes the
     values of the point it repeats: the same fill as without them.

@@ -12,14 +12,19 @@ the untiled fill's: the same holes and new points (docs/method.md §1, Tiles).
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ._geometry import Frame
+from ._graph import components, groups
 from .cloud import Cloud
-from .holes import Hole
+from .holes import Detection, Hole, detect_holes
+from .holes.classify import SortedByX, hole_frame, hole_of_loop
+from .holes.loops import linked_pairs, order_loop
 from .voting import VOTE_REACH
 
 Array = NDArray[np.float64]
@@ -138,12 +143,46 @@ def fill_in_tiles(
     is_filled[n:] = True
     field = _assembled([(tile, result.field) for tile, result in results], n)
     detection = _assembled([(tile, result.detection) for tile, result in results], n)
+    nothing = np.empty(0, dtype=np.int64)
+    for hole in unseen_holes(cloud, detection, [h.hole for h in holes]):
+        reason = f"no tile holds the whole hole: its rim reaches beyond the tiles' halo ({reach:.4g} out)"
+        holes.append(FilledHole(hole, nothing, nothing, "none", reason))
+    holes.sort(key=lambda filled: int(filled.hole.boundary.min()))
     detection = dataclasses.replace(
         detection, holes=[h.hole for h in holes], borders=[], field=field, sample=None, on_sample=None
     )
     return FillResult(
         merged, np.vstack(new_normals), is_filled, np.concatenate(confidence), holes, detection, field
     )
+
+
+def unseen_holes(cloud: Cloud, detection: Detection, seen: list[Hole]) -> list[Hole]:
+    """The holes too large for any tile to see whole (their rims cross a halo's edge, where
+    they run into its cut): the whole cloud's boundary points on no rim a tile found, linked
+    and walked into loops as detection does, and each closed loop whose empty side is inside
+    it (`hole_frame`). Only boundary points are searched, a small share of the cloud."""
+    boundary, d = detection.boundary, detection.boundary.spacing
+    points = cloud.points
+    taken = np.zeros(len(points), dtype=bool)
+    for hole in seen:
+        taken[np.concatenate([hole.boundary, *hole.islands])] = True
+    members = np.flatnonzero(boundary.mask & ~taken)
+    defaults = inspect.signature(detect_holes).parameters  # detection's link and smallest loop
+    link = defaults["link"].default * d
+    i, j = linked_pairs(points, members, boundary.gap_directions, link)
+    sample = SortedByX.of(cloud.spread(50_000))
+    found = []
+    for group in groups(components(len(members), i, j), min_size=defaults["min_points"].default):
+        loop, closed = order_loop(points, members[group], boundary, link)
+        frame = Frame.fit(points, boundary.normals, loop)
+        seen_in = hole_frame(points, boundary.gap_directions, loop, frame, d) if closed else None
+        if seen_in is not None:
+            found.append(
+                hole_of_loop(
+                    points, loop, "closed", [], seen_in, detection.features, boundary.normals, d, sample
+                )
+            )
+    return found
 
 
 def _mapped_hole(hole: Hole, region: Indices) -> Hole:
