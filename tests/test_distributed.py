@@ -171,3 +171,21 @@ def test_fill_files_on_a_local_cluster(scans, tmp_path):
     for report in reports:
         output = Path(report["output"])
         assert output.read_bytes() == (local / output.name).read_bytes()
+
+
+def test_tiles_on_a_local_cluster_give_the_untiled_fill():
+    rng = np.random.default_rng(7)
+    points = shapes.plane(150.0, 1.0, rng)[0]
+    for centre in ([0.0, 0.0, 0.0], [40.0, -30.0, 0.0], [-50.0, 45.0, 0.0]):
+        points = shapes.cut(points, centre, 5.0)
+    whole = tv.fill_holes(points, max_hole_radius=8.0)
+    tiled = tv.distributed.fill_tiles(points, workers=2, tile_points=6000, max_hole_radius=8.0)
+    assert sorted(len(h.new_points) for h in whole.holes if h.hole.kind != "unclosed") == sorted(
+        len(h.new_points) for h in tiled.holes
+    )
+    assert len(tiled.new_points) == len(whole.new_points) > 0
+    distance = max(
+        tv.knn(whole.new_points, 1, tiled.new_points)[1].max(),
+        tv.knn(tiled.new_points, 1, whole.new_points)[1].max(),
+    )
+    assert distance <= 1e-6

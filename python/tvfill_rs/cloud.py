@@ -15,6 +15,23 @@ from .errors import InvalidInputError
 Array = NDArray[np.float64]
 
 
+#: About this many points spread over a cloud tell which side of a hole is outside.
+SPREAD = 50_000
+
+
+@dataclass(frozen=True, eq=False)
+class WholeCloud:
+    """What a tile knows of the cloud it is part of, so that it is searched as that cloud is:
+    the cloud's spacing and sampling statistics, points spread over it, its thinning factor
+    and, where holes are searched on an even subset, which of the tile's points are in the
+    subset and the subset's own record (docs/method.md §1, Tiles)."""
+
+    statistics: tuple[float, float, float, float, float]  #: as `_core.Cloud.statistics` gives them
+    spread: Array  #: about SPREAD points spread over the whole cloud
+    thinning: float  #: the factor of its even subset's thinning distance (holes.sampling)
+    subset: tuple[NDArray[np.int64], WholeCloud] | None = None  #: positions in the tile, the subset
+
+
 @dataclass(frozen=True, eq=False)
 class Cloud:
     """A point cloud prepared for the pipeline: its points (float64, C-contiguous, finite) and
@@ -26,11 +43,8 @@ class Cloud:
 
     points: Array  #: (n, 3) float64
     index: _core.Cloud  #: the kd-tree and statistics, in Rust
-    #: For a tile of a larger cloud (`part`): that cloud, and the indices of these points in it.
-    whole: Cloud | None = field(default=None, repr=False)
-    indices: NDArray[np.int64] | None = field(default=None, repr=False)
-    #: What parts of this cloud share: its even subsets (by thinning distance), each with its Cloud.
-    subsets: dict[float, tuple[NDArray[np.int64], Cloud]] = field(default_factory=dict, repr=False)
+    #: For a tile of a larger cloud: what it knows of that cloud (None for a cloud of its own).
+    whole: WholeCloud | None = field(default=None, repr=False)
 
     @staticmethod
     def of(points: Any, *, min_count: int = 1, workers: int | None = None) -> Cloud:
@@ -43,23 +57,23 @@ class Cloud:
         array = _validate.points(points, min_count=min_count)
         return Cloud(array, _core.Cloud(array, _validate.workers(workers)))
 
-    def part(self, indices: Any, workers: int | None = None) -> Cloud:
-        """The cloud of the points at `indices` (a tile), searched as a part of this cloud:
-        with its spacing, sampling statistics and even subsets, not ones of its own."""
-        indices = np.asarray(indices, dtype=np.int64)
-        points = np.ascontiguousarray(self.points[indices])
-        in_root = indices if self.indices is None else self.indices[indices]
-        return Cloud(points, self.index.part(points, _validate.workers(workers)), self.root, in_root)
+    @staticmethod
+    def tile(points: Array, whole: WholeCloud, workers: int | None = None) -> Cloud:
+        """A tile of a larger cloud: `points` searched with what `whole` knows of that cloud."""
+        points = np.ascontiguousarray(points, dtype=np.float64)
+        index = _core.Cloud.with_statistics(points, whole.statistics, _validate.workers(workers))
+        return Cloud(points, index, whole)
 
-    @property
-    def root(self) -> Cloud:
-        """The cloud this is a tile of, or itself."""
-        return self if self.whole is None else self.whole
+    def statistics(self, workers: int | None = None) -> tuple[float, float, float, float, float]:
+        """The spacing and sampling statistics a tile of this cloud is searched with."""
+        return self.index.statistics(_validate.workers(workers))
 
-    def spread(self, count: int) -> Array:
-        """About `count` points spread over the whole cloud (every n/count-th)."""
-        points = self.root.points
-        return points[:: max(1, len(points) // count)]
+    def spread(self, count: int = SPREAD) -> Array:
+        """About `count` points spread over the cloud (every n/count-th); for a tile, over the
+        whole cloud."""
+        if self.whole is not None:
+            return self.whole.spread
+        return self.points[:: max(1, len(self.points) // count)]
 
     def __len__(self) -> int:
         return len(self.points)

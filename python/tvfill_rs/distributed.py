@@ -1,5 +1,6 @@
-"""Many scans on a Dask cluster (``dask.distributed``, the ``dask`` extra): each scan is one
-task, read, filled and written by whichever worker the scheduler gives it.
+"""Scans on a Dask cluster (``dask.distributed``, the ``dask`` extra): many scans, each one
+task, read, filled and written by whichever worker the scheduler gives it (`fill_files`); or
+one large cloud, each of its tiles a task (`fill_tiles`).
 
 Tasks are pure (a scan's output depends only on its file and the options) and write their
 output atomically, so a worker lost mid-batch costs only the tasks it held, which the
@@ -9,13 +10,15 @@ malformed file, a NaN) is reported with its one-line message and the others go o
 
 from __future__ import annotations
 
+import dataclasses
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from .errors import InvalidParameterError, TvfillError
+from .pipeline import FillResult, fill_holes
 from .progress import Progress
 from .scans import FillOptions, fill_file, output_is_current, outputs_in
 
@@ -86,6 +89,37 @@ def fill_files(
         for unfinished in folder.glob(f".{target.name}.*.part"):
             unfinished.unlink(missing_ok=True)
     return [report for report in reports if report is not None]
+
+
+def fill_tiles(
+    points: Any,
+    normals: Any = None,
+    *,
+    client: Any = None,
+    workers: int | None = None,
+    tile_points: int = 1_000_000,
+    sigma: float | None = None,
+    max_hole_radius: float | None = None,
+    threads_per_tile: int | None = None,
+) -> FillResult:
+    """`fill_holes` of one large cloud in tiles of about `tile_points` points, each tile a
+    task on a Dask cluster (`client`, or a LocalCluster of `workers` processes): the same
+    result as in one process. The tiles' points go to the workers with their tasks."""
+    with _connected(client, workers) as (cluster, shared_threads):
+        threads = threads_per_tile if threads_per_tile is not None else shared_threads
+
+        def on_cluster(fill: Callable[[Any], Any], jobs: list[Any]) -> list[Any]:
+            jobs = [dataclasses.replace(job, workers=threads) for job in jobs]
+            return list(cluster.gather(cluster.map(fill, jobs, pure=False)))
+
+        return fill_holes(
+            points,
+            normals,
+            sigma=sigma,
+            max_hole_radius=max_hole_radius,
+            tile_points=tile_points,
+            tile_map=on_cluster,
+        )
 
 
 def _fill_task(source: str, target: str, options: FillOptions, threads: int | None) -> dict[str, Any]:

@@ -22,11 +22,13 @@ from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
 from .holes.detection import Detection, detect_holes, spread_detection
 from .progress import Progress
-from .tiles import TILE_HOLE_RADIUS, fill_in_tiles, halo_width, tiles_of
-from .voting import DEFAULT_SIGMA_PER_SPACING, TensorField, vote
+from .tiles import fill_tile, merged, tile_jobs
+from .voting import TensorField, vote
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
+#: How tiles are filled: ``tile_map(fill_tile, jobs)`` gives each job's result, in order.
+TileMap = Callable[[Callable[[Any], Any], list[Any]], Any]
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +69,7 @@ def fill_holes(
     progress: bool | Progress = False,
     workers: int | None = None,
     tile_points: int | None = None,
+    tile_map: TileMap | None = None,
 ) -> FillResult:
     """Find every hole of a cloud and fill it (the whole pipeline in one call).
 
@@ -82,6 +85,9 @@ def fill_holes(
         (the same holes and points as untiled; notches of the scan's border are not found,
         and a hole reaching farther out of its tile than twice `max_hole_radius`, or 40 d,
         is reported and left unfilled with the reason; :mod:`tvfill_rs.tiles`)
+    tile_map : how the tiles are filled: a function like the built-in ``map`` (the default,
+        one after another here), e.g. one that runs them on a Dask cluster
+        (:func:`tvfill_rs.distributed.fill_tiles`)
 
     Points given more than once are filled without their copies, and each copy takes the
     values of the point it repeats: the same fill as without them.
@@ -113,9 +119,10 @@ def fill_holes(
             report,
             workers,
             tile_points,
+            tile_map,
         )
         return _with_copies(inner, cloud.points, distinct, owner)
-    return _fill_distinct(cloud, given, chosen, fill_unclosed, limit, report, workers, tile_points)
+    return _fill_distinct(cloud, given, chosen, fill_unclosed, limit, report, workers, tile_points, tile_map)
 
 
 def _fill_distinct(
@@ -127,30 +134,29 @@ def _fill_distinct(
     report: Progress,
     workers: int | None,
     tile_points: int | None,
+    tile_map: TileMap | None,
 ) -> FillResult:
     """`fill_holes` of a checked cloud without copies of its points, in tiles if asked."""
     if tile_points is None or len(cloud) <= tile_points:
         return _fill_cloud(cloud, given, chosen, fill_unclosed, limit, report, workers)
-    d = cloud.spacing(workers)
-    sigma = chosen if chosen is not None else DEFAULT_SIGMA_PER_SPACING * d
-    rim_reach = 2 * (limit if limit is not None else TILE_HOLE_RADIUS * d)
-    tiles = tiles_of(cloud.points, tile_points, halo_width(sigma, d, rim_reach))
-    steps = report.steps("filling tiles", len(tiles), "tile")
-    quiet = Progress(False)
+    jobs = tile_jobs(cloud, tile_points, given, chosen, limit, workers)
+    with report.stage(f"filling {len(cloud)} points in {len(jobs)} tiles"):
+        results = list((tile_map or map)(fill_tile, jobs))
+    return merged(cloud, jobs, results)
 
-    def fill_part(
-        part: Cloud, refuse: Callable[[Hole], str | None], owns: Callable[[Hole], bool]
-    ) -> FillResult:
-        assert part.indices is not None
-        part_normals = None if given is None else given[part.indices]
-        result = _fill_cloud(part, part_normals, chosen, False, limit, quiet, workers, owns, refuse)
-        steps.done(f"{len(part)} points, {len(result.holes)} holes")
-        return result
 
-    try:
-        return fill_in_tiles(cloud, tiles, rim_reach, fill_part)
-    finally:
-        steps.close()
+def fill_cloud(
+    cloud: Cloud,
+    given: Array | None,
+    sigma: float | None,
+    max_hole_radius: float | None,
+    workers: int | None,
+    owns: Callable[[Hole], bool],
+    refuse: Callable[[Hole], str | None],
+) -> FillResult:
+    """The fill of a tile (`tiles.fill_tile`): of the holes found in it, those it `owns`, each
+    left unfilled where `refuse` gives a reason."""
+    return _fill_cloud(cloud, given, sigma, False, max_hole_radius, Progress(False), workers, owns, refuse)
 
 
 def _fill_cloud(

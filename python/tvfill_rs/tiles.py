@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -21,11 +20,12 @@ from numpy.typing import NDArray
 
 from ._geometry import Frame
 from ._graph import components, groups
-from .cloud import Cloud
+from .cloud import Cloud, WholeCloud
 from .holes import Detection, Hole, detect_holes
 from .holes.classify import SortedByX, hole_frame, hole_of_loop
 from .holes.loops import linked_pairs, order_loop
-from .voting import VOTE_REACH
+from .holes.sampling import even_subset_at, subset_distance, thinning
+from .voting import DEFAULT_SIGMA_PER_SPACING, VOTE_REACH
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -88,71 +88,157 @@ def tiles_of(points: Array, tile_points: int, halo: float) -> list[Tile]:
     return tiles
 
 
-def fill_in_tiles(
+@dataclasses.dataclass(frozen=True, eq=False)
+class TileJob:
+    """Everything the fill of one tile needs (picklable: a task of a Dask cluster)."""
+
+    tile: Tile
+    points: Array  #: the region's points
+    whole: WholeCloud  #: what the tile knows of the whole cloud
+    normals: Array | None  #: the region's given normals
+    sigma: float | None
+    max_hole_radius: float | None
+    reach: float  #: how far a rim may reach out of the box and its fill be the untiled one
+    workers: int | None
+
+
+def tile_jobs(
     cloud: Cloud,
-    tiles: list[Tile],
-    reach: float,
-    fill_part: Callable[[Cloud, Callable[[Hole], str | None], Callable[[Hole], bool]], Any],
-) -> Any:
-    """The whole cloud's FillResult from its tiles' fills.
-
-    `fill_part(part, refuse, owns)` fills a tile's part: of the holes found there it keeps
-    those `owns` says are the tile's, and leaves unfilled, with `refuse`'s reason, those that
-    reach farther than `reach` from the tile's box (beyond what its halo makes exact)."""
-    from .pipeline import FilledHole, FillResult
-
-    results = []
+    tile_points: int,
+    normals: Array | None,
+    sigma: float | None,
+    max_hole_radius: float | None,
+    workers: int | None,
+) -> list[TileJob]:
+    """The cloud's tiles, each as a job for `fill_tile`."""
+    d = cloud.spacing(workers)
+    scale = sigma if sigma is not None else DEFAULT_SIGMA_PER_SPACING * d
+    reach = 2 * (max_hole_radius if max_hole_radius is not None else TILE_HOLE_RADIUS * d)
+    tiles = tiles_of(cloud.points, tile_points, halo_width(scale, d, reach))
+    whole, subset = whole_of(cloud)
+    jobs = []
     for tile in tiles:
-        part = cloud.part(tile.region)
-        first_in_core = np.isin(tile.region, tile.core)
-
-        def owns(hole: Hole, tile: Tile = tile, first_in_core: NDArray[np.bool_] = first_in_core) -> bool:
-            return hole.kind != "unclosed" and bool(
-                first_in_core[hole.boundary[np.argmin(tile.region[hole.boundary])]]
+        own = whole
+        if subset is not None:
+            own = dataclasses.replace(
+                whole, subset=(np.flatnonzero(np.isin(tile.region, subset[0])), subset[1])
             )
+        given = None if normals is None else normals[tile.region]
+        jobs.append(
+            TileJob(tile, cloud.points[tile.region], own, given, sigma, max_hole_radius, reach, workers)
+        )
+    return jobs
 
-        def refuse(hole: Hole, tile: Tile = tile, part: Cloud = part) -> str | None:
-            rim = part.points[np.concatenate([hole.boundary, *hole.islands])]
-            beyond = np.maximum(np.maximum(tile.low - rim, rim - tile.high), 0.0).max()
-            if beyond > reach:
-                return f"its rim reaches {beyond:.4g} out of its tile, beyond the halo's {reach:.4g}"
-            return None
 
-        results.append((tile, fill_part(part, refuse, owns)))
+def whole_of(cloud: Cloud) -> tuple[WholeCloud, tuple[Indices, WholeCloud] | None]:
+    """What every tile of `cloud` knows of it, and the cloud's even subset (indices, record)
+    where holes are searched on one: thinned once, for all the tiles."""
+    base = WholeCloud(cloud.statistics(), cloud.spread(), thinning(cloud))
+    distance = subset_distance(cloud, cloud.spacing(), cloud.area_per_point, cloud.duplicate_share)
+    if distance is None:
+        return base, None
+    sample = even_subset_at(cloud, distance)
+    subset = Cloud.of(cloud.points[sample])
+    return base, (sample, WholeCloud(subset.statistics(), subset.spread(), base.thinning))
+
+
+def fill_tile(job: TileJob) -> Any:
+    """The FillResult of one tile: of the holes found in its region, those it owns (the first
+    of their rim points in its box), each left unfilled with the reason where its rim reaches
+    farther out of the box than the halo makes exact."""
+    from .pipeline import fill_cloud
+
+    tile, region = job.tile, job.tile.region
+    part = Cloud.tile(job.points, job.whole, job.workers)
+    in_core = np.isin(region, tile.core)
+
+    def owns(hole: Hole) -> bool:
+        first = hole.boundary[np.argmin(region[hole.boundary])]
+        return hole.kind != "unclosed" and bool(in_core[first])
+
+    def refuse(hole: Hole) -> str | None:
+        rim = job.points[np.concatenate([hole.boundary, *hole.islands])]
+        beyond = np.maximum(np.maximum(tile.low - rim, rim - tile.high), 0.0).max()
+        if beyond > job.reach:
+            return f"its rim reaches {beyond:.4g} out of its tile, beyond the halo's {job.reach:.4g}"
+        return None
+
+    result = fill_cloud(part, job.normals, job.sigma, job.max_hole_radius, job.workers, owns, refuse)
+    # Only the tile's own points' values go back (its halo's are other tiles'), indices in the
+    # whole cloud: half the memory of the region's, and what a cluster sends.
+    first_new = len(region)
+    holes = [
+        dataclasses.replace(
+            filled,
+            hole=_mapped_hole(filled.hole, region),
+            new_points=filled.new_points - first_new,
+            feature_points=filled.feature_points - first_new,
+        )
+        for filled in result.holes
+    ]
+    return TileFill(
+        region[in_core],
+        result.normals[:first_new][in_core],
+        _rows(result.field, in_core, region),
+        _rows(result.detection, in_core, region),
+        holes,
+        result.points[first_new:],
+        result.normals[first_new:],
+        result.confidence[first_new:],
+    )
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TileFill:
+    """What the fill of a tile gives back: its own points' values and its holes, indexed in
+    the whole cloud; the new points of its holes (their ``new_points`` index these)."""
+
+    core: Indices
+    normals: Array  #: of the core's points
+    field: Any  #: TensorField of the core's points
+    detection: Any  #: Detection of the core's points (its hole list empty: see `holes`)
+    holes: list[Any]  #: FilledHole, hole indices in the whole cloud
+    points: Array  #: the new points
+    new_normals: Array
+    confidence: Array
+
+
+def merged(cloud: Cloud, jobs: list[TileJob], fills: list[TileFill]) -> Any:
+    """The whole cloud's FillResult from its tiles' (`fill_tile`)."""
+    from .pipeline import FilledHole, FillResult
 
     n = len(cloud)
     normals = np.zeros((n, 3))
-    for tile, result in results:
-        core = np.isin(tile.region, tile.core)
-        normals[tile.region[core]] = result.normals[: len(tile.region)][core]
+    for fill in fills:
+        normals[fill.core] = fill.normals
     # The holes in the order of their first rim points (by index): the same for any tiling.
-    owned = [(tile, result, filled) for tile, result in results for filled in result.holes]
-    owned.sort(key=lambda each: int(each[0].region[each[2].hole.boundary].min()))
+    owned = sorted(
+        ((fill, filled) for fill in fills for filled in fill.holes),
+        key=lambda each: int(each[1].hole.boundary.min()),
+    )
     points, new_normals, confidence, holes, count = [cloud.points], [normals], [np.ones(n)], [], n
-    for tile, result, filled in owned:
-        hole = _mapped_hole(filled.hole, tile.region)
+    for fill, filled in owned:
         added = np.arange(count, count + len(filled.new_points))
         on_feature = np.isin(filled.new_points, filled.feature_points)
-        holes.append(FilledHole(hole, added, added[on_feature], filled.method, filled.reason))
-        points.append(result.points[filled.new_points])
-        new_normals.append(result.normals[filled.new_points])
-        confidence.append(result.confidence[filled.new_points])
+        holes.append(FilledHole(filled.hole, added, added[on_feature], filled.method, filled.reason))
+        points.append(fill.points[filled.new_points])
+        new_normals.append(fill.new_normals[filled.new_points])
+        confidence.append(fill.confidence[filled.new_points])
         count += len(added)
-    merged = np.vstack(points)
-    is_filled = np.zeros(len(merged), dtype=bool)
+    merged_points = np.vstack(points)
+    is_filled = np.zeros(len(merged_points), dtype=bool)
     is_filled[n:] = True
-    field = _assembled([(tile, result.field) for tile, result in results], n)
-    detection = _assembled([(tile, result.detection) for tile, result in results], n)
+    field = _placed([(fill.core, fill.field) for fill in fills], n)
+    detection = _placed([(fill.core, fill.detection) for fill in fills], n)
     nothing = np.empty(0, dtype=np.int64)
+    reach = jobs[0].reach
     for hole in unseen_holes(cloud, detection, [h.hole for h in holes]):
         reason = f"no tile holds the whole hole: its rim reaches beyond the tiles' halo ({reach:.4g} out)"
         holes.append(FilledHole(hole, nothing, nothing, "none", reason))
     holes.sort(key=lambda filled: int(filled.hole.boundary.min()))
-    detection = dataclasses.replace(
-        detection, holes=[h.hole for h in holes], borders=[], field=field, sample=None, on_sample=None
-    )
+    detection = dataclasses.replace(detection, holes=[h.hole for h in holes], field=field)
     return FillResult(
-        merged, np.vstack(new_normals), is_filled, np.concatenate(confidence), holes, detection, field
+        merged_points, np.vstack(new_normals), is_filled, np.concatenate(confidence), holes, detection, field
     )
 
 
@@ -170,7 +256,7 @@ def unseen_holes(cloud: Cloud, detection: Detection, seen: list[Hole]) -> list[H
     defaults = inspect.signature(detect_holes).parameters  # detection's link and smallest loop
     link = defaults["link"].default * d
     i, j = linked_pairs(points, members, boundary.gap_directions, link)
-    sample = SortedByX.of(cloud.spread(50_000))
+    sample = SortedByX.of(cloud.spread())
     found = []
     for group in groups(components(len(members), i, j), min_size=defaults["min_points"].default):
         loop, closed = order_loop(points, members[group], boundary, link)
@@ -194,30 +280,43 @@ def _mapped_hole(hole: Hole, region: Indices) -> Hole:
     )
 
 
-def _assembled(parts: list[tuple[Tile, Any]], n: int) -> Any:
-    """One whole-cloud record (a TensorField, Boundary, Features or Detection) from the tiles'
-    records: each per-point array taken from the tiles' cores, index lists mapped to the whole
-    cloud and kept by the tile holding their first point; everything else as the first tile's
-    (the tiles share the cloud's spacing and statistics)."""
-    first = parts[0][1]
-    changes = {}
+#: Fields of a Detection that a tile does not give back (the whole cloud's are set apart).
+_NOT_GIVEN: dict[str, Any] = {"holes": [], "borders": [], "sample": None, "on_sample": None}
+
+
+def _rows(record: Any, keep: NDArray[np.bool_], region: Indices) -> Any:
+    """A record (TensorField, Boundary, Features, Detection) of a tile's region cut to the
+    points `keep`s: its per-point arrays to those rows, its index lists (edge sets, loops) to
+    those starting at a kept point, in the whole cloud's indices."""
+    changes: dict[str, Any] = {}
+    for field in dataclasses.fields(record):
+        value = getattr(record, field.name)
+        if field.name in _NOT_GIVEN:
+            changes[field.name] = _NOT_GIVEN[field.name]
+        elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+            changes[field.name] = _rows(value, keep, region)
+        elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(region):
+            changes[field.name] = value[keep]
+        elif isinstance(value, list) and field.name in ("sets", "loops"):
+            changes[field.name] = [region[chain] for chain in value if len(chain) and keep[chain[0]]]
+    return dataclasses.replace(record, **changes)
+
+
+def _placed(parts: list[tuple[Indices, Any]], n: int) -> Any:
+    """One whole-cloud record from the tiles' (`_rows`): each per-point array put together
+    from the tiles' rows, index lists joined; everything else as the first tile's (the tiles
+    share the cloud's spacing and statistics)."""
+    core, first = parts[0]
+    changes: dict[str, Any] = {}
     for field in dataclasses.fields(first):
         value = getattr(first, field.name)
-        if field.name in ("holes", "borders", "field", "sample", "on_sample"):
-            continue  # the whole cloud's are set apart
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
-            changes[field.name] = _assembled([(tile, getattr(r, field.name)) for tile, r in parts], n)
-        elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(parts[0][0].region):
+            changes[field.name] = _placed([(c, getattr(r, field.name)) for c, r in parts], n)
+        elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(core):
             whole = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
-            for tile, record in parts:
-                core = np.isin(tile.region, tile.core)
-                whole[tile.region[core]] = getattr(record, field.name)[core]
+            for indices, record in parts:
+                whole[indices] = getattr(record, field.name)
             changes[field.name] = whole
         elif isinstance(value, list) and field.name in ("sets", "loops"):
-            changes[field.name] = [
-                tile.region[chain]
-                for tile, record in parts
-                for chain in getattr(record, field.name)
-                if len(chain) and np.isin(tile.region[chain[0]], tile.core)
-            ]
+            changes[field.name] = [chain for _, record in parts for chain in getattr(record, field.name)]
     return dataclasses.replace(first, **changes)

@@ -321,7 +321,7 @@ def _detect(
             islands[host].append(loop)
 
     holes = []
-    sample = SortedByX.of(prepared.spread(50_000))  # enough to tell which side is outside
+    sample = SortedByX.of(prepared.spread())  # enough to tell which side is outside
     for (loop, frame), inner in zip(holes_loops, islands):
         holes.append(
             hole_of_loop(

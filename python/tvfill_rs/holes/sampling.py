@@ -57,7 +57,7 @@ def clearly_irregular_subset(cloud: Cloud) -> Indices | None:
     unit = np.sqrt(cloud.area_per_point)
     if cloud.spacing_estimate >= CLEARLY_IRREGULAR * unit:
         return None
-    return _thinned(cloud, _thinning(cloud) * unit)
+    return _thinned(cloud, thinning(cloud) * unit)
 
 
 def even_subset(points: Cloud | Array, boundary: Boundary) -> Indices | None:
@@ -75,52 +75,54 @@ def even_subset(points: Cloud | Array, boundary: Boundary) -> Indices | None:
     the area per point (8-12 d): 9 of 10 (a hole of 4.2 missed), 12-25: 10 of 10. Thinning
     keeps every point at least 1.6 of them from the others, so narrower holes are not told
     from the sampling's own gaps. A regular but anisotropic cloud (REGULAR) is thinned less."""
-    cloud = Cloud.of(points)  # a Cloud keeps its tree for `_thinning`
-    unit = np.sqrt(boundary.area_per_point)
-    if boundary.spacing < IRREGULAR * unit:
-        return _thinned(cloud, _thinning(cloud) * unit)
-    if boundary.duplicate_share >= DUPLICATED:
+    cloud = Cloud.of(points)  # a Cloud keeps its tree for `thinning`
+    distance = subset_distance(cloud, boundary.spacing, boundary.area_per_point, boundary.duplicate_share)
+    return None if distance is None else _thinned(cloud, distance)
+
+
+def subset_distance(
+    cloud: Cloud, spacing: float, area_per_point: float, duplicate_share: float
+) -> float | None:
+    """How far apart the points of a cloud's even subset are (`even_subset`), or None for a
+    cloud searched whole."""
+    unit = np.sqrt(area_per_point)
+    if spacing < IRREGULAR * unit or cloud.spacing_estimate < CLEARLY_IRREGULAR * unit:
+        return thinning(cloud) * unit
+    if duplicate_share >= DUPLICATED:
         # Half the spacing: no two duplicates kept, every other point of an even sampling.
-        return _thinned(cloud, 0.5 * boundary.spacing)
+        return 0.5 * spacing
     return None
 
 
 def _thinned(cloud: Cloud, distance: float) -> Indices:
     """Indices (increasing) of points at least `distance` apart, each kept unless a point
-    before it (in input order) was kept nearer. A tile's are those of its whole cloud: greedy
-    thinning is not local (along a scan's rows whether a point is kept hangs on every point
-    before it in the row), and in an order random in space the subset is less even (scans
-    with scan lines then show spurious gaps)."""
-    if cloud.whole is not None and cloud.indices is not None:
-        return np.flatnonzero(np.isin(cloud.indices, _whole_subset(cloud.whole, distance)[0]))
+    before it (in input order) was kept nearer. A tile's are those its whole cloud's subset
+    holds: greedy thinning is not local (along a scan's rows whether a point is kept hangs on
+    every point before it in the row), and in an order random in space the subset is less
+    even (scans with scan lines then show spurious gaps)."""
+    if cloud.whole is not None and cloud.whole.subset is not None:
+        return cloud.whole.subset[0]
+    return even_subset_at(cloud, distance)
+
+
+def even_subset_at(cloud: Cloud, distance: float) -> Indices:
+    """Indices (increasing) of a cloud's points thinned greedily to `distance`, in input order."""
     return np.sort(spaced_subset(cloud.points, distance))
 
 
-def _whole_subset(whole: Cloud, distance: float) -> tuple[Indices, Cloud]:
-    """The even subset of a cloud that has tiles, and its Cloud: made once, for all of them."""
-    if distance not in whole.subsets:
-        sample = _thinned(whole, distance)
-        whole.subsets[distance] = (sample, Cloud.of(whole.points[sample]))
-    return whole.subsets[distance]
-
-
 def subset_cloud(cloud: Cloud, sample: Indices, workers: int | None = None) -> Cloud:
-    """The Cloud of ``cloud.points[sample]``, an even subset; for a tile, the tile of its
-    whole cloud's subset (searched with that subset's spacing, as the whole is)."""
-    if cloud.whole is not None and cloud.indices is not None:
-        for whole_sample, whole_cloud in cloud.whole.subsets.values():
-            chosen = cloud.indices[sample]
-            positions = np.searchsorted(whole_sample, chosen)
-            if np.all(positions < len(whole_sample)) and np.array_equal(
-                whole_sample[np.minimum(positions, len(whole_sample) - 1)], chosen
-            ):
-                return whole_cloud.part(positions, workers=workers)
+    """The Cloud of ``cloud.points[sample]``, an even subset; for a tile, a tile of its whole
+    cloud's subset (searched with that subset's spacing, as the whole cloud's subset is)."""
+    if cloud.whole is not None and cloud.whole.subset is not None:
+        return Cloud.tile(cloud.points[sample], cloud.whole.subset[1], workers)
     return Cloud.of(cloud.points[sample], workers=workers)
 
 
-def _thinning(cloud: Cloud) -> float:
-    """THINNING, or REGULAR_THINNING for a regular cloud (REGULAR; from up to 2,048 points)."""
-    cloud = cloud.root  # a tile is thinned as its whole cloud is
+def thinning(cloud: Cloud) -> float:
+    """THINNING, or REGULAR_THINNING for a regular cloud (REGULAR; from up to 2,048 points);
+    a tile's is its whole cloud's."""
+    if cloud.whole is not None:
+        return cloud.whole.thinning
     picked = np.linspace(0, len(cloud) - 1, min(2048, len(cloud))).astype(np.int64)
     nearest = knn(cloud, 2, cloud.points[picked])[1][:, 1]  # the first is the point itself
     variation = float(np.std(nearest) / max(float(np.mean(nearest)), 1e-300))

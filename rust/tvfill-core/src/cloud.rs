@@ -57,14 +57,12 @@ impl Cloud {
         Ok(Cloud { points: points.to_vec(), tree, sampling: OnceLock::new(), spacing: OnceLock::new() })
     }
 
-    /// The cloud of `points` with the spacing and sampling statistics of `whole` (a cloud they
-    /// are part of): a tile of a large cloud, searched as the whole cloud is.
-    pub fn part_of(whole: &Cloud, points: &[DVec3]) -> Result<Cloud> {
+    /// The cloud of `points` with a given spacing and sampling: a tile of a larger cloud,
+    /// searched with that cloud's statistics, not its own.
+    pub fn with_statistics(points: &[DVec3], spacing: f64, sampling: Sampling) -> Result<Cloud> {
         let part = Cloud::new(points)?;
-        let _ = part.sampling.set(whole.sampling());
-        if let Ok(spacing) = whole.spacing() {
-            let _ = part.spacing.set(spacing);
-        }
+        let _ = part.sampling.set(sampling);
+        let _ = part.spacing.set(spacing);
         Ok(part)
     }
 

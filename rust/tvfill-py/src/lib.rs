@@ -243,18 +243,31 @@ impl Cloud {
         Ok(Cloud { cloud })
     }
 
-    /// A cloud of `points` (part of this one) with this cloud's spacing and sampling statistics.
-    #[pyo3(signature = (points, workers=None))]
-    fn part(
-        &self,
+    /// A cloud of `points` searched with the given statistics (those of `statistics()` of the
+    /// cloud they are a tile of).
+    #[staticmethod]
+    #[pyo3(signature = (points, statistics, workers=None))]
+    fn with_statistics(
         py: Python<'_>,
         points: PyReadonlyArray2<'_, f64>,
+        statistics: (f64, f64, f64, f64, f64),
         workers: Option<usize>,
     ) -> PyResult<Cloud> {
         let points = as_points(&points, "points")?;
-        let whole = &self.cloud;
-        let cloud = run(py, workers, points.len(), || core::Cloud::part_of(whole, points))?;
+        let (spacing, duplicate_floor2, area_per_point, duplicate_share, spacing_estimate) = statistics;
+        let sampling = core::Sampling { duplicate_floor2, area_per_point, duplicate_share, spacing_estimate };
+        let cloud =
+            run(py, workers, points.len(), || core::Cloud::with_statistics(points, spacing, sampling))?;
         Ok(Cloud { cloud })
+    }
+
+    /// `(spacing, duplicate_floor2, area_per_point, duplicate_share, spacing_estimate)`: what a
+    /// tile of this cloud is searched with (`with_statistics`).
+    #[pyo3(signature = (workers=None))]
+    fn statistics(&self, py: Python<'_>, workers: Option<usize>) -> PyResult<(f64, f64, f64, f64, f64)> {
+        let spacing = run(py, workers, self.cloud.len(), || self.cloud.spacing())?;
+        let s = self.cloud.sampling();
+        Ok((spacing, s.duplicate_floor2, s.area_per_point, s.duplicate_share, s.spacing_estimate))
     }
 
     fn __len__(&self) -> usize {

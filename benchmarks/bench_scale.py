@@ -1,0 +1,138 @@
+"""Scale-out, side by side in one run (not a test):
+
+    python -m benchmarks.bench_scale [--points 4000000] [--tile-points 1000000] [--scans 20]
+
+- one large generated scan (a height field of planes and curved patches, jittered grid, one
+  hole per 8,000 points) filled whole, in tiles in one process, and in tiles on a 2-worker
+  local Dask cluster: wall time, peak resident memory of each process, and whether the
+  results agree (new points, largest distance between the two sets, in d);
+- a batch of `--scans` generated scans (PLY files) filled one after another in one process
+  and on a 2-worker local cluster (one task per scan): wall time and speed-up, outputs
+  compared byte for byte.
+
+Each single-process run is a child process, so that its peak memory is its own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import tvfill_rs as tv
+from tests.support import shapes
+
+
+def generated_scan(points: int, seed: int) -> np.ndarray:
+    """A height field z = f(x, y) of flat stretches and bumps (radius 20-60 d, up to 15 d
+    high), sampled on a jittered grid of spacing 1, with one hole (radius 3-10) per 8,000
+    points, at a georeferenced offset."""
+    rng = np.random.default_rng(seed)
+    side = int(np.sqrt(points))
+    grid = shapes.jittered_grid(side, side, 1.0, rng)
+    z = np.zeros(len(grid))
+    for _ in range(max(1, points // 40_000)):
+        centre, radius = rng.uniform(0, side, 2), rng.uniform(20, 60)
+        z += rng.uniform(-15, 15) * np.exp(-np.sum((grid - centre) ** 2, axis=1) / radius**2)
+    cloud = np.column_stack([grid, z])
+    keep = np.ones(len(cloud), dtype=bool)
+    for _ in range(max(1, points // 8_000)):
+        centre, radius = cloud[rng.integers(len(cloud))], rng.uniform(3, 10)
+        keep &= np.sum((cloud - centre) ** 2, axis=1) > radius**2
+    return cloud[keep] + np.array([500_000.0, 4_000_000.0, 100.0])
+
+
+def child(mode: str, path: str, tile_points: int) -> dict:
+    """Runs one fill in a child process: its time, peak memory and result."""
+    code = f"""
+import json, resource, sys, time
+import numpy as np
+import tvfill_rs as tv
+points = np.load({path!r})
+start = time.perf_counter()
+if {mode!r} == "whole":
+    result = tv.fill_holes(points)
+elif {mode!r} == "tiles":
+    result = tv.fill_holes(points, tile_points={tile_points})
+else:
+    result = tv.distributed.fill_tiles(points, workers=2, tile_points={tile_points})
+seconds = time.perf_counter() - start
+np.save({path!r} + ".{mode}.npy", result.new_points)
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+print(json.dumps({{"seconds": seconds, "peak_gb": peak, "new": int(result.is_filled.sum()),
+                  "holes": len(result.holes)}}))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def large(points: int, tile_points: int) -> None:
+    cloud = generated_scan(points, 0)
+    d = tv.spacing(cloud)
+    print(f"one scan of {len(cloud):,} points, tiles of {tile_points:,}")
+    print("| run | wall time | peak memory (process) | new points | holes | max distance to whole (d) |")
+    print("|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as folder:
+        path = str(Path(folder) / "scan.npy")
+        np.save(path, cloud)
+        runs = {mode: child(mode, path, tile_points) for mode in ("whole", "tiles", "cluster")}
+        whole = np.load(path + ".whole.npy")
+        for mode, run in runs.items():
+            new = np.load(path + f".{mode}.npy")
+            apart = 0.0
+            if len(new) and len(whole):
+                apart = max(tv.knn(whole, 1, new)[1].max(), tv.knn(new, 1, whole)[1].max()) / d
+            print(
+                f"| {mode} | {run['seconds']:.1f} s | {run['peak_gb']:.2f} GB | {run['new']:,} | "
+                f"{run['holes']} | {apart:.2g} |"
+            )
+    print("(cluster: the client process's peak; each worker holds one tile and its halo)")
+
+
+def batch(count: int) -> None:
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        scans = []
+        for number in range(count):
+            path = root / f"scan{number:02d}.ply"
+            tv.write(path, generated_scan(200_000, number + 1))
+            scans.append(path)
+        (root / "one").mkdir()
+        start = time.perf_counter()
+        for path in scans:
+            tv.fill_file(path, root / "one" / f"{path.stem}_filled.ply")
+        one = time.perf_counter() - start
+        start = time.perf_counter()
+        tv.distributed.fill_files(scans, root / "cluster", workers=2)
+        cluster = time.perf_counter() - start
+        same = all(
+            (root / "one" / f"{p.stem}_filled.ply").read_bytes()
+            == (root / "cluster" / f"{p.stem}_filled.ply").read_bytes()
+            for p in scans
+        )
+    print(f"\na batch of {count} scans of about 200,000 points")
+    print("| run | wall time | speed-up |")
+    print("|---|---|---|")
+    print(f"| one process, one scan after another (2 threads each) | {one:.1f} s | 1.00x |")
+    print(f"| local cluster, 2 workers (1 thread each) | {cluster:.1f} s | {one / cluster:.2f}x |")
+    print(f"outputs byte for byte the same: {same}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=4_000_000)
+    parser.add_argument("--tile-points", type=int, default=1_000_000)
+    parser.add_argument("--scans", type=int, default=20)
+    args = parser.parse_args()
+    large(args.points, args.tile_points)
+    batch(args.scans)
+
+
+if __name__ == "__main__":
+    main()
