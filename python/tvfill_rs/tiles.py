@@ -1,12 +1,14 @@
 """A large cloud filled tile by tile (``fill_holes(..., tile_points=N)``): the cloud is split
-into boxes of about N points, each filled from itself and a halo around it, and the tiles'
-results are put together as the whole cloud's.
+into boxes of about N points, each filled from itself and a halo around it (a `TileJob`, run
+here or as a task of a Dask cluster), and the tiles' results are put together as the whole
+cloud's.
 
-Every tile is searched as a part of the whole cloud (`Cloud.part`: the whole cloud's spacing,
-sampling statistics and even subset), so that a point's field, boundary criteria and features
-depend only on the points within their reach, which the halo holds. Each hole belongs to the
-tile holding the first of its rim points (by input index) and is filled there. The result is
-the untiled fill's: the same holes and new points (docs/method.md §1, Tiles).
+Every tile is searched as a tile of the whole cloud (`Cloud.tile`, `WholeCloud`: the whole
+cloud's spacing, sampling statistics and even subset), so that a point's field, boundary
+criteria and features depend only on the points within their reach, which the halo holds.
+Each hole belongs to the tile holding the first of its rim points (by input index) and is
+filled there. The result is the untiled fill's: the same holes and new points
+(docs/method.md §1, Tiles).
 """
 
 from __future__ import annotations
