@@ -189,3 +189,17 @@ def test_tiles_on_a_local_cluster_give_the_untiled_fill():
         tv.knn(tiled.new_points, 1, whole.new_points)[1].max(),
     )
     assert distance <= 1e-6
+
+
+def test_a_large_scan_of_a_batch_is_filled_in_tiles_on_the_cluster(scans, tmp_path):
+    paths, local = scans
+    options = tv.FillOptions(tile_points=4000, max_hole_radius=6.0)
+    reports = tv.distributed.fill_files(paths[:2], tmp_path / "out", workers=2, options=options)
+    for path, report in zip(paths[:2], reports):
+        alone = tv.fill_holes(tv.read(path).points, max_hole_radius=6.0)
+        tiled = tv.read(report["output"])
+        new = tiled.points[tiled.attributes["is_filled"] == 1]
+        assert len(new) == len(alone.new_points) > 0
+        assert (
+            max(tv.knn(alone.new_points, 1, new)[1].max(), tv.knn(new, 1, alone.new_points)[1].max()) <= 1e-6
+        )

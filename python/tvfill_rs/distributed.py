@@ -48,6 +48,7 @@ def fill_files(
         default: with a local cluster, this machine's cores shared among its workers; with
         `client`, every core of the worker's machine.
 
+    With ``options.tile_points``, a scan of more points has its tiles filled as tasks too.
     A report holds ``input``, ``output`` and, for a scan filled, ``points``, ``new_points``
     and ``holes``; for one skipped, ``skipped``; for one that failed, ``error`` (one line).
     The outputs are byte for byte those of ``tvfill fill`` run on one machine.
@@ -107,27 +108,38 @@ def fill_tiles(
     result as in one process. The tiles' points go to the workers with their tasks."""
     with _connected(client, workers) as (cluster, shared_threads):
         threads = threads_per_tile if threads_per_tile is not None else shared_threads
-
-        def on_cluster(fill: Callable[[Any], Any], jobs: list[Any]) -> list[Any]:
-            jobs = [dataclasses.replace(job, workers=threads) for job in jobs]
-            return list(cluster.gather(cluster.map(fill, jobs, pure=False)))
-
         return fill_holes(
             points,
             normals,
             sigma=sigma,
             max_hole_radius=max_hole_radius,
             tile_points=tile_points,
-            tile_map=on_cluster,
+            tile_map=_mapped_on(cluster, threads),
         )
 
 
 def _fill_task(source: str, target: str, options: FillOptions, threads: int | None) -> dict[str, Any]:
-    """One scan, on a worker: its report, or its failure as a report."""
+    """One scan, on a worker: its report, or its failure as a report. A scan of more than
+    ``options.tile_points`` points has its tiles filled as tasks of their own, on any worker
+    (this task waits for them without holding its worker's thread)."""
     try:
-        return fill_file(source, target, options, workers=threads).report()
+        if options.tile_points is None:
+            return fill_file(source, target, options, workers=threads).report()
+        with _dask().worker_client() as client:
+            tiles = _mapped_on(client, threads)
+            return fill_file(source, target, options, workers=threads, tile_map=tiles).report()
     except _SCAN_ERRORS as error:
         return _failure(Path(source), error)
+
+
+def _mapped_on(client: Any, threads: int | None) -> Callable[[Callable[[Any], Any], list[Any]], list[Any]]:
+    """A `tile_map` that fills each tile as a task of `client`'s cluster, with `threads`."""
+
+    def tile_map(fill: Callable[[Any], Any], jobs: list[Any]) -> list[Any]:
+        jobs = [dataclasses.replace(job, workers=threads) for job in jobs]
+        return list(client.gather(client.map(fill, jobs, pure=False)))
+
+    return tile_map
 
 
 def _failure(source: Path, error: BaseException) -> dict[str, Any]:

@@ -13,7 +13,7 @@ from . import io
 from .attributes import filled_cloud
 from .errors import InvalidParameterError
 from .holes import Detection
-from .pipeline import FillResult, fill_holes
+from .pipeline import FillResult, TileMap, fill_holes
 from .progress import Progress
 
 
@@ -56,9 +56,11 @@ def fill_file(
     *,
     workers: int | None = None,
     progress: Progress | None = None,
+    tile_map: TileMap | None = None,
 ) -> ScanFill:
     """Reads `source`, fills its holes and writes `target` atomically (a temporary file
-    renamed once complete, so that an output that exists is whole)."""
+    renamed once complete, so that an output that exists is whole). `tile_map`: how tiles
+    are filled, with ``options.tile_points`` (see `fill_holes`)."""
     source, target = Path(source), Path(target)
     progress = progress if progress is not None else Progress(False)
     with progress.stage(f"reading {source}"):
@@ -69,6 +71,7 @@ def fill_file(
         fill_unclosed=options.fill_unclosed,
         max_hole_radius=options.max_hole_radius,
         tile_points=options.tile_points,
+        tile_map=tile_map,
         workers=workers,
         progress=progress,
     )
