@@ -131,7 +131,8 @@ def main() -> None:
     parser.add_argument("--scans", type=int, default=20)
     args = parser.parse_args()
     large(args.points, args.tile_points)
-    batch(args.scans)
+    if args.scans:
+        batch(args.scans)
 
 
 if __name__ == "__main__":

@@ -141,8 +141,7 @@ def _fill_distinct(
         return _fill_cloud(cloud, given, chosen, fill_unclosed, limit, report, workers)
     jobs = tile_jobs(cloud, tile_points, given, chosen, limit, workers)
     with report.stage(f"filling {len(cloud)} points in {len(jobs)} tiles"):
-        results = list((tile_map or map)(fill_tile, jobs))
-    return merged(cloud, jobs, results)
+        return merged(cloud, jobs, (tile_map or map)(fill_tile, jobs))
 
 
 def fill_cloud(

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -205,33 +206,39 @@ class TileFill:
     confidence: Array
 
 
-def merged(cloud: Cloud, jobs: list[TileJob], fills: list[TileFill]) -> Any:
-    """The whole cloud's FillResult from its tiles' (`fill_tile`)."""
+def merged(cloud: Cloud, jobs: list[TileJob], fills: Iterable[TileFill]) -> Any:
+    """The whole cloud's FillResult from its tiles' (`fill_tile`), each put in place as it
+    comes and then let go: the whole cloud's records and one tile's at a time, not all."""
     from .pipeline import FilledHole, FillResult
 
     n = len(cloud)
     normals = np.zeros((n, 3))
+    field = detection = None
+    owned = []
     for fill in fills:
+        if field is None:
+            rows = len(fill.core)
+            field, detection = _allocated(fill.field, n, rows), _allocated(fill.detection, n, rows)
         normals[fill.core] = fill.normals
+        _place(field, fill.field, fill.core)
+        _place(detection, fill.detection, fill.core)
+        owned += [(filled, fill.points, fill.new_normals, fill.confidence) for filled in fill.holes]
+    if field is None or detection is None:
+        raise ValueError("a cloud cut into no tiles")  # tiles_of always gives one at least
     # The holes in the order of their first rim points (by index): the same for any tiling.
-    owned = sorted(
-        ((fill, filled) for fill in fills for filled in fill.holes),
-        key=lambda each: int(each[1].hole.boundary.min()),
-    )
+    owned.sort(key=lambda each: int(each[0].hole.boundary.min()))
     points, new_normals, confidence, holes, count = [cloud.points], [normals], [np.ones(n)], [], n
-    for fill, filled in owned:
+    for filled, new, their_normals, trust in owned:
         added = np.arange(count, count + len(filled.new_points))
         on_feature = np.isin(filled.new_points, filled.feature_points)
         holes.append(FilledHole(filled.hole, added, added[on_feature], filled.method, filled.reason))
-        points.append(fill.points[filled.new_points])
-        new_normals.append(fill.new_normals[filled.new_points])
-        confidence.append(fill.confidence[filled.new_points])
+        points.append(new[filled.new_points])
+        new_normals.append(their_normals[filled.new_points])
+        confidence.append(trust[filled.new_points])
         count += len(added)
     merged_points = np.vstack(points)
     is_filled = np.zeros(len(merged_points), dtype=bool)
     is_filled[n:] = True
-    field = _placed([(fill.core, fill.field) for fill in fills], n)
-    detection = _placed([(fill.core, fill.detection) for fill in fills], n)
     nothing = np.empty(0, dtype=np.int64)
     reach = jobs[0].reach
     for hole in unseen_holes(cloud, detection, [h.hole for h in holes]):
@@ -304,21 +311,29 @@ def _rows(record: Any, keep: NDArray[np.bool_], region: Indices) -> Any:
     return dataclasses.replace(record, **changes)
 
 
-def _placed(parts: list[tuple[Indices, Any]], n: int) -> Any:
-    """One whole-cloud record from the tiles' (`_rows`): each per-point array put together
-    from the tiles' rows, index lists joined; everything else as the first tile's (the tiles
-    share the cloud's spacing and statistics)."""
-    core, first = parts[0]
+def _allocated(record: Any, n: int, rows: int) -> Any:
+    """A whole-cloud record shaped like a tile's (`_rows`, of `rows` points): zeros for its
+    per-point arrays, empty index lists; everything else as the tile's (the tiles share the
+    cloud's spacing and statistics)."""
     changes: dict[str, Any] = {}
-    for field in dataclasses.fields(first):
-        value = getattr(first, field.name)
+    for field in dataclasses.fields(record):
+        value = getattr(record, field.name)
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
-            changes[field.name] = _placed([(c, getattr(r, field.name)) for c, r in parts], n)
-        elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(core):
-            whole = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
-            for indices, record in parts:
-                whole[indices] = getattr(record, field.name)
-            changes[field.name] = whole
+            changes[field.name] = _allocated(value, n, rows)
+        elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == rows:
+            changes[field.name] = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
         elif isinstance(value, list) and field.name in ("sets", "loops"):
-            changes[field.name] = [chain for _, record in parts for chain in getattr(record, field.name)]
-    return dataclasses.replace(first, **changes)
+            changes[field.name] = []
+    return dataclasses.replace(record, **changes)
+
+
+def _place(whole: Any, record: Any, core: Indices) -> None:
+    """Puts a tile's rows (`_rows`) in the whole cloud's record (`_allocated`), in place."""
+    for field in dataclasses.fields(record):
+        value, target = getattr(record, field.name), getattr(whole, field.name)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            _place(target, value, core)
+        elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(core):
+            target[core] = value
+        elif isinstance(value, list) and field.name in ("sets", "loops"):
+            target.extend(value)
