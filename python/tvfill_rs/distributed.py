@@ -132,12 +132,17 @@ def _fill_task(source: str, target: str, options: FillOptions, threads: int | No
         return _failure(Path(source), error)
 
 
-def _mapped_on(client: Any, threads: int | None) -> Callable[[Callable[[Any], Any], list[Any]], list[Any]]:
-    """A `tile_map` that fills each tile as a task of `client`'s cluster, with `threads`."""
+def _mapped_on(
+    client: Any, threads: int | None
+) -> Callable[[Callable[[Any], Any], list[Any]], Iterator[Any]]:
+    """A `tile_map` that fills each tile as a task of `client`'s cluster, with `threads`,
+    giving the results as they come (so that the client holds one at a time)."""
 
-    def tile_map(fill: Callable[[Any], Any], jobs: list[Any]) -> list[Any]:
+    def tile_map(fill: Callable[[Any], Any], jobs: list[Any]) -> Iterator[Any]:
         jobs = [dataclasses.replace(job, workers=threads) for job in jobs]
-        return list(client.gather(client.map(fill, jobs, pure=False)))
+        for future in _dask().as_completed(client.map(fill, jobs, pure=False)):
+            yield future.result()
+            future.release()
 
     return tile_map
 

@@ -27,7 +27,7 @@ from .voting import TensorField, vote
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
-#: How tiles are filled: ``tile_map(fill_tile, jobs)`` gives each job's result, in order.
+#: How tiles are filled: ``tile_map(fill_tile, jobs)`` gives each job's result, in any order.
 TileMap = Callable[[Callable[[Any], Any], list[Any]], Any]
 
 

@@ -207,8 +207,8 @@ class TileFill:
 
 
 def merged(cloud: Cloud, jobs: list[TileJob], fills: Iterable[TileFill]) -> Any:
-    """The whole cloud's FillResult from its tiles' (`fill_tile`), each put in place as it
-    comes and then let go: the whole cloud's records and one tile's at a time, not all."""
+    """The whole cloud's FillResult from its tiles' (`fill_tile`, in any order), each put in
+    place as it comes and then let go: the whole cloud's records and one tile's at a time."""
     from .pipeline import FilledHole, FillResult
 
     n = len(cloud)
@@ -225,6 +225,7 @@ def merged(cloud: Cloud, jobs: list[TileJob], fills: Iterable[TileFill]) -> Any:
         owned += [(filled, fill.points, fill.new_normals, fill.confidence) for filled in fill.holes]
     if field is None or detection is None:
         raise ValueError("a cloud cut into no tiles")  # tiles_of always gives one at least
+    _in_order(detection)  # tiles come in any order: their edge sets and loops by first point
     # The holes in the order of their first rim points (by index): the same for any tiling.
     owned.sort(key=lambda each: int(each[0].hole.boundary.min()))
     points, new_normals, confidence, holes, count = [cloud.points], [normals], [np.ones(n)], [], n
@@ -337,3 +338,13 @@ def _place(whole: Any, record: Any, core: Indices) -> None:
             target[core] = value
         elif isinstance(value, list) and field.name in ("sets", "loops"):
             target.extend(value)
+
+
+def _in_order(record: Any) -> None:
+    """Sorts a whole-cloud record's index lists (edge sets, loops) by their first point, in place."""
+    for field in dataclasses.fields(record):
+        value = getattr(record, field.name)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            _in_order(value)
+        elif isinstance(value, list) and field.name in ("sets", "loops"):
+            value.sort(key=lambda chain: int(chain[0]))
