@@ -65,10 +65,9 @@ def test_fandisk_holes_of_the_paper():
 @pytest.mark.parametrize("sampling", ["vertices", "even 20k"])
 def test_fandisk_holes_of_the_paper_filled_on_the_surface(sampling):
     """The paper's Table 3 holes (`benchmarks/table3.py`): every new point on the uncut mesh
-    within 0.15 d and within 2 d of its hole: on the mesh's own vertices (uneven) at most
-    0.046 d (hole IV), on the 20k sample 0.096 d (hole V). In the file's orientation: turned at
-    random, hole V of the vertex cloud is 0.379 d off in 5 of 8 orientations (README, Limits);
-    the even samples fill alike in all."""
+    within 0.15 d and within 2 d of its hole: at most 0.110 d on the mesh's own vertices
+    (uneven) and 0.106 d on the 20k sample (hole V of both), alike in the file's orientation
+    and in 8 random ones."""
     vertices, faces = read_mesh(FANDISK)
     points = (
         vertices
