@@ -23,7 +23,16 @@ from .cloud import knn, spacing
 from .holes import Detection, detect_holes, detection_field
 from .pipeline import fill_holes
 from .progress import Progress
-from .scans import FillOptions, ScanFill, fill_file, fill_table, hole_table, output_is_current, outputs_in
+from .scans import (
+    FillOptions,
+    ScanFill,
+    checked_output,
+    fill_file,
+    fill_table,
+    hole_table,
+    output_is_current,
+    outputs_in,
+)
 
 
 class UsageError(Exception):
@@ -38,23 +47,13 @@ def _message(error: Exception) -> str:
     return "not enough memory for this input" if isinstance(error, MemoryError) else str(error)
 
 
-def _output_path(value: str | Path, inputs: Sequence[Path]) -> Path:
-    path = Path(value)
-    for source in inputs:
-        if path.exists() and source.exists() and path.resolve() == source.resolve():
-            raise UsageError(f"refusing to overwrite the input {source}; choose another output path")
-    if path.is_dir():
-        raise UsageError(f"{path} is a directory; give an output file name")
-    return path
-
-
 def _targets(inputs: Sequence[Path], output: str, tag: str) -> list[Path]:
     """The output of each input: `output` itself for a single input, else (or when `output` is
     a folder) `output/<stem>_<tag><suffix>`, the folder created if missing. Refused before
     any work: an output that is an input, and two inputs with the same output."""
     folder = Path(output)
     if len(inputs) == 1 and not folder.is_dir() and not output.endswith(("/", os.sep)):
-        return [_output_path(folder, inputs)]
+        return [checked_output(folder, inputs)]
     if (folder.exists() and not folder.is_dir()) or (
         not folder.exists() and folder.suffix.lower() in io.CLOUD_SUFFIXES
     ):
@@ -134,7 +133,7 @@ def _print_table(rows: list[dict[str, Any]], found: Detection) -> None:
 def _detect(args: argparse.Namespace) -> None:
     sources = [Path(scan) for scan in args.scan]
     outputs = _targets(sources, args.output, "holes")
-    report_path = _output_path(args.json, [*sources, *outputs]) if args.json else None
+    report_path = checked_output(args.json, [*sources, *outputs]) if args.json else None
 
     progress = Progress()
 
@@ -183,8 +182,8 @@ def _fill(args: argparse.Namespace) -> None:
         if value and (len(sources) > 1 or on_cluster):
             raise UsageError(f"{option} shows one scan's holes; give it with a single input, run here")
         if value:
-            _output_path(value, [*sources, *outputs])
-    report = _output_path(args.report, [*sources, *outputs]) if args.report else None
+            checked_output(value, [*sources, *outputs])
+    report = checked_output(args.report, [*sources, *outputs]) if args.report else None
     options = FillOptions(
         args.sigma, args.fill_unclosed, args.max_hole_radius, args.scan_number, args.tile_points
     )
@@ -263,7 +262,9 @@ def _view(args: argparse.Namespace) -> None:
 
     scan = Path(args.scan)
     page = (
-        _output_path(args.html, [scan] + ([Path(args.filled)] if args.filled else [])) if args.html else None
+        checked_output(args.html, [scan] + ([Path(args.filled)] if args.filled else []))
+        if args.html
+        else None
     )
     progress = Progress()
     with progress.stage(f"reading {scan}"):

@@ -17,6 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from . import _validate
 from .errors import InvalidParameterError, TvfillError
 from .pipeline import FillResult, fill_holes
 from .progress import Progress
@@ -57,8 +58,8 @@ def fill_files(
     folder = Path(output_dir)
     if folder.exists() and not folder.is_dir():
         raise InvalidParameterError(f"{folder} is a file; give a folder for the outputs")
-    if workers is not None and workers < 1:
-        raise InvalidParameterError(f"workers must be at least 1, got {workers}")
+    if workers is not None:
+        _validate.count(workers, "workers")
     targets = outputs_in(folder, sources, "filled")
     folder.mkdir(parents=True, exist_ok=True)
     reports: list[dict[str, Any] | None] = [None] * len(sources)
@@ -106,6 +107,8 @@ def fill_tiles(
     """`fill_holes` of one large cloud in tiles of about `tile_points` points, each tile a
     task on a Dask cluster (`client`, or a LocalCluster of `workers` processes): the same
     result as in one process. The tiles' points go to the workers with their tasks."""
+    if workers is not None:
+        _validate.count(workers, "workers")
     with _connected(client, workers) as (cluster, shared_threads):
         threads = threads_per_tile if threads_per_tile is not None else shared_threads
         return fill_holes(

@@ -5,6 +5,7 @@ the table of its holes. The unit of work of ``tvfill fill`` and of a batch on a 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -87,9 +88,22 @@ def output_is_current(source: Path, target: Path) -> bool:
     return target.exists() and source.exists() and target.stat().st_mtime >= source.stat().st_mtime
 
 
+def checked_output(path: str | os.PathLike[str], inputs: Sequence[Path]) -> Path:
+    """`path` as an output: refused if it is one of `inputs` or a directory."""
+    path = Path(path)
+    for source in inputs:
+        if path.exists() and source.exists() and path.resolve() == source.resolve():
+            raise InvalidParameterError(
+                f"refusing to overwrite the input {source}; choose another output path"
+            )
+    if path.is_dir():
+        raise InvalidParameterError(f"{path} is a directory; give an output file name")
+    return path
+
+
 def outputs_in(folder: str | os.PathLike[str], inputs: list[Path], tag: str) -> list[Path]:
     """Where each input's output goes in `folder`: ``<stem>_<tag><suffix>``. Refused: two
-    inputs with the same output, and an output that is an input."""
+    inputs with the same output, and an output that `checked_output` refuses."""
     targets = [Path(folder) / f"{source.stem}_{tag}{source.suffix}" for source in inputs]
     seen: dict[Path, Path] = {}
     for source, target in zip(inputs, targets):
@@ -98,10 +112,7 @@ def outputs_in(folder: str | os.PathLike[str], inputs: list[Path], tag: str) -> 
                 f"{seen[target]} and {source} would both be written to {target}; rename one"
             )
         seen[target] = source
-        if any(target.exists() and s.exists() and target.resolve() == s.resolve() for s in inputs):
-            raise InvalidParameterError(
-                f"refusing to overwrite the input {target}; choose another output folder"
-            )
+        checked_output(target, inputs)
     return targets
 
 
