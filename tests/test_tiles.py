@@ -61,7 +61,8 @@ def test_tiles_are_boxes_of_at_most_the_points_asked_with_their_halo():
     assert np.array_equal(np.sort(np.concatenate([t.core for t in tiles])), np.arange(len(points)))
     assert all(len(t.core) <= 2500 for t in tiles)
     for tile in tiles:
-        assert all(tile.holds(p) for p in points[tile.core])
+        own = points[tile.core]
+        assert np.all(own >= tile.low) and np.all(own < tile.high)
         inside = np.all((points >= tile.low - 3.0) & (points <= tile.high + 3.0), axis=1)
         assert np.array_equal(tile.region, np.flatnonzero(inside))
     # The boxes follow the points, not their order.

@@ -57,9 +57,6 @@ class Tile:
     core: Indices
     region: Indices
 
-    def holds(self, point: Array) -> bool:
-        return bool(np.all(point >= self.low) and np.all(point < self.high))
-
 
 def tiles_of(points: Array, tile_points: int, halo: float) -> list[Tile]:
     """The cloud cut into boxes of at most `tile_points` points (each box halved at the median
@@ -69,13 +66,9 @@ def tiles_of(points: Array, tile_points: int, halo: float) -> list[Tile]:
     pending = [(np.full(3, -np.inf), np.full(3, np.inf), np.arange(len(points), dtype=np.int64))]
     while pending:
         low, high, members = pending.pop()
-        inside = points[members]
-        axis = int(np.argmax(np.ptp(inside, axis=0))) if len(members) else 0
-        cut = (
-            float(np.partition(inside[:, axis], len(members) // 2)[len(members) // 2])
-            if len(members)
-            else 0.0
-        )
+        inside = points[members]  # never empty: a cut leaves points on both sides
+        axis = int(np.argmax(np.ptp(inside, axis=0)))
+        cut = float(np.partition(inside[:, axis], len(members) // 2)[len(members) // 2])
         below = inside[:, axis] < cut
         if len(members) <= tile_points or not below.any():  # all equal along the axis: no cut
             boxes.append((low, high, members))
@@ -83,7 +76,7 @@ def tiles_of(points: Array, tile_points: int, halo: float) -> list[Tile]:
         upper, lower = low.copy(), high.copy()
         lower[axis], upper[axis] = cut, cut
         pending += [(upper, high, members[~below]), (low, lower, members[below])]
-    boxes.sort(key=lambda box: tuple(np.nan_to_num(box[0], neginf=-1e308)))
+    boxes.sort(key=lambda box: tuple(box[0]))
     tiles = []
     for low, high, core in boxes:
         near = np.all((points >= low - halo) & (points <= high + halo), axis=1)
@@ -290,8 +283,16 @@ def _mapped_hole(hole: Hole, region: Indices) -> Hole:
     )
 
 
-#: Fields of a Detection that a tile does not give back (the whole cloud's are set apart).
-_NOT_GIVEN: dict[str, Any] = {"holes": [], "borders": [], "sample": None, "on_sample": None}
+#: Fields of a Detection that a tile does not give back (the whole cloud's are set apart; its
+#: field is the tile's own TensorField, given back and placed once).
+_NOT_GIVEN: dict[str, Any] = {"holes": [], "borders": [], "field": None, "sample": None, "on_sample": None}
+
+#: The index lists of a record (edge sets, loops): mapped and joined, not placed row by row.
+_INDEX_LISTS = ("sets", "loops")
+
+
+def _is_record(value: Any) -> bool:
+    return dataclasses.is_dataclass(value) and not isinstance(value, type)
 
 
 def _rows(record: Any, keep: NDArray[np.bool_], region: Indices) -> Any:
@@ -303,11 +304,11 @@ def _rows(record: Any, keep: NDArray[np.bool_], region: Indices) -> Any:
         value = getattr(record, field.name)
         if field.name in _NOT_GIVEN:
             changes[field.name] = _NOT_GIVEN[field.name]
-        elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        elif _is_record(value):
             changes[field.name] = _rows(value, keep, region)
         elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(region):
             changes[field.name] = value[keep]
-        elif isinstance(value, list) and field.name in ("sets", "loops"):
+        elif isinstance(value, list) and field.name in _INDEX_LISTS:
             changes[field.name] = [region[chain] for chain in value if len(chain) and keep[chain[0]]]
     return dataclasses.replace(record, **changes)
 
@@ -319,11 +320,11 @@ def _allocated(record: Any, n: int, rows: int) -> Any:
     changes: dict[str, Any] = {}
     for field in dataclasses.fields(record):
         value = getattr(record, field.name)
-        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        if _is_record(value):
             changes[field.name] = _allocated(value, n, rows)
         elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == rows:
             changes[field.name] = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
-        elif isinstance(value, list) and field.name in ("sets", "loops"):
+        elif isinstance(value, list) and field.name in _INDEX_LISTS:
             changes[field.name] = []
     return dataclasses.replace(record, **changes)
 
@@ -332,11 +333,11 @@ def _place(whole: Any, record: Any, core: Indices) -> None:
     """Puts a tile's rows (`_rows`) in the whole cloud's record (`_allocated`), in place."""
     for field in dataclasses.fields(record):
         value, target = getattr(record, field.name), getattr(whole, field.name)
-        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        if _is_record(value):
             _place(target, value, core)
         elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(core):
             target[core] = value
-        elif isinstance(value, list) and field.name in ("sets", "loops"):
+        elif isinstance(value, list) and field.name in _INDEX_LISTS:
             target.extend(value)
 
 
@@ -344,7 +345,7 @@ def _in_order(record: Any) -> None:
     """Sorts a whole-cloud record's index lists (edge sets, loops) by their first point, in place."""
     for field in dataclasses.fields(record):
         value = getattr(record, field.name)
-        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        if _is_record(value):
             _in_order(value)
-        elif isinstance(value, list) and field.name in ("sets", "loops"):
+        elif isinstance(value, list) and field.name in _INDEX_LISTS:
             value.sort(key=lambda chain: int(chain[0]))
