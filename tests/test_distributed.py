@@ -193,10 +193,10 @@ def test_tiles_on_a_local_cluster_give_the_untiled_fill():
 
 def test_a_large_scan_of_a_batch_is_filled_in_tiles_on_the_cluster(scans, tmp_path):
     paths, local = scans
-    options = tv.FillOptions(tile_points=4000, max_hole_radius=6.0)
+    options = tv.FillOptions(tile_points=4000, max_hole_radius=8.0)
     reports = tv.distributed.fill_files(paths[:2], tmp_path / "out", workers=2, options=options)
     for path, report in zip(paths[:2], reports):
-        alone = tv.fill_holes(tv.read(path).points, max_hole_radius=6.0)
+        alone = tv.fill_holes(tv.read(path).points, max_hole_radius=8.0)
         tiled = tv.read(report["output"])
         new = tiled.points[tiled.attributes["is_filled"] == 1]
         assert len(new) == len(alone.new_points) > 0

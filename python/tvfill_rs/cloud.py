@@ -13,6 +13,8 @@ from . import _core, _validate
 from .errors import InvalidInputError
 
 Array = NDArray[np.float64]
+#: (spacing, duplicate_floor2, area_per_point, duplicate_share, spacing_estimate, nearest_variation)
+Statistics = tuple[float, float, float, float, float, float]
 
 
 #: About this many points spread over a cloud tell which side of a hole is outside.
@@ -22,13 +24,12 @@ SPREAD = 50_000
 @dataclass(frozen=True, eq=False)
 class WholeCloud:
     """What a tile knows of the cloud it is part of, so that it is searched as that cloud is:
-    the cloud's spacing and sampling statistics, points spread over it, its thinning factor
-    and, where holes are searched on an even subset, which of the tile's points are in the
-    subset and the subset's own record (docs/method.md §1, Tiles)."""
+    the cloud's spacing and sampling statistics, points spread over it and, where holes are
+    searched on an even subset, which of the tile's points are in the subset and the subset's
+    own record (docs/method.md §1, Tiles)."""
 
-    statistics: tuple[float, float, float, float, float]  #: as `_core.Cloud.statistics` gives them
+    statistics: Statistics  #: as `_core.Cloud.statistics` gives them
     spread: Array  #: about SPREAD points spread over the whole cloud
-    thinning: float  #: the factor of its even subset's thinning distance (holes.sampling)
     subset: tuple[NDArray[np.int64], WholeCloud] | None = None  #: positions in the tile, the subset
 
 
@@ -64,7 +65,7 @@ class Cloud:
         index = _core.Cloud.with_statistics(points, whole.statistics, _validate.workers(workers))
         return Cloud(points, index, whole)
 
-    def statistics(self, workers: int | None = None) -> tuple[float, float, float, float, float]:
+    def statistics(self, workers: int | None = None) -> Statistics:
         """The spacing and sampling statistics a tile of this cloud is searched with."""
         return self.index.statistics(_validate.workers(workers))
 
@@ -85,7 +86,7 @@ class Cloud:
     @property
     def area_per_point(self) -> float:
         """The surface area per point, from the median distance to the 8th nearest neighbour of
-        up to 1024 points spread over the cloud: on a random sampling about the true area per
+        up to 1024 sample points (those of smallest hash of their coordinates): on a random sampling about the true area per
         point, on an even one about 0.8 of it, so ``d²`` against it tells them apart."""
         return self.index.sampling().area_per_point
 
@@ -99,6 +100,11 @@ class Cloud:
     def spacing_estimate(self) -> float:
         """The spacing estimated from those points alone (cheap; within about 2 % of it)."""
         return self.index.sampling().spacing_estimate
+
+    @property
+    def nearest_variation(self) -> float:
+        """The coefficient of variation of those points' distances to their nearest neighbours."""
+        return self.index.sampling().nearest_variation
 
 
 def knn(

@@ -119,11 +119,6 @@ def subset_cloud(cloud: Cloud, sample: Indices, workers: int | None = None) -> C
 
 
 def thinning(cloud: Cloud) -> float:
-    """THINNING, or REGULAR_THINNING for a regular cloud (REGULAR; from up to 2,048 points);
-    a tile's is its whole cloud's."""
-    if cloud.whole is not None:
-        return cloud.whole.thinning
-    picked = np.linspace(0, len(cloud) - 1, min(2048, len(cloud))).astype(np.int64)
-    nearest = knn(cloud, 2, cloud.points[picked])[1][:, 1]  # the first is the point itself
-    variation = float(np.std(nearest) / max(float(np.mean(nearest)), 1e-300))
-    return REGULAR_THINNING if variation < REGULAR else THINNING
+    """THINNING, or REGULAR_THINNING for a regular cloud (REGULAR; from its sample points,
+    a tile's from its whole cloud's)."""
+    return REGULAR_THINNING if cloud.nearest_variation < REGULAR else THINNING

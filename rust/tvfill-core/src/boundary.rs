@@ -14,7 +14,7 @@ use glam::DVec3;
 use crate::cloud::Cloud;
 use crate::eigen::{any_orthogonal, eigh3_batch, Eigen3};
 use crate::order::compute_in_order;
-use crate::sampling::nearest_distinct;
+use crate::sampling::{nearest_distinct, quantized_sum, spacing_from_sum};
 use crate::sym3::Sym3;
 use crate::{Error, Result};
 
@@ -293,8 +293,10 @@ pub fn boundary_criteria(cloud: &Cloud, k: usize) -> Result<BoundaryCriteria> {
             *row = criteria(&offsets[range.clone()], &indices[range], decomposed, reach, &mut around);
         }
     });
-    // Summed in tree order, as `spacing` does, for the same value to the last bit.
-    let spacing = tree.original().iter().map(|&i| rows[i as usize].0).sum::<f64>() / points.len() as f64;
+    // Summed as `spacing` sums them, for the same value to the last bit.
+    let quantum = sampling.quantum();
+    let spacing =
+        spacing_from_sum(quantized_sum(rows.iter().map(|row| row.0), quantum), points.len(), quantum);
     let rows: Vec<Row> = rows.into_iter().map(|(_, row)| row).collect();
     cloud.remember_spacing(spacing);
     Ok(BoundaryCriteria {

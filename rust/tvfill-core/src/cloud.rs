@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use crate::checks::{check_distance, check_points};
 use crate::order::{by_blocks, positions_of, spatial_order};
-use crate::sampling::{sampled, tree_spacing, Sampling};
+use crate::sampling::{nearest_distinct, sampled, tree_spacing, Sampling};
 use crate::tree::KdTree;
 use crate::{Error, Result};
 
@@ -86,9 +86,9 @@ impl Cloud {
         &self.tree
     }
 
-    /// What up to 1024 points spread over the cloud tell of its sampling ([`Sampling`]).
+    /// What up to 1024 sample points of the cloud tell of its sampling ([`Sampling`]).
     pub fn sampling(&self) -> Sampling {
-        *self.sampling.get_or_init(|| sampled(&self.tree))
+        *self.sampling.get_or_init(|| sampled(&self.points, &self.tree))
     }
 
     /// The cloud's spacing `d`: the mean distance from each point to its nearest other point,
@@ -98,7 +98,24 @@ impl Cloud {
         if self.len() < 2 {
             return Err(Error::too_few(format!("the spacing needs at least 2 points, got {}", self.len())));
         }
-        Ok(*self.spacing.get_or_init(|| tree_spacing(&self.tree, self.sampling().duplicate_floor2)))
+        Ok(*self.spacing.get_or_init(|| tree_spacing(&self.tree, &self.sampling())))
+    }
+
+    /// For every point (in input order), its distance to its nearest point that is not a
+    /// duplicate of it: what [`Cloud::spacing`] averages (for a tile's own points, their
+    /// part of the whole cloud's spacing).
+    pub fn distinct_distances(&self) -> Vec<f64> {
+        let (tree, floor2) = (&self.tree, self.sampling().duplicate_floor2);
+        let by_position: Vec<f64> = (0..tree.len())
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|p| nearest_distinct(tree, p, floor2))
+            .collect();
+        let mut distances = vec![0.0; tree.len()];
+        for (&i, &r) in tree.original().iter().zip(&by_position) {
+            distances[i as usize] = r;
+        }
+        distances
     }
 
     /// For every point (in input order), the smallest index of a point equal to it: its own
@@ -133,7 +150,7 @@ impl Cloud {
     }
 
     /// Keeps `spacing` as the cloud's spacing where a stage computed it in its own search
-    /// (the same sum, in the same order, as [`Cloud::spacing`]).
+    /// (the same sum as [`Cloud::spacing`]).
     pub(crate) fn remember_spacing(&self, spacing: f64) {
         let _ = self.spacing.set(spacing);
     }

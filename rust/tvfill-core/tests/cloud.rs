@@ -3,6 +3,7 @@ mod common;
 
 use common::Rng;
 use glam::DVec3;
+use tvfill_core::sampling::{quantized_sum, spacing_from_sum};
 use tvfill_core::{Cloud, KdTree};
 
 /// Brute-force k nearest: sorted by (distance², index), `skip` excluded.
@@ -120,13 +121,12 @@ fn spacing_of_a_grid() {
 
 #[test]
 fn spacing_estimated_from_spread_points() {
-    // Up to 1024 points it is every point: the spacing itself.
+    // Up to 1024 points it is every point: the spacing itself, but for the rounding.
     let mut rng = Rng::new(41);
     let small: Vec<DVec3> = (0..700).map(|_| rng.point() * DVec3::new(10.0, 10.0, 0.0)).collect();
-    assert_eq!(
-        Cloud::new(&small).unwrap().sampling().spacing_estimate,
-        Cloud::new(&small).and_then(|cloud| cloud.spacing()).unwrap()
-    );
+    let estimate = Cloud::new(&small).unwrap().sampling().spacing_estimate;
+    let exact = Cloud::new(&small).and_then(|cloud| cloud.spacing()).unwrap();
+    assert!((estimate / exact - 1.0).abs() < 1e-12, "{estimate} against {exact}");
     // From 1024 of 200,000 uniformly random points: within 5 %.
     let large: Vec<DVec3> = (0..200_000).map(|_| rng.point() * DVec3::new(100.0, 100.0, 0.0)).collect();
     let (estimate, exact) = (
@@ -134,6 +134,28 @@ fn spacing_estimated_from_spread_points() {
         Cloud::new(&large).and_then(|cloud| cloud.spacing()).unwrap(),
     );
     assert!((estimate / exact - 1.0).abs() < 0.05, "{estimate} against {exact}");
+}
+
+#[test]
+fn sampling_and_spacing_are_the_same_for_any_order_and_any_split_of_the_points() {
+    let mut rng = Rng::new(7);
+    let points: Vec<DVec3> = (0..30_000).map(|_| rng.point() * DVec3::new(100.0, 100.0, 1.0)).collect();
+    let mut turned = points.clone();
+    turned.reverse();
+    turned.swap(5, 20_000);
+    let (a, b) = (Cloud::new(&points).unwrap(), Cloud::new(&turned).unwrap());
+    let (sa, sb) = (a.sampling(), b.sampling());
+    assert_eq!(
+        (sa.area_per_point, sa.duplicate_floor2, sa.duplicate_share, sa.nearest_variation),
+        (sb.area_per_point, sb.duplicate_floor2, sb.duplicate_share, sb.nearest_variation)
+    );
+    assert_eq!(a.spacing().unwrap(), b.spacing().unwrap());
+    // The spacing's sum over two parts of the distances is the whole's, to the last bit.
+    let distances = a.distinct_distances();
+    let quantum = sa.quantum();
+    let parts = quantized_sum(distances[..12_345].iter().copied(), quantum)
+        + quantized_sum(distances[12_345..].iter().rev().copied(), quantum);
+    assert_eq!(spacing_from_sum(parts, distances.len(), quantum), a.spacing().unwrap());
 }
 
 #[test]

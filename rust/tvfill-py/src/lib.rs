@@ -222,6 +222,7 @@ struct Sampling {
     area_per_point: f64,
     duplicate_share: f64,
     spacing_estimate: f64,
+    nearest_variation: f64,
 }
 
 /// A cloud with its kd-tree and sampling statistics (`tvfill_core::Cloud`), built once for
@@ -250,24 +251,43 @@ impl Cloud {
     fn with_statistics(
         py: Python<'_>,
         points: PyReadonlyArray2<'_, f64>,
-        statistics: (f64, f64, f64, f64, f64),
+        statistics: Statistics,
         workers: Option<usize>,
     ) -> PyResult<Cloud> {
         let points = as_points(&points, "points")?;
-        let (spacing, duplicate_floor2, area_per_point, duplicate_share, spacing_estimate) = statistics;
-        let sampling = core::Sampling { duplicate_floor2, area_per_point, duplicate_share, spacing_estimate };
+        let (spacing, duplicate_floor2, area_per_point, duplicate_share, spacing_estimate, nearest_variation) =
+            statistics;
+        let sampling = core::Sampling {
+            duplicate_floor2,
+            area_per_point,
+            duplicate_share,
+            spacing_estimate,
+            nearest_variation,
+        };
         let cloud =
             run(py, workers, points.len(), || core::Cloud::with_statistics(points, spacing, sampling))?;
         Ok(Cloud { cloud })
     }
 
-    /// `(spacing, duplicate_floor2, area_per_point, duplicate_share, spacing_estimate)`: what a
-    /// tile of this cloud is searched with (`with_statistics`).
+    /// `(spacing, duplicate_floor2, area_per_point, duplicate_share, spacing_estimate,
+    /// nearest_variation)`: what a tile of this cloud is searched with (`with_statistics`).
     #[pyo3(signature = (workers=None))]
-    fn statistics(&self, py: Python<'_>, workers: Option<usize>) -> PyResult<(f64, f64, f64, f64, f64)> {
+    fn statistics(&self, py: Python<'_>, workers: Option<usize>) -> PyResult<Statistics> {
         let spacing = run(py, workers, self.cloud.len(), || self.cloud.spacing())?;
-        let s = self.cloud.sampling();
-        Ok((spacing, s.duplicate_floor2, s.area_per_point, s.duplicate_share, s.spacing_estimate))
+        let s = sampling_tuple(self.cloud.sampling());
+        Ok((spacing, s.0, s.1, s.2, s.3, s.4))
+    }
+
+    /// `(n,)` float64: each point's distance to its nearest non-duplicate (`spacing` is their
+    /// mean, summed by `spacing_sum`).
+    #[pyo3(signature = (workers=None))]
+    fn distinct_distances<'py>(
+        &self,
+        py: Python<'py>,
+        workers: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let distances = run(py, workers, self.cloud.len(), || Ok(self.cloud.distinct_distances()))?;
+        Ok(PyArray1::from_vec(py, distances))
     }
 
     fn __len__(&self) -> usize {
@@ -298,6 +318,7 @@ impl Cloud {
             area_per_point: sampled.area_per_point,
             duplicate_share: sampled.duplicate_share,
             spacing_estimate: sampled.spacing_estimate,
+            nearest_variation: sampled.nearest_variation,
         }
     }
 
@@ -449,10 +470,63 @@ impl Cloud {
     }
 }
 
+/// A cloud's statistics: `(spacing, duplicate_floor2, area_per_point, duplicate_share,
+/// spacing_estimate, nearest_variation)`.
+type Statistics = (f64, f64, f64, f64, f64, f64);
+type SamplingTuple = (f64, f64, f64, f64, f64);
+
+fn sampling_tuple(s: core::Sampling) -> SamplingTuple {
+    (s.duplicate_floor2, s.area_per_point, s.duplicate_share, s.spacing_estimate, s.nearest_variation)
+}
+
+/// `(n,)` uint64: the hash of each point's coordinates that picks a cloud's sample points
+/// (those of smallest hash, then index).
+#[pyfunction]
+fn coordinate_hashes<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<u64>>> {
+    let points = as_points(&points, "points")?;
+    let hashes = py.detach(|| points.par_iter().map(|&p| core::sampling::coordinate_hash(p)).collect());
+    Ok(PyArray1::from_vec(py, hashes))
+}
+
+/// `(duplicate_floor2, area_per_point, duplicate_share, spacing_estimate, nearest_variation)`
+/// from the sample points' distances to their nearest other points (`(m, w)`, ascending).
+#[pyfunction]
+fn sampling_of_neighbours(rows: PyReadonlyArray2<'_, f64>) -> PyResult<SamplingTuple> {
+    let width = rows.shape()[1];
+    let rows = rows.as_slice().map_err(|_| not_contiguous("rows"))?;
+    Ok(sampling_tuple(core::Sampling::of_neighbours(rows, width)))
+}
+
+/// The spacing's sum of `distances` as `(high, low)` 64-bit halves of an integer: exact, so
+/// sums of parts add up to the whole's (`spacing_from_sum`).
+#[pyfunction]
+fn spacing_sum(distances: PyReadonlyArray1<'_, f64>, area_per_point: f64) -> PyResult<(u64, u64)> {
+    let distances = distances.as_slice().map_err(|_| not_contiguous("distances"))?;
+    let quantum = core::sampling::spacing_quantum(area_per_point);
+    let sum = core::sampling::quantized_sum(distances.iter().copied(), quantum);
+    Ok(((sum >> 64) as u64, sum as u64))
+}
+
+/// The spacing of `count` points whose `spacing_sum`s add up to `(high, low)`.
+#[pyfunction]
+fn spacing_from_sum(high: u64, low: u64, count: usize, area_per_point: f64) -> f64 {
+    let sum = (u128::from(high) << 64) | u128::from(low);
+    core::sampling::spacing_from_sum(sum, count, core::sampling::spacing_quantum(area_per_point))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(spaced_subset, m)?)?;
     m.add_function(wrap_pyfunction!(eigh3, m)?)?;
+    m.add_function(wrap_pyfunction!(coordinate_hashes, m)?)?;
+    m.add_function(wrap_pyfunction!(sampling_of_neighbours, m)?)?;
+    m.add_function(wrap_pyfunction!(spacing_sum, m)?)?;
+    m.add_function(wrap_pyfunction!(spacing_from_sum, m)?)?;
+    m.add("SAMPLE_POINTS", core::sampling::SAMPLE_POINTS)?;
+    m.add("SAMPLE_NEIGHBOURS", core::sampling::SAMPLE_NEIGHBOURS)?;
     m.add_class::<Cloud>()?;
     m.add_class::<VotedField>()?;
     m.add_class::<Criteria>()?;
