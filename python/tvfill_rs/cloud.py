@@ -86,8 +86,9 @@ class Cloud:
     @property
     def area_per_point(self) -> float:
         """The surface area per point, from the median distance to the 8th nearest neighbour of
-        up to 1024 sample points (those of smallest hash of their coordinates): on a random sampling about the true area per
-        point, on an even one about 0.8 of it, so ``d²`` against it tells them apart."""
+        up to 1024 sample points (those of smallest hash of their coordinates): on a random
+        sampling about the true area per point, on an even one about 0.8 of it, so ``d²``
+        against it tells them apart."""
         return self.index.sampling().area_per_point
 
     @property

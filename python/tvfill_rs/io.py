@@ -147,11 +147,16 @@ def read(path: str | os.PathLike[str], *, scan: int | None = None) -> PointCloud
     else:
         reader = {"ply": _read_ply, "pcd": _read_pcd, "las": _read_las}.get(kind, _read_text)
         cloud = reader(path)
-    finite = np.isfinite(cloud.points).all(axis=1)
-    if not finite.all():
-        row = int(np.argmin(finite))
-        raise FileFormatError(f"{path}: coordinates contain NaN or infinite values (first at point {row})")
+    _check_finite(cloud.points, path, 0)
     return cloud
+
+
+def _check_finite(points: NDArray[np.float64], path: Path, first: int) -> None:
+    """Refuses coordinates that are not finite (`points` from point number `first` on)."""
+    finite = np.isfinite(points).all(axis=1)
+    if not finite.all():
+        row = first + int(np.argmin(finite))
+        raise FileFormatError(f"{path}: coordinates contain NaN or infinite values (first at point {row})")
 
 
 def _read_ply(path: Path) -> PointCloud:
@@ -267,13 +272,32 @@ def write(path: str | os.PathLike[str], points: Any, *, text: bool = False, **at
 def _write_ply(path: Path, columns: list[tuple[str, NDArray[Any]]], ascii_text: bool) -> None:
     from plyfile import PlyData, PlyElement
 
-    dtype = [(name, values.dtype.str if values.dtype != np.bool_ else "u1") for name, values in columns]
+    element = PlyElement.describe(_ply_table(columns, _ply_dtype(columns)), "vertex")
+    with atomic_file(path, "wb") as handle:
+        PlyData([element], text=ascii_text).write(handle)
+
+
+def _ply_dtype(columns: list[tuple[str, NDArray[Any]]]) -> np.dtype[Any]:
+    return np.dtype(
+        [(name, values.dtype.str if values.dtype != np.bool_ else "u1") for name, values in columns]
+    )
+
+
+def _ply_table(columns: list[tuple[str, NDArray[Any]]], dtype: np.dtype[Any]) -> NDArray[Any]:
     table = np.empty(len(columns[0][1]), dtype=dtype)
     for name, values in columns:
         table[name] = values
-    element = PlyElement.describe(table, "vertex")
-    with atomic_file(path, "wb") as handle:
-        PlyData([element], text=ascii_text).write(handle)
+    return table
+
+
+def _ply_header(dtype: np.dtype[Any], count: int) -> bytes:
+    """The header `_write_ply` writes (binary) for `count` rows of `dtype`."""
+    from plyfile import PlyData, PlyElement
+
+    element = PlyElement.describe(np.empty(0, dtype), "vertex")
+    lines = PlyData([element]).header.split("\n")
+    lines = [f"element vertex {count}" if line == "element vertex 0" else line for line in lines]
+    return ("\n".join(lines) + "\n").encode("ascii")
 
 
 def _write_text(path: Path, columns: list[tuple[str, NDArray[Any]]], sep: str, csv: bool) -> None:
@@ -571,30 +595,39 @@ def _laspy() -> Any:
 def _read_las(path: Path) -> PointCloud:
     """Reads a LAS/LAZ file in chunks (so a header that lies about its point count costs no
     more memory than the file holds), once its header has been checked against the file."""
+    return _joined(list(_las_chunks(path, _LAS_CHUNK)))
+
+
+def _las_chunks(path: Path, size: int) -> Iterator[PointCloud]:
+    """The points of a LAS/LAZ file, `size` at a time (one empty chunk for an empty file),
+    each with the file's point format, scales and offsets as metadata."""
     laspy = _laspy()
     _check_las_header(path)
-    parts: dict[str, list[NDArray[Any]]] = {}
     try:
         with laspy.open(str(path)) as reader:
             header = reader.header
+            metadata = {
+                "las": {
+                    "point_format": header.point_format.id,
+                    "version": str(header.version),
+                    "scales": np.asarray(header.scales).tolist(),
+                    "offsets": np.asarray(header.offsets).tolist(),
+                }
+            }
             names = [n for n in header.point_format.dimension_names if n not in _LAS_COORDINATES]
-            for chunk in reader.chunk_iterator(_LAS_CHUNK):
-                for name, values in (("x", chunk.x), ("y", chunk.y), ("z", chunk.z)):
-                    parts.setdefault(name, []).append(np.asarray(values, np.float64))
-                for name in names:
-                    parts.setdefault(name, []).append(np.array(chunk[name]))
+            empty = True
+            for chunk in reader.chunk_iterator(size):
+                columns = {axis: np.asarray(getattr(chunk, axis), np.float64) for axis in "xyz"}
+                columns.update((name, np.array(chunk[name])) for name in names)
+                cloud, empty = _from_columns(columns, str(path)), False
+                cloud.metadata = metadata
+                yield cloud
+            if empty:
+                yield PointCloud(np.zeros((0, 3)), {}, metadata)
+    except FileFormatError:
+        raise
     except Exception as error:  # laspy raises many types for a malformed file
         raise FileFormatError(f"{path}: not a readable LAS/LAZ file ({first_line(error)})") from None
-    empty = {name: np.zeros(0) for name in ("x", "y", "z")}
-    columns = {name: np.concatenate(values) for name, values in parts.items()} if parts else empty
-    cloud = _from_columns(columns, str(path))
-    cloud.metadata["las"] = {
-        "point_format": header.point_format.id,
-        "version": str(header.version),
-        "scales": np.asarray(header.scales).tolist(),
-        "offsets": np.asarray(header.offsets).tolist(),
-    }
-    return cloud
 
 
 _LAS_CHUNK = 1 << 20  # points per chunk read
@@ -651,24 +684,121 @@ def _write_las(path: Path, cloud: PointCloud) -> None:
     """LAS stores coordinates as integers times a scale plus an offset. A cloud read from LAS
     is written with its own point format, scales and offsets, so its points come back exactly;
     otherwise the scale is 0.1 mm in model units (coordinates are rounded to it)."""
+    header = _las_header(cloud, cloud.points.min(axis=0) if len(cloud) else np.zeros(3))
+    with atomic_file(path, "wb") as handle:
+        _las_data(header, cloud).write(handle, do_compress=path.suffix.lower() == ".laz")
+
+
+def _las_header(cloud: PointCloud, lowest: NDArray[np.float64]) -> Any:
+    """The LAS header of `cloud` (or of a cloud with its columns and metadata, whose lowest
+    corner is `lowest`): see `_write_las`."""
     laspy = _laspy()
     known = cloud.metadata.get("las", {})
     header = laspy.LasHeader(point_format=known.get("point_format", 3), version=known.get("version", "1.4"))
-    lowest = cloud.points.min(axis=0) if len(cloud) else np.zeros(3)
     header.offsets = np.asarray(known.get("offsets", np.floor(lowest)), dtype=np.float64)
     header.scales = np.asarray(known.get("scales", [1e-4, 1e-4, 1e-4]), dtype=np.float64)
     standard = set(header.point_format.dimension_names)
-    columns = [(name, values) for name, values in _columns(cloud) if name not in "xyz"]
-    extra = [(name, values) for name, values in columns if name not in standard]
+    extra = [(name, values) for name, values in _columns(cloud)[3:] if name not in standard]
     header.add_extra_dims(
         [
             laspy.ExtraBytesParams(name=name, type=(np.uint8 if v.dtype == np.bool_ else v.dtype))
             for name, v in extra
         ]
     )
-    las = laspy.LasData(header)
+    return header
+
+
+def _las_data(header: Any, cloud: PointCloud) -> Any:
+    """The points of `cloud` as a laspy LasData of `header`."""
+    las = _laspy().LasData(header)
     las.x, las.y, las.z = (np.ascontiguousarray(cloud.points[:, i]) for i in range(3))
-    for name, values in columns:
+    for name, values in _columns(cloud)[3:]:
         las[name] = values.astype(np.uint8) if values.dtype == np.bool_ else values
+    return las
+
+
+# A cloud too large for memory (tvfill_rs.outofcore): read in chunks, written as it streams.
+
+
+def streams(path: str | os.PathLike[str]) -> bool:
+    """Whether the cloud of `path` can be read in chunks (`read_chunks`) with no more than a
+    chunk in memory: LAS/LAZ, and binary PLY of fixed-size vertex properties (memory-mapped)."""
+    path = Path(path)
+    kind = _format(path)
+    if kind != "ply":
+        return kind == "las"
+    with open(path, "rb") as handle:
+        head = handle.read(1 << 16)
+    header = head.split(b"end_header", 1)[0]
+    return b"format binary_" in header and b"property list" not in header
+
+
+def read_chunks(path: str | os.PathLike[str], size: int) -> Iterator[PointCloud]:
+    """The cloud of a LAS/LAZ or PLY file in chunks of at most `size` points, in file order,
+    each checked as `read` checks a whole cloud (at least one chunk, empty for an empty file)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    kind = _format(path)
+    if kind not in ("las", "ply"):
+        raise FileFormatError(f"{path}: only LAS/LAZ and PLY files are read in chunks")
+    first = 0
+    for chunk in _las_chunks(path, size) if kind == "las" else _ply_chunks(path, size):
+        _check_finite(chunk.points, path, first)
+        first += len(chunk)
+        yield chunk
+
+
+def _ply_chunks(path: Path, size: int) -> Iterator[PointCloud]:
+    from plyfile import PlyData
+
+    try:
+        vertex = PlyData.read(str(path), mmap="r")["vertex"]
+        table, names = vertex.data, [prop.name for prop in vertex.properties]
+    except Exception as error:  # plyfile raises many types for a malformed file
+        raise FileFormatError(f"{path}: not a readable PLY point cloud ({error})") from None
+    for start in range(0, max(len(table), 1), size):
+        part = table[start : start + size]
+        yield _from_columns({name: np.array(part[name]) for name in names}, str(path))
+
+
+def _joined(chunks: list[PointCloud]) -> PointCloud:
+    """One cloud of `chunks` (of the same columns), in order."""
+    attributes = {name: np.concatenate([c.attributes[name] for c in chunks]) for name in chunks[0].attributes}
+    return PointCloud(np.concatenate([c.points for c in chunks]), attributes, chunks[0].metadata)
+
+
+@contextmanager
+def streamed(
+    path: str | os.PathLike[str], like: PointCloud, count: int, lowest: NDArray[np.float64]
+) -> Iterator[Any]:
+    """A function that writes a cloud of `count` points to `path` chunk by chunk, in order: the
+    file `write` writes of the whole cloud, LAS/LAZ or binary PLY, atomically (`atomic_file`).
+    `like`: a cloud with the columns (and metadata) of every chunk; `lowest`: the lowest
+    corner of them all (LAS offsets for a cloud not read from LAS)."""
+    path = Path(path)
+    kind = _format(path)
+    if kind not in ("las", "ply"):
+        raise FileFormatError(f"{path}: only LAS/LAZ and PLY files are written as they stream")
+    written = 0
+
+    def checked(chunk: PointCloud) -> PointCloud:
+        nonlocal written
+        written += len(chunk)
+        if written > count:
+            raise ValueError(f"{path}: more than the {count} points announced")
+        return chunk
+
     with atomic_file(path, "wb") as handle:
-        las.write(handle, do_compress=path.suffix.lower() == ".laz")
+        if kind == "ply":
+            dtype = _ply_dtype(_columns(like))
+            handle.write(_ply_header(dtype, count))
+            yield lambda chunk: handle.write(_ply_table(_columns(checked(chunk)), dtype).tobytes())
+        else:
+            header = _las_header(like, lowest)
+            laspy = _laspy()
+            compress = path.suffix.lower() == ".laz"
+            with laspy.open(handle, mode="w", header=header, do_compress=compress, closefd=False) as writer:
+                yield lambda chunk: writer.write_points(_las_data(header, checked(chunk)).points)
+        if written != count:
+            raise ValueError(f"{path}: {written} points written of the {count} announced")

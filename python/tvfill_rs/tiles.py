@@ -27,7 +27,7 @@ from .cloud import Cloud, WholeCloud
 from .holes import Detection, Hole, detect_holes
 from .holes.classify import SortedByX, hole_frame, hole_of_loop
 from .holes.loops import linked_pairs, order_loop
-from .holes.sampling import even_subset_at, subset_distance, thinning
+from .holes.sampling import even_subset_at, subset_distance
 from .voting import DEFAULT_SIGMA_PER_SPACING, VOTE_REACH
 
 Array = NDArray[np.float64]
@@ -58,30 +58,49 @@ class Tile:
     region: Indices
 
 
-def tiles_of(points: Array, tile_points: int, halo: float) -> list[Tile]:
-    """The cloud cut into boxes of at most `tile_points` points (each box halved at the median
-    of its longest side, in coordinates alone: the same boxes for any order of the points),
-    each with the points within `halo` of it."""
-    boxes: list[tuple[Array, Array, Indices]] = []
-    pending = [(np.full(3, -np.inf), np.full(3, np.inf), np.arange(len(points), dtype=np.int64))]
+def boxes_of(points: Array, tile_points: int) -> list[tuple[Array, Array]]:
+    """Boxes (low, high) of at most `tile_points` of `points` each: each box halved at the
+    median of its longest side, in coordinates alone (the same boxes for any order of the
+    points). They cover all space; a point belongs to the box with ``low <= p < high``."""
+    boxes: list[tuple[Array, Array]] = []
+    pending = [(np.full(3, -np.inf), np.full(3, np.inf), points)]
     while pending:
-        low, high, members = pending.pop()
-        inside = points[members]  # never empty: a cut leaves points on both sides
+        low, high, inside = pending.pop()  # never empty: a cut leaves points on both sides
         axis = int(np.argmax(np.ptp(inside, axis=0)))
-        cut = float(np.partition(inside[:, axis], len(members) // 2)[len(members) // 2])
+        cut = float(np.partition(inside[:, axis], len(inside) // 2)[len(inside) // 2])
         below = inside[:, axis] < cut
-        if len(members) <= tile_points or not below.any():  # all equal along the axis: no cut
-            boxes.append((low, high, members))
+        if len(inside) <= tile_points or not below.any():  # all equal along the axis: no cut
+            boxes.append((low, high))
             continue
         upper, lower = low.copy(), high.copy()
         lower[axis], upper[axis] = cut, cut
-        pending += [(upper, high, members[~below]), (low, lower, members[below])]
+        pending += [(upper, high, inside[~below]), (low, lower, inside[below])]
     boxes.sort(key=lambda box: tuple(box[0]))
-    tiles = []
-    for low, high, core in boxes:
-        near = np.all((points >= low - halo) & (points <= high + halo), axis=1)
-        tiles.append(Tile(low, high, np.sort(core), np.flatnonzero(near)))
-    return tiles
+    return boxes
+
+
+def in_box(points: Array, low: Array, high: Array) -> NDArray[np.bool_]:
+    """Which of `points` belong to the box: ``low <= p < high``."""
+    return np.all((points >= low) & (points < high), axis=1)
+
+
+def near_box(points: Array, low: Array, high: Array, margin: float) -> NDArray[np.bool_]:
+    """Which of `points` are in the closed box grown by `margin` on every side."""
+    return np.all((points >= low - margin) & (points <= high + margin), axis=1)
+
+
+def tiles_of(points: Array, tile_points: int, halo: float) -> list[Tile]:
+    """The cloud cut into boxes of at most `tile_points` points (`boxes_of`), each with the
+    points within `halo` of it."""
+    return [
+        Tile(
+            low,
+            high,
+            np.flatnonzero(in_box(points, low, high)),
+            np.flatnonzero(near_box(points, low, high, halo)),
+        )
+        for low, high in boxes_of(points, tile_points)
+    ]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -129,19 +148,20 @@ def tile_jobs(
 def whole_of(cloud: Cloud) -> tuple[WholeCloud, tuple[Indices, WholeCloud] | None]:
     """What every tile of `cloud` knows of it, and the cloud's even subset (indices, record)
     where holes are searched on one: thinned once, for all the tiles."""
-    base = WholeCloud(cloud.statistics(), cloud.spread(), thinning(cloud))
+    base = WholeCloud(cloud.statistics(), cloud.spread())
     distance = subset_distance(cloud, cloud.spacing(), cloud.area_per_point, cloud.duplicate_share)
     if distance is None:
         return base, None
     sample = even_subset_at(cloud, distance)
     subset = Cloud.of(cloud.points[sample])
-    return base, (sample, WholeCloud(subset.statistics(), subset.spread(), base.thinning))
+    return base, (sample, WholeCloud(subset.statistics(), subset.spread()))
 
 
-def fill_tile(job: TileJob) -> Any:
-    """The FillResult of one tile: of the holes found in its region, those it owns (the first
-    of their rim points in its box), each left unfilled with the reason where its rim reaches
-    farther out of the box than the halo makes exact."""
+def filled_region(job: TileJob) -> tuple[Any, NDArray[np.bool_]]:
+    """The FillResult of a tile's region, in which only the holes the tile owns are filled
+    (the first of their rim points in its box; each left unfilled with the reason where its
+    rim reaches farther out of the box than the halo makes exact), and which of the region's
+    points are the tile's own."""
     from .pipeline import fill_cloud
 
     tile, region = job.tile, job.tile.region
@@ -159,7 +179,13 @@ def fill_tile(job: TileJob) -> Any:
             return f"its rim reaches {beyond:.4g} out of its tile, beyond the halo's {job.reach:.4g}"
         return None
 
-    result = fill_cloud(part, job.normals, job.sigma, job.max_hole_radius, job.workers, owns, refuse)
+    return fill_cloud(part, job.normals, job.sigma, job.max_hole_radius, job.workers, owns, refuse), in_core
+
+
+def fill_tile(job: TileJob) -> Any:
+    """The TileFill of one tile (`filled_region`): its own points' values and its holes."""
+    region = job.tile.region
+    result, in_core = filled_region(job)
     # Only the tile's own points' values go back (its halo's are other tiles'), indices in the
     # whole cloud: half the memory of the region's, and what a cluster sends.
     first_new = len(region)

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from .._geometry import spaced_subset
 from ..boundary import Boundary
-from ..cloud import Cloud, knn
+from ..cloud import Cloud
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
