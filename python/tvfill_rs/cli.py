@@ -198,6 +198,10 @@ def _fill(args: argparse.Namespace) -> None:
             if not args.quiet:
                 print(f"{outputs[i]} is complete: skipped")
             return {"input": str(sources[i]), "output": str(outputs[i]), "skipped": "its output is complete"}
+        if options.tile_points is not None and not (args.html or args.png):
+            streamed = _fill_out_of_core(sources[i], outputs[i], options, progress, args.quiet)
+            if streamed is not None:
+                return streamed
         done = fill_file(sources[i], outputs[i], options, progress=progress)
         rows = fill_table(done.result)
         if args.html:
@@ -215,6 +219,33 @@ def _fill(args: argparse.Namespace) -> None:
         return done.report()
 
     _each("fill", sources, fill_one, report)
+
+
+def _fill_out_of_core(
+    source: Path, target: Path, options: FillOptions, progress: Progress, quiet: bool
+) -> dict[str, Any] | None:
+    """`tvfill fill --tile-points` of a scan that can be read in chunks to a file that can be
+    written as it streams (:mod:`tvfill_rs.outofcore`): its report entry, or None (with a
+    note) where the cloud needs a fill in memory."""
+    from .outofcore import NeedsMemory, fill_file_streamed, streams
+
+    if not streams(source, target):
+        return None
+    try:
+        done = fill_file_streamed(source, target, options, progress=progress)
+    except NeedsMemory as reason:
+        if not quiet:
+            print(f"{reason}: filling it in memory", file=sys.stderr)
+        return None
+    if not quiet:
+        for row in done.holes:
+            if row["reason"]:
+                print(f"hole {row['id']}: left unfilled: {row['reason']}")
+        print(
+            f"{len(done.holes)} hole(s) in {done.tiles} tiles; spacing d = {done.spacing:.6g}\n"
+            f"wrote {target}: {done.points} input points + {done.new_points} new"
+        )
+    return done.report()
 
 
 def _print_fill(done: ScanFill, rows: list[dict[str, Any]]) -> None:

@@ -22,7 +22,7 @@ from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
 from .holes.detection import Detection, detect_holes, spread_detection
 from .progress import Progress
-from .tiles import fill_tile, merged, tile_jobs
+from .tiles import UNCLOSED_WITH_TILES, fill_tile, merged, tile_jobs
 from .voting import TensorField, vote
 
 Array = NDArray[np.float64]
@@ -100,9 +100,7 @@ def fill_holes(
     if tile_points is not None:
         tile_points = _validate.count(tile_points, "tile_points", minimum=1000)
         if fill_unclosed:
-            raise InvalidParameterError(
-                "fill_unclosed needs the scan's whole border: it cannot be used with tiles"
-            )
+            raise InvalidParameterError(UNCLOSED_WITH_TILES)
     distinct, owner = _distinct(cloud, workers)
     if len(distinct) < len(cloud):
         # Points given twice (merged or re-exported scans repeat some exactly) would vote

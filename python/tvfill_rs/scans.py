@@ -13,8 +13,8 @@ from typing import Any
 from . import io
 from .attributes import filled_cloud
 from .errors import InvalidParameterError
-from .holes import Detection
-from .pipeline import FillResult, TileMap, fill_holes
+from .holes import Detection, Hole
+from .pipeline import FilledHole, FillResult, TileMap, fill_holes
 from .progress import Progress
 
 
@@ -118,9 +118,13 @@ def outputs_in(folder: str | os.PathLike[str], inputs: list[Path], tag: str) -> 
 
 def hole_table(found: Detection) -> list[dict[str, Any]]:
     """One row per hole, for printing and for the JSON report."""
-    d = found.boundary.spacing
+    return hole_rows(found.holes, found.boundary.spacing)
+
+
+def hole_rows(holes: Sequence[Hole], d: float) -> list[dict[str, Any]]:
+    """The rows of `hole_table` of `holes`, in a cloud of spacing `d`."""
     rows = []
-    for h, hole in enumerate(found.holes):
+    for h, hole in enumerate(holes):
         rows.append(
             {
                 "id": h,
@@ -140,8 +144,13 @@ def hole_table(found: Detection) -> list[dict[str, Any]]:
 
 def fill_table(result: FillResult) -> list[dict[str, Any]]:
     """The hole table of a fill: each hole's row, with its new points and how it was filled."""
-    rows = hole_table(result.detection)
-    for row, hole in zip(rows, result.holes):
+    return filled_rows(result.holes, result.detection.boundary.spacing)
+
+
+def filled_rows(holes: Sequence[FilledHole], d: float) -> list[dict[str, Any]]:
+    """The rows of `fill_table` of `holes`, in a cloud of spacing `d`."""
+    rows = hole_rows([filled.hole for filled in holes], d)
+    for row, hole in zip(rows, holes):
         row["new_points"] = len(hole.new_points)
         row["method"], row["reason"] = hole.method, hole.reason
     return rows

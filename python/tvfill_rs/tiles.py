@@ -38,6 +38,9 @@ Indices = NDArray[np.int64]
 #: sets it instead).
 TILE_HOLE_RADIUS = 40.0
 
+#: Why a fill in tiles cannot fill the notches of a scan's border.
+UNCLOSED_WITH_TILES = "fill_unclosed needs the scan's whole border: it cannot be used with tiles"
+
 
 def halo_width(sigma: float, d: float, rim_reach: float) -> float:
     """How far beyond its box a tile's points reach: as far as a rim of the tile's holes may
@@ -192,7 +195,7 @@ def fill_tile(job: TileJob) -> Any:
     holes = [
         dataclasses.replace(
             filled,
-            hole=_mapped_hole(filled.hole, region),
+            hole=mapped_hole(filled.hole, region),
             new_points=filled.new_points - first_new,
             feature_points=filled.feature_points - first_new,
         )
@@ -300,7 +303,7 @@ def unseen_holes(cloud: Cloud, detection: Detection, seen: list[Hole]) -> list[H
     return found
 
 
-def _mapped_hole(hole: Hole, region: Indices) -> Hole:
+def mapped_hole(hole: Hole, region: Indices) -> Hole:
     return dataclasses.replace(
         hole,
         boundary=region[hole.boundary],

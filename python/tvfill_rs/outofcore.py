@@ -1,0 +1,455 @@
+"""A cloud too large for memory filled from its file to a file (``tvfill fill BIG.las -o
+OUT.las --tile-points N``): read in chunks, filled tile by tile, written as it streams.
+
+Only a chunk of the file, or one tile and its halo, is in memory at a time:
+
+1. a pass over the file counts the points and keeps the sample points (the smallest hashes
+   of their coordinates, as `Cloud` picks them);
+2. a second pass finds the sample points' nearest neighbours chunk by chunk (their sampling
+   statistics) and keeps the points spread over the cloud (`Cloud.spread`); the tiles' boxes
+   are cut from those;
+3. a third pass spills each chunk's points into the tiles whose box or halo they are in
+   (files in a temporary folder beside the output);
+4. each tile then gives its own points' distances to their nearest neighbours (the
+   spacing, an exact sum over tiles) and, once the spacing is known, is filled as a tile of
+   the whole cloud (`tiles.filled_region`): its holes, their new points and attributes;
+5. the output is written as the input is read once more, each point with its normal, rim
+   hole id and the rest, then the new points, hole by hole.
+
+The result is the in-memory fill's (docs/method.md §1, Out of core). Not handled (a clear
+error says so): clouds that repeat points exactly, and clouds sampled so irregularly that
+holes are searched on an even subset of them (thinning is not local; these are filled in
+memory, with or without tiles).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core, _validate, io
+from .attributes import new_point_attributes
+from .cloud import SPREAD, Cloud, Statistics, WholeCloud
+from .errors import InvalidInputError, InvalidParameterError
+from .holes.sampling import subset_distance
+from .pipeline import FilledHole
+from .progress import Progress
+from .scans import FillOptions, filled_rows
+from .tiles import (
+    TILE_HOLE_RADIUS,
+    UNCLOSED_WITH_TILES,
+    Tile,
+    TileJob,
+    boxes_of,
+    filled_region,
+    halo_width,
+    in_box,
+    mapped_hole,
+    near_box,
+)
+from .voting import DEFAULT_SIGMA_PER_SPACING
+
+Array = NDArray[np.float64]
+Indices = NDArray[np.int64]
+
+#: Points read from the file at a time.
+CHUNK = 1 << 20
+
+#: The tiles are spilled with a halo for a spacing this much larger than the spacing
+#: estimated from the sample points (within 2 % of it on the clouds measured; `Sampling`), so
+#: that it is wide enough once the spacing is known.
+HALO_MARGIN = 1.25
+
+
+class NeedsMemory(InvalidInputError):
+    """A cloud that a fill out of core does not take (see the module): fill it in memory."""
+
+
+def streams(source: str | os.PathLike[str], target: str | os.PathLike[str]) -> bool:
+    """Whether a fill of `source` to `target` can run out of core: LAS/LAZ or binary PLY in
+    and out (`io.streams`)."""
+    return io.streams(source) and Path(target).suffix.lower() in (".las", ".laz", ".ply")
+
+
+@dataclasses.dataclass(frozen=True)
+class StreamedFill:
+    """A scan filled out of core: what `ScanFill` tells of one filled in memory."""
+
+    source: Path
+    target: Path
+    points: int  #: input points
+    new_points: int
+    spacing: float
+    tiles: int
+    holes: list[dict[str, Any]]  #: the rows of `scans.fill_table`
+
+    def report(self) -> dict[str, Any]:
+        """The scan's entry in a JSON report (as `ScanFill.report`)."""
+        return {
+            "input": str(self.source),
+            "output": str(self.target),
+            "points": self.points,
+            "new_points": self.new_points,
+            "holes": self.holes,
+        }
+
+
+def fill_file_streamed(
+    source: str | os.PathLike[str],
+    target: str | os.PathLike[str],
+    options: FillOptions,
+    *,
+    workers: int | None = None,
+    progress: Progress | None = None,
+) -> StreamedFill:
+    """`scans.fill_file` of a cloud too large for memory, in tiles of about
+    ``options.tile_points`` points (see the module): the same output file."""
+    source, target = Path(source), Path(target)
+    report = progress if progress is not None else Progress(False)
+    if options.tile_points is None:
+        raise InvalidParameterError("a fill out of core needs tile_points")
+    tile_points = _validate.count(options.tile_points, "tile_points", minimum=1000)
+    if options.fill_unclosed:
+        raise InvalidParameterError(UNCLOSED_WITH_TILES)
+    if options.scan is not None:
+        raise InvalidParameterError(f"{source}: only E57 files hold several scans to choose from")
+    sigma = None if options.sigma is None else _validate.positive(options.sigma, "sigma")
+    largest = options.max_hole_radius
+    limit = None if largest is None else _validate.positive(largest, "max_hole_radius")
+    with report.stage(f"sampling {source}"):
+        survey = _survey(source)
+        whole = _sampled(source, survey, workers)
+    folder = target.parent if str(target.parent) else Path(".")
+    with tempfile.TemporaryDirectory(dir=folder, prefix=f".{target.name}.tiles.") as spill:
+        tiles = _Tiles(Path(spill), source, survey, whole, tile_points)
+
+        def halo(d: float) -> float:
+            scale = sigma if sigma is not None else DEFAULT_SIGMA_PER_SPACING * d
+            return halo_width(scale, d, _reach(limit, d))
+
+        with report.stage(f"spilling {survey.count} points into {len(tiles.boxes)} tiles"):
+            tiles.spill(halo(HALO_MARGIN * whole.statistics[4]))
+        with report.stage("the spacing"):
+            whole = _with_spacing(tiles, whole, workers)
+        d = whole.statistics[0]
+        if halo(d) > tiles.halo:  # the estimate was far off: spilled again, wide enough
+            with report.stage("spilling again with a wider halo"):
+                tiles.spill(halo(d))
+        _check_searched_whole(whole, source)
+        steps = report.steps("filling tiles", len(tiles.boxes), "tile")
+        try:
+            for number in range(len(tiles.boxes)):
+                found = _fill_tile(tiles, number, whole, sigma, limit, halo(d), _reach(limit, d), workers)
+                steps.done(f"{found} hole(s)")
+        finally:
+            steps.close()
+        with report.stage(f"writing {target}"):
+            holes, new = _write(tiles, target)
+    return StreamedFill(source, target, survey.count, new, d, len(tiles.boxes), filled_rows(holes, d))
+
+
+def _reach(limit: float | None, d: float) -> float:
+    """How far a hole's rim may reach out of its tile (see `tiles.tile_jobs`)."""
+    return 2 * (limit if limit is not None else TILE_HOLE_RADIUS * d)
+
+
+@dataclasses.dataclass
+class _Survey:
+    """What the first pass over the file finds."""
+
+    count: int
+    template: io.PointCloud  #: no points; the file's attributes (their dtypes) and metadata
+    lowest: Array  #: the lowest corner of the points
+    sample: Indices  #: the sample points' indices, in the order `Cloud` takes them
+    sample_points: Array
+
+
+def _survey(source: Path) -> _Survey:
+    """The count of points and the sample points: those of smallest (coordinate hash, index)."""
+    keep = int(_core.SAMPLE_POINTS)
+    hashes = np.empty(0, dtype=np.uint64)
+    indices = np.empty(0, dtype=np.int64)
+    points = np.empty((0, 3))
+    count, template, lowest = 0, None, np.full(3, np.inf)
+    for chunk in io.read_chunks(source, CHUNK):
+        lowest = np.minimum(lowest, chunk.points.min(axis=0, initial=np.inf))
+        if template is None:
+            attributes = {name: values[:0] for name, values in chunk.attributes.items()}
+            template = io.PointCloud(chunk.points[:0], attributes, chunk.metadata)
+        hashes = np.concatenate([hashes, _core.coordinate_hashes(np.ascontiguousarray(chunk.points))])
+        indices = np.concatenate([indices, np.arange(count, count + len(chunk))])
+        points = np.concatenate([points, chunk.points])
+        order = np.lexsort((indices, hashes))[:keep]
+        hashes, indices, points = hashes[order], indices[order], points[order]
+        count += len(chunk)
+    if count < 17 or template is None:
+        raise InvalidInputError(f"{source}: points has {count} points, at least 17 are needed")
+    return _Survey(count, template, lowest, indices, np.ascontiguousarray(points))
+
+
+def _chunks(source: Path) -> Iterator[tuple[int, io.PointCloud]]:
+    """The file's chunks, each with the index of its first point."""
+    start = 0
+    for chunk in io.read_chunks(source, CHUNK):
+        yield start, chunk
+        start += len(chunk)
+
+
+def _sampled(source: Path, survey: _Survey, workers: int | None) -> WholeCloud:
+    """The whole cloud's sampling statistics (its spacing still 0: see `_with_spacing`) and
+    points spread over it, from a pass over the file: each chunk's nearest neighbours of the
+    sample points, the nearest of them all kept (the point itself left out)."""
+    width = min(int(_core.SAMPLE_NEIGHBOURS), survey.count - 1)
+    nearest = np.full((len(survey.sample), width), np.inf)
+    step = max(1, survey.count // SPREAD)
+    spread = []
+    for start, chunk in _chunks(source):
+        spread.append(chunk.points[(-start) % step :: step])
+        index = _core.Cloud(np.ascontiguousarray(chunk.points), _validate.workers(workers))
+        found, distances = index.knn(survey.sample_points, min(width + 1, len(chunk)), workers)
+        distances[found + start == survey.sample[:, None]] = np.inf  # the point itself
+        nearest = np.sort(np.concatenate([nearest, distances], axis=1), axis=1)[:, :width]
+    sampling = _core.sampling_of_neighbours(np.ascontiguousarray(nearest))
+    return WholeCloud((0.0, *sampling), np.concatenate(spread))
+
+
+class _Tiles:
+    """The tiles of a cloud spilled to files: each tile's points, their indices in the cloud
+    and their attributes, in file order, within `halo` of its box."""
+
+    def __init__(self, folder: Path, source: Path, survey: _Survey, whole: WholeCloud, tile_points: int):
+        self.folder, self.source, self.survey = folder, source, survey
+        spread = whole.spread
+        self.boxes = boxes_of(spread, max(1, tile_points * len(spread) // survey.count))
+        self.names = list(survey.template.attributes)
+        self.halo = 0.0
+
+    def spill(self, halo: float) -> None:
+        """Writes every tile's points (those within `halo` of its box), replacing any before."""
+        for path in self.folder.glob("region-*"):
+            path.unlink()
+        self.halo = halo
+        for start, chunk in _chunks(self.source):
+            indices = np.arange(start, start + len(chunk))
+            for number, (low, high) in enumerate(self.boxes):
+                near = near_box(chunk.points, low, high, halo)
+                if not near.any():
+                    continue
+                columns = [chunk.points[near], indices[near]]
+                columns += [chunk.attributes[name][near] for name in self.names]
+                for column, values in enumerate(columns):
+                    with open(self._path(number, column), "ab") as handle:
+                        handle.write(np.ascontiguousarray(values).tobytes())
+
+    def region(self, number: int) -> tuple[Array, Indices, dict[str, NDArray[Any]]]:
+        """A tile's spilled points, their indices in the cloud and their attributes."""
+        points = np.fromfile(self._path(number, 0), dtype=np.float64).reshape(-1, 3)
+        indices = np.fromfile(self._path(number, 1), dtype=np.int64)
+        attributes = {}
+        for column, name in enumerate(self.names, start=2):
+            like = self.survey.template.attributes[name]
+            values = np.fromfile(self._path(number, column), dtype=like.dtype)
+            attributes[name] = values.reshape(-1, *like.shape[1:])
+        return points, indices, attributes
+
+    def _path(self, number: int, column: int) -> Path:
+        return self.folder / f"region-{number}.{column}"
+
+    def saved(self, number: int, name: str) -> Path:
+        """Where a tile's result `name` is kept."""
+        return self.folder / f"tile-{number}.{name}"
+
+
+def _with_spacing(tiles: _Tiles, whole: WholeCloud, workers: int | None) -> WholeCloud:
+    """`whole` with the cloud's spacing: the exact sum over the tiles of their own points'
+    distances to their nearest non-duplicate (found in the tile's halo, or for a point with
+    none that near, by a pass over the file). Refuses a cloud that repeats points exactly."""
+    statistics, area = whole.statistics, whole.statistics[2]
+    total, far_points = 0, []
+    for number, (low, high) in enumerate(tiles.boxes):
+        points, indices, _ = tiles.region(number)
+        if len(points) == 0:
+            continue
+        core = in_box(points, low, high)
+        index = _core.Cloud.with_statistics(points, statistics, _validate.workers(workers))
+        if np.any(index.first_equal(workers)[core] != np.flatnonzero(core)):
+            raise NeedsMemory(
+                f"{tiles.source}: the cloud repeats points exactly (a fill out of core needs distinct points)"
+            )
+        distances = index.distinct_distances(workers)[core]
+        far = (distances == 0) | (distances > tiles.halo)  # its nearest may lie beyond the halo
+        far_points.append(points[core][far])
+        high_part, low_part = _core.spacing_sum(np.ascontiguousarray(distances[~far]), area)
+        total += (high_part << 64) | low_part
+    far = np.concatenate(far_points) if far_points else np.empty((0, 3))
+    if len(far):
+        distances = _nearest_distinct(tiles.source, far, statistics[1], workers)
+        high_part, low_part = _core.spacing_sum(distances, area)
+        total += (high_part << 64) | low_part
+    spacing = _core.spacing_from_sum(total >> 64, total & ((1 << 64) - 1), tiles.survey.count, area)
+    return dataclasses.replace(whole, statistics=(spacing, *statistics[1:]))
+
+
+def _nearest_distinct(source: Path, queries: Array, floor2: float, workers: int | None) -> Array:
+    """Each query point's distance to its nearest point of the file farther than the
+    duplicate floor (0 if none of the nearest 17 of any chunk is): what `distinct_distances`
+    gives, for the few points whose nearest neighbour lies beyond their tile's halo."""
+    queries = np.ascontiguousarray(queries)
+    best = np.full(len(queries), np.inf)
+    for _, chunk in _chunks(source):
+        index = _core.Cloud(np.ascontiguousarray(chunk.points), _validate.workers(workers))
+        _, distances = index.knn(queries, min(17, len(chunk)), workers)
+        beyond = np.where(distances * distances > floor2, distances, np.inf)
+        best = np.minimum(best, beyond.min(axis=1))
+    return np.where(np.isfinite(best), best, 0.0)
+
+
+def _check_searched_whole(whole: WholeCloud, source: Path) -> None:
+    """Refuses a cloud whose holes are searched on an even subset (`subset_distance`)."""
+    statistics: Statistics = whole.statistics
+    probe = Cloud.tile(whole.spread[:17], whole)
+    if subset_distance(probe, statistics[0], statistics[2], statistics[3]) is not None:
+        raise NeedsMemory(
+            f"{source}: the cloud is sampled irregularly or with duplicated points (its holes are "
+            "searched on an even subset, which a fill out of core cannot take)"
+        )
+
+
+def _fill_tile(
+    tiles: _Tiles,
+    number: int,
+    whole: WholeCloud,
+    sigma: float | None,
+    limit: float | None,
+    halo: float,
+    reach: float,
+    workers: int | None,
+) -> int:
+    """Fills one tile and keeps what it gives: its own points' normals, its holes (indices in
+    the cloud) and their new points with their normals, confidence and attributes. Returns
+    the number of its holes."""
+    low, high = tiles.boxes[number]
+    points, indices, attributes = tiles.region(number)
+    inside = near_box(points, low, high, halo)
+    points, indices = points[inside], indices[inside]
+    attributes = {name: values[inside] for name, values in attributes.items()}
+    core = in_box(points, low, high)
+    holes: list[FilledHole] = []
+    normals, new = np.empty((0, 3)), {"points": np.empty((0, 3))}
+    if core.any():
+        tile = Tile(low, high, indices[core], indices)
+        job = TileJob(tile, points, whole, None, sigma, limit, reach, workers)
+        result, in_core = filled_region(job)
+        first_new = len(points)
+        normals = result.normals[:first_new][in_core]
+        holes = [
+            dataclasses.replace(
+                filled,
+                hole=mapped_hole(filled.hole, indices),
+                new_points=filled.new_points - first_new,
+                feature_points=filled.feature_points - first_new,
+            )
+            for filled in result.holes
+        ]
+        new = {
+            "points": result.points[first_new:],
+            "normals": result.normals[first_new:],
+            "confidence": result.confidence[first_new:],
+        }
+        if attributes and result.is_filled.any():
+            extended = new_point_attributes(attributes, result)
+            new.update((f"attribute-{name}", extended[name][first_new:]) for name in tiles.names)
+    np.save(tiles.saved(number, "core.npy"), indices[core])
+    np.save(tiles.saved(number, "core-normals.npy"), normals)
+    for name, values in new.items():
+        np.save(tiles.saved(number, f"{name}.npy"), values)
+    with open(tiles.saved(number, "holes.pickle"), "wb") as handle:
+        pickle.dump(holes, handle)
+    return len(holes)
+
+
+def _write(tiles: _Tiles, target: Path) -> tuple[list[FilledHole], int]:
+    """Writes the filled cloud as `attributes.filled_cloud` makes it: the input points in
+    order with their attributes, normals, ``is_filled``, ``confidence`` and ``hole_id``, then
+    the new points hole by hole (the holes in the order of their first rim points). Returns
+    the holes (new point indices in the output) and the number of new points."""
+    n, template = tiles.survey.count, tiles.survey.template
+    owned = []
+    for number in range(len(tiles.boxes)):
+        with open(tiles.saved(number, "holes.pickle"), "rb") as handle:
+            owned += [(filled, number) for filled in pickle.load(handle)]
+    owned.sort(key=lambda each: int(each[0].hole.boundary.min()))
+    with tempfile.TemporaryFile() as backing:
+        normals, hole_id = _per_point(tiles, owned, backing)
+        holes, count, lowest = [], n, tiles.survey.lowest
+        for filled, number in owned:
+            added = np.arange(count, count + len(filled.new_points))
+            on_feature = np.isin(filled.new_points, filled.feature_points)
+            holes.append(FilledHole(filled.hole, added, added[on_feature], filled.method, filled.reason))
+            count += len(added)
+            if len(added):
+                new = np.load(tiles.saved(number, "points.npy"), mmap_mode="r")[filled.new_points]
+                lowest = np.minimum(lowest, new.min(axis=0))
+        like = _output_cloud(template, np.empty((0, 3)), np.empty(0), np.empty(0, dtype=np.int32), 0)
+        with io.streamed(target, like, count, lowest) as write:
+            for start, chunk in _chunks(tiles.source):
+                rows = slice(start, start + len(chunk))
+                write(_output_cloud(chunk, normals[rows], np.ones(len(chunk)), hole_id[rows], 0))
+            for h, (filled, number) in enumerate(owned):
+                if len(filled.new_points) == 0:
+                    continue
+                chosen = filled.new_points
+                points = np.load(tiles.saved(number, "points.npy"), mmap_mode="r")[chosen]
+                new = io.PointCloud(
+                    points,
+                    {
+                        name: np.load(tiles.saved(number, f"attribute-{name}.npy"), mmap_mode="r")[chosen]
+                        for name in tiles.names
+                    },
+                    template.metadata,
+                )
+                trust = np.load(tiles.saved(number, "confidence.npy"), mmap_mode="r")[chosen]
+                their_normals = np.load(tiles.saved(number, "normals.npy"), mmap_mode="r")[chosen]
+                write(_output_cloud(new, their_normals, trust, np.full(len(chosen), h, dtype=np.int32), 1))
+    return holes, count - n
+
+
+def _per_point(
+    tiles: _Tiles, owned: list[tuple[FilledHole, int]], backing: Any
+) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
+    """Every input point's voted normal and hole id (of the hole whose rim it is on, else -1),
+    memory-mapped on `backing`, a temporary file."""
+    n = tiles.survey.count
+    backing.truncate(n * (24 + 4))
+    normals = np.memmap(backing, dtype=np.float64, mode="r+", shape=(n, 3))
+    hole_id = np.memmap(backing, dtype=np.int32, mode="r+", offset=n * 24, shape=(n,))
+    hole_id[:] = -1
+    for number in range(len(tiles.boxes)):
+        core = np.load(tiles.saved(number, "core.npy"))
+        normals[core] = np.load(tiles.saved(number, "core-normals.npy"))
+    for h, (filled, _) in enumerate(owned):
+        hole_id[filled.hole.boundary] = h
+        for island in filled.hole.islands:
+            hole_id[island] = h
+    return normals, hole_id
+
+
+def _output_cloud(
+    cloud: io.PointCloud, normals: Array, confidence: Array, hole_id: NDArray[np.int32], is_filled: int
+) -> io.PointCloud:
+    """A chunk of the output: `cloud`'s points and attributes (its own normals if it has
+    them), then normals, ``is_filled``, ``confidence`` and ``hole_id``."""
+    attributes = dict(cloud.attributes)
+    attributes.setdefault("normals", np.asarray(normals))
+    attributes["is_filled"] = np.full(len(cloud), is_filled, dtype=np.uint8)
+    attributes["confidence"] = np.asarray(confidence, dtype=np.float64)
+    attributes["hole_id"] = np.asarray(hole_id, dtype=np.int32)
+    return io.PointCloud(cloud.points, attributes, cloud.metadata)
