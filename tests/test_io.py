@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import tvfill_rs as tv
+from tvfill_rs import io
 
 
 @pytest.fixture
@@ -200,3 +201,41 @@ def test_las_malformed(tmp_path):
     (tmp_path / "bad.las").write_bytes(b"LASF" + b"\0" * 50)
     with pytest.raises(ValueError, match="LAS"):
         tv.read(tmp_path / "bad.las")
+
+
+@pytest.mark.parametrize("suffix", [".las", ".laz", ".ply"])
+def test_chunks_read_and_streamed_give_the_whole_file(tmp_path, cloud, suffix):
+    """`read_chunks` gives the cloud `read` gives, in order; `streamed` writes, chunk by
+    chunk, the file `write` writes (a LAS file's extra dimensions with their true ranges)."""
+    pytest.importorskip("laspy")
+    whole = tmp_path / f"whole{suffix}"
+    tv.write(whole, cloud)
+    read = tv.read(whole)
+    chunks = list(io.read_chunks(whole, 7))
+    assert [len(c) for c in chunks] == [7] * 7 + [1]
+    assert_same(io._joined(chunks), read, exact_dtypes=True)
+    streamed = tmp_path / f"streamed{suffix}"
+    with io.streamed(streamed, chunks[0], len(read), read.points.min(axis=0)) as write:
+        for chunk in chunks:
+            write(chunk)
+    tv.write(tmp_path / f"again{suffix}", read)
+    assert streamed.read_bytes() == (tmp_path / f"again{suffix}").read_bytes()
+    if suffix != ".ply":
+        import laspy
+
+        with laspy.open(streamed) as reader:
+            extra = reader.header.vlrs.get("ExtraBytesVlr")[0].extra_bytes_structs
+        ranges = {s.name.decode(): (s.min[0], s.max[0]) for s in extra}
+        assert ranges["label"] == (read.attributes["label"].min(), read.attributes["label"].max())
+        assert ranges["nx"] == (read.normals[:, 0].min(), read.normals[:, 0].max())
+
+
+def test_streamed_writes_all_it_announced_or_nothing(tmp_path, cloud):
+    with pytest.raises(ValueError, match="40 points written of the 50 announced"):
+        with io.streamed(tmp_path / "short.ply", cloud, 50, cloud.points.min(axis=0)) as write:
+            write(tv.PointCloud(cloud.points[:40], {k: v[:40] for k, v in cloud.attributes.items()}))
+    with pytest.raises(ValueError, match="more than the 50 points announced"):
+        with io.streamed(tmp_path / "long.ply", cloud, 50, cloud.points.min(axis=0)) as write:
+            write(cloud)
+            write(cloud)
+    assert list(tmp_path.iterdir()) == []

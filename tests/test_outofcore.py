@@ -89,8 +89,7 @@ def test_out_of_core_writes_the_in_memory_fill(
     assert list(ours.attributes) == list(theirs.attributes)
     for name, values in theirs.attributes.items():
         np.testing.assert_array_equal(ours.attributes[name], values, err_msg=name)
-    if suffix == ".ply":
-        assert (folder / f"streamed{suffix}").read_bytes() == (folder / f"memory{suffix}").read_bytes()
+    assert (folder / f"streamed{suffix}").read_bytes() == (folder / f"memory{suffix}").read_bytes()
     assert sorted(p.name for p in folder.iterdir()) == sorted(
         [source.name, f"streamed{suffix}", f"memory{suffix}"]
     )
@@ -132,3 +131,20 @@ def test_clouds_out_of_core_does_not_take_are_filled_in_memory(tmp_path):
     np.testing.assert_array_equal(
         io.read(tmp_path / "out.las").points, io.read(tmp_path / "memory.las").points
     )
+
+
+def test_a_hole_too_large_for_the_halo_is_reported_out_of_core_too(tmp_path, monkeypatch):
+    """test_tiles' hole of radius 50 that no tile holds whole: found from the tiles' boundary
+    points, reported unfilled with its reason, in the in-memory fill's output file."""
+    monkeypatch.setattr(outofcore, "CHUNK", 20_000)
+    points, _ = shapes.plane(240.0, 1.0, np.random.default_rng(4))
+    points = shapes.cut(shapes.cut(points, [5.0, -3.0, 0.0], 50.0), [-90.0, 85.0, 0.0], 4.0)
+    source = scan_file(tmp_path / "scan.ply", points)
+    options = FillOptions(max_hole_radius=5.0, tile_points=4000)
+    streamed = outofcore.fill_file_streamed(source, tmp_path / "streamed.ply", options)
+    in_memory = fill_file(source, tmp_path / "memory.ply", options)
+    large = [row for row in streamed.holes if row["radius"] > 20]
+    assert len(large) == 1 and large[0]["new_points"] == 0
+    assert "no tile holds the whole hole" in large[0]["reason"]
+    assert streamed.report() == {**in_memory.report(), "output": str(tmp_path / "streamed.ply")}
+    assert (tmp_path / "streamed.ply").read_bytes() == (tmp_path / "memory.ply").read_bytes()

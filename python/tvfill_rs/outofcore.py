@@ -37,8 +37,11 @@ from numpy.typing import NDArray
 
 from . import _core, _validate, io
 from .attributes import new_point_attributes
+from .boundary import Boundary
 from .cloud import SPREAD, Cloud, Statistics, WholeCloud
 from .errors import InvalidInputError, InvalidParameterError
+from .holes import Hole, detect_holes
+from .holes.classify import SortedByX, hole_of_loop
 from .holes.sampling import subset_distance
 from .pipeline import FilledHole
 from .progress import Progress
@@ -48,14 +51,19 @@ from .tiles import (
     UNCLOSED_WITH_TILES,
     Tile,
     TileJob,
+    allocated_record,
     boxes_of,
     filled_region,
     halo_width,
     in_box,
+    kept_rows,
     mapped_hole,
     near_box,
+    place_rows,
+    unseen_loops,
+    unseen_reason,
 )
-from .voting import DEFAULT_SIGMA_PER_SPACING
+from .voting import DEFAULT_SIGMA_PER_SPACING, vote
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -144,16 +152,30 @@ def fill_file_streamed(
             with report.stage("spilling again with a wider halo"):
                 tiles.spill(halo(d))
         _check_searched_whole(whole, source)
+        settings = _Settings(whole, sigma, limit, halo(d), _reach(limit, d), workers)
         steps = report.steps("filling tiles", len(tiles.boxes), "tile")
         try:
             for number in range(len(tiles.boxes)):
-                found = _fill_tile(tiles, number, whole, sigma, limit, halo(d), _reach(limit, d), workers)
-                steps.done(f"{found} hole(s)")
+                steps.done(f"{_fill_tile(tiles, number, settings)} hole(s)")
         finally:
             steps.close()
+        with report.stage("holes larger than the halo"):
+            owned = _holes(tiles, settings)
         with report.stage(f"writing {target}"):
-            holes, new = _write(tiles, target)
+            holes, new = _write(tiles, owned, target)
     return StreamedFill(source, target, survey.count, new, d, len(tiles.boxes), filled_rows(holes, d))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Settings:
+    """How every tile is filled."""
+
+    whole: WholeCloud
+    sigma: float | None
+    limit: float | None  #: max_hole_radius
+    halo: float
+    reach: float  #: how far a hole's rim may reach out of its tile
+    workers: int | None
 
 
 def _reach(limit: float | None, d: float) -> float:
@@ -323,33 +345,40 @@ def _check_searched_whole(whole: WholeCloud, source: Path) -> None:
         )
 
 
-def _fill_tile(
-    tiles: _Tiles,
-    number: int,
-    whole: WholeCloud,
-    sigma: float | None,
-    limit: float | None,
-    halo: float,
-    reach: float,
-    workers: int | None,
-) -> int:
-    """Fills one tile and keeps what it gives: its own points' normals, its holes (indices in
-    the cloud) and their new points with their normals, confidence and attributes. Returns
-    the number of its holes."""
+def _fill_tile(tiles: _Tiles, number: int, settings: _Settings) -> int:
+    """Fills one tile and keeps what it gives: its own points' normals and boundary points
+    (their values, for `_holes`), its holes (indices in the cloud) and their new points with
+    their normals, confidence and attributes. Returns the number of its holes."""
     low, high = tiles.boxes[number]
     points, indices, attributes = tiles.region(number)
-    inside = near_box(points, low, high, halo)
+    inside = near_box(points, low, high, settings.halo)
     points, indices = points[inside], indices[inside]
     attributes = {name: values[inside] for name, values in attributes.items()}
     core = in_box(points, low, high)
     holes: list[FilledHole] = []
     normals, new = np.empty((0, 3)), {"points": np.empty((0, 3))}
+    boundary = None
     if core.any():
         tile = Tile(low, high, indices[core], indices)
-        job = TileJob(tile, points, whole, None, sigma, limit, reach, workers)
+        job = TileJob(
+            tile,
+            points,
+            settings.whole,
+            None,
+            settings.sigma,
+            settings.limit,
+            settings.reach,
+            settings.workers,
+        )
         result, in_core = filled_region(job)
         first_new = len(points)
         normals = result.normals[:first_new][in_core]
+        on_boundary = in_core & result.detection.boundary.mask
+        boundary = (
+            indices[on_boundary],
+            points[on_boundary],
+            kept_rows(result.detection.boundary, on_boundary, indices),
+        )
         holes = [
             dataclasses.replace(
                 filled,
@@ -372,21 +401,96 @@ def _fill_tile(
     for name, values in new.items():
         np.save(tiles.saved(number, f"{name}.npy"), values)
     with open(tiles.saved(number, "holes.pickle"), "wb") as handle:
-        pickle.dump(holes, handle)
+        pickle.dump((holes, boundary), handle)
     return len(holes)
 
 
-def _write(tiles: _Tiles, target: Path) -> tuple[list[FilledHole], int]:
-    """Writes the filled cloud as `attributes.filled_cloud` makes it: the input points in
-    order with their attributes, normals, ``is_filled``, ``confidence`` and ``hole_id``, then
-    the new points hole by hole (the holes in the order of their first rim points). Returns
-    the holes (new point indices in the output) and the number of new points."""
-    n, template = tiles.survey.count, tiles.survey.template
-    owned = []
+#: A hole and the tile whose files hold its new points (-1: none).
+_Owned = tuple[FilledHole, int]
+
+
+def _holes(tiles: _Tiles, settings: _Settings) -> list[_Owned]:
+    """Every tile's holes and those too large for any tile to see whole (`tiles.unseen_holes`),
+    in the order of their first rim points."""
+    owned: list[_Owned] = []
+    boundaries = []
     for number in range(len(tiles.boxes)):
         with open(tiles.saved(number, "holes.pickle"), "rb") as handle:
-            owned += [(filled, number) for filled in pickle.load(handle)]
+            holes, boundary = pickle.load(handle)
+        owned += [(filled, number) for filled in holes]
+        if boundary is not None and len(boundary[0]):
+            boundaries.append(boundary)
+    if boundaries:
+        nothing = np.empty(0, dtype=np.int64)
+        reason = unseen_reason(settings.reach)
+        for hole in _unseen(tiles, boundaries, [filled.hole for filled, _ in owned], settings):
+            owned.append((FilledHole(hole, nothing, nothing, "none", reason), -1))
     owned.sort(key=lambda each: int(each[0].hole.boundary.min()))
+    return owned
+
+
+def _unseen(
+    tiles: _Tiles, boundaries: list[tuple[Indices, Array, Boundary]], seen: list[Hole], settings: _Settings
+) -> list[Hole]:
+    """`tiles.unseen_holes` out of core: the loops of the cloud's boundary points on no rim a
+    tile found (`unseen_loops`, from the tiles' boundary points alone), each made a hole in
+    a tile of its own: the points within the halo of the loop's box."""
+    indices = np.concatenate([part[0] for part in boundaries])
+    order = np.argsort(indices)
+    indices, points = indices[order], np.concatenate([part[1] for part in boundaries])[order]
+    first = boundaries[0][2]
+    boundary = allocated_record(first, len(indices), len(boundaries[0][0]))
+    for part_indices, _, record in boundaries:
+        place_rows(boundary, record, np.searchsorted(indices, part_indices))
+    taken = np.zeros(len(indices), dtype=bool)
+    for hole in seen:
+        rim = np.concatenate([hole.boundary, *hole.islands])
+        at = np.searchsorted(indices, rim).clip(max=len(indices) - 1)
+        taken[at[indices[at] == rim]] = True
+    found = []
+    for loop, seen_in in unseen_loops(points, boundary, np.flatnonzero(~taken)):
+        low, high = points[loop].min(axis=0), points[loop].max(axis=0)
+        region_points, region = _points_near(tiles, low, high, settings.halo)
+        cloud = Cloud.tile(region_points, settings.whole, settings.workers)
+        field = vote(cloud, sigma=settings.sigma, workers=settings.workers, stick_field=True)
+        detection = detect_holes(cloud, field, workers=settings.workers)
+        d = detection.boundary.spacing
+        sample = SortedByX.of(settings.whole.spread)
+        rim = np.searchsorted(region, indices[loop])
+        hole = hole_of_loop(
+            region_points,
+            rim,
+            "closed",
+            [],
+            seen_in,
+            detection.features,
+            detection.boundary.normals,
+            d,
+            sample,
+        )
+        found.append(mapped_hole(hole, region))
+    return found
+
+
+def _points_near(tiles: _Tiles, low: Array, high: Array, margin: float) -> tuple[Array, Indices]:
+    """The cloud's points within `margin` of the box (low, high) and their indices, in order:
+    each tile's own points among them, from its spilled files."""
+    points, indices = [], []
+    for number, (tile_low, tile_high) in enumerate(tiles.boxes):
+        spilled, spilled_indices, _ = tiles.region(number)
+        chosen = in_box(spilled, tile_low, tile_high) & near_box(spilled, low, high, margin)
+        points.append(spilled[chosen])
+        indices.append(spilled_indices[chosen])
+    order = np.argsort(np.concatenate(indices))
+    return np.concatenate(points)[order], np.concatenate(indices)[order]
+
+
+def _write(tiles: _Tiles, owned: list[_Owned], target: Path) -> tuple[list[FilledHole], int]:
+    """Writes the filled cloud as `attributes.filled_cloud` makes it: the input points in
+    order with their attributes, normals, ``is_filled``, ``confidence`` and ``hole_id``, then
+    the new points hole by hole (`owned`, in the order of their first rim points). Returns
+    the holes (new point indices in the output) and the number of new points."""
+    n, template = tiles.survey.count, tiles.survey.template
     with tempfile.TemporaryFile() as backing:
         normals, hole_id = _per_point(tiles, owned, backing)
         holes, count, lowest = [], n, tiles.survey.lowest
@@ -423,7 +527,7 @@ def _write(tiles: _Tiles, target: Path) -> tuple[list[FilledHole], int]:
 
 
 def _per_point(
-    tiles: _Tiles, owned: list[tuple[FilledHole, int]], backing: Any
+    tiles: _Tiles, owned: list[_Owned], backing: Any
 ) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
     """Every input point's voted normal and hole id (of the hole whose rim it is on, else -1),
     memory-mapped on `backing`, a temporary file."""

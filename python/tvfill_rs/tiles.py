@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from ._geometry import Frame
 from ._graph import components, groups
+from .boundary import Boundary
 from .cloud import Cloud, WholeCloud
 from .holes import Detection, Hole, detect_holes
 from .holes.classify import SortedByX, hole_frame, hole_of_loop
@@ -204,8 +205,8 @@ def fill_tile(job: TileJob) -> Any:
     return TileFill(
         region[in_core],
         result.normals[:first_new][in_core],
-        _rows(result.field, in_core, region),
-        _rows(result.detection, in_core, region),
+        kept_rows(result.field, in_core, region),
+        kept_rows(result.detection, in_core, region),
         holes,
         result.points[first_new:],
         result.normals[first_new:],
@@ -240,10 +241,13 @@ def merged(cloud: Cloud, jobs: list[TileJob], fills: Iterable[TileFill]) -> Any:
     for fill in fills:
         if field is None:
             rows = len(fill.core)
-            field, detection = _allocated(fill.field, n, rows), _allocated(fill.detection, n, rows)
+            field, detection = (
+                allocated_record(fill.field, n, rows),
+                allocated_record(fill.detection, n, rows),
+            )
         normals[fill.core] = fill.normals
-        _place(field, fill.field, fill.core)
-        _place(detection, fill.detection, fill.core)
+        place_rows(field, fill.field, fill.core)
+        place_rows(detection, fill.detection, fill.core)
         owned += [(filled, fill.points, fill.new_normals, fill.confidence) for filled in fill.holes]
     if field is None or detection is None:
         raise ValueError("a cloud cut into no tiles")  # tiles_of always gives one at least
@@ -263,10 +267,8 @@ def merged(cloud: Cloud, jobs: list[TileJob], fills: Iterable[TileFill]) -> Any:
     is_filled = np.zeros(len(merged_points), dtype=bool)
     is_filled[n:] = True
     nothing = np.empty(0, dtype=np.int64)
-    reach = jobs[0].reach
     for hole in unseen_holes(cloud, detection, [h.hole for h in holes]):
-        reason = f"no tile holds the whole hole: its rim reaches beyond the tiles' halo ({reach:.4g} out)"
-        holes.append(FilledHole(hole, nothing, nothing, "none", reason))
+        holes.append(FilledHole(hole, nothing, nothing, "none", unseen_reason(jobs[0].reach)))
     holes.sort(key=lambda filled: int(filled.hole.boundary.min()))
     detection = dataclasses.replace(detection, holes=[h.hole for h in holes], field=field)
     return FillResult(
@@ -276,31 +278,42 @@ def merged(cloud: Cloud, jobs: list[TileJob], fills: Iterable[TileFill]) -> Any:
 
 def unseen_holes(cloud: Cloud, detection: Detection, seen: list[Hole]) -> list[Hole]:
     """The holes too large for any tile to see whole (their rims cross a halo's edge, where
-    they run into its cut): the whole cloud's boundary points on no rim a tile found, linked
-    and walked into loops as detection does, and each closed loop whose empty side is inside
-    it (`hole_frame`). Only boundary points are searched, a small share of the cloud."""
+    they run into its cut): the closed loops of the whole cloud's boundary points on no rim a
+    tile found (`unseen_loops`), each made a hole as detection makes one."""
     boundary, d = detection.boundary, detection.boundary.spacing
     points = cloud.points
     taken = np.zeros(len(points), dtype=bool)
     for hole in seen:
         taken[np.concatenate([hole.boundary, *hole.islands])] = True
-    members = np.flatnonzero(boundary.mask & ~taken)
+    sample = SortedByX.of(cloud.spread())
+    return [
+        hole_of_loop(points, loop, "closed", [], seen_in, detection.features, boundary.normals, d, sample)
+        for loop, seen_in in unseen_loops(points, boundary, np.flatnonzero(boundary.mask & ~taken))
+    ]
+
+
+def unseen_loops(points: Array, boundary: Boundary, members: Indices) -> list[tuple[Indices, Frame]]:
+    """The boundary points `members` linked and walked into loops as detection does, and each
+    closed loop whose empty side is inside it (`hole_frame`), with the plane it is seen in.
+    Only those points' boundary values are read: `points` and `boundary` may be those points
+    alone."""
+    d = boundary.spacing
     defaults = inspect.signature(detect_holes).parameters  # detection's link and smallest loop
     link = defaults["link"].default * d
     i, j = linked_pairs(points, members, boundary.gap_directions, link)
-    sample = SortedByX.of(cloud.spread())
     found = []
     for group in groups(components(len(members), i, j), min_size=defaults["min_points"].default):
         loop, closed = order_loop(points, members[group], boundary, link)
         frame = Frame.fit(points, boundary.normals, loop)
         seen_in = hole_frame(points, boundary.gap_directions, loop, frame, d) if closed else None
         if seen_in is not None:
-            found.append(
-                hole_of_loop(
-                    points, loop, "closed", [], seen_in, detection.features, boundary.normals, d, sample
-                )
-            )
+            found.append((loop, seen_in))
     return found
+
+
+def unseen_reason(reach: float) -> str:
+    """Why a hole no tile sees whole is left unfilled."""
+    return f"no tile holds the whole hole: its rim reaches beyond the tiles' halo ({reach:.4g} out)"
 
 
 def mapped_hole(hole: Hole, region: Indices) -> Hole:
@@ -324,7 +337,7 @@ def _is_record(value: Any) -> bool:
     return dataclasses.is_dataclass(value) and not isinstance(value, type)
 
 
-def _rows(record: Any, keep: NDArray[np.bool_], region: Indices) -> Any:
+def kept_rows(record: Any, keep: NDArray[np.bool_], region: Indices) -> Any:
     """A record (TensorField, Boundary, Features, Detection) of a tile's region cut to the
     points `keep`s: its per-point arrays to those rows, its index lists (edge sets, loops) to
     those starting at a kept point, in the whole cloud's indices."""
@@ -334,7 +347,7 @@ def _rows(record: Any, keep: NDArray[np.bool_], region: Indices) -> Any:
         if field.name in _NOT_GIVEN:
             changes[field.name] = _NOT_GIVEN[field.name]
         elif _is_record(value):
-            changes[field.name] = _rows(value, keep, region)
+            changes[field.name] = kept_rows(value, keep, region)
         elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(region):
             changes[field.name] = value[keep]
         elif isinstance(value, list) and field.name in _INDEX_LISTS:
@@ -342,15 +355,15 @@ def _rows(record: Any, keep: NDArray[np.bool_], region: Indices) -> Any:
     return dataclasses.replace(record, **changes)
 
 
-def _allocated(record: Any, n: int, rows: int) -> Any:
-    """A whole-cloud record shaped like a tile's (`_rows`, of `rows` points): zeros for its
+def allocated_record(record: Any, n: int, rows: int) -> Any:
+    """A whole-cloud record shaped like a tile's (`kept_rows`, of `rows` points): zeros for its
     per-point arrays, empty index lists; everything else as the tile's (the tiles share the
     cloud's spacing and statistics)."""
     changes: dict[str, Any] = {}
     for field in dataclasses.fields(record):
         value = getattr(record, field.name)
         if _is_record(value):
-            changes[field.name] = _allocated(value, n, rows)
+            changes[field.name] = allocated_record(value, n, rows)
         elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == rows:
             changes[field.name] = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
         elif isinstance(value, list) and field.name in _INDEX_LISTS:
@@ -358,12 +371,12 @@ def _allocated(record: Any, n: int, rows: int) -> Any:
     return dataclasses.replace(record, **changes)
 
 
-def _place(whole: Any, record: Any, core: Indices) -> None:
-    """Puts a tile's rows (`_rows`) in the whole cloud's record (`_allocated`), in place."""
+def place_rows(whole: Any, record: Any, core: Indices) -> None:
+    """Puts a tile's rows (`kept_rows`) in the whole cloud's record (`allocated_record`), in place."""
     for field in dataclasses.fields(record):
         value, target = getattr(record, field.name), getattr(whole, field.name)
         if _is_record(value):
-            _place(target, value, core)
+            place_rows(target, value, core)
         elif isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(core):
             target[core] = value
         elif isinstance(value, list) and field.name in _INDEX_LISTS:
