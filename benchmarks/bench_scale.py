@@ -3,9 +3,10 @@
     python -m benchmarks.bench_scale [--points 4000000] [--tile-points 1000000] [--scans 20]
 
 - one large generated scan (a height field of planes and curved patches, jittered grid, one
-  hole per 8,000 points) filled whole, in tiles in one process, and in tiles on a 2-worker
-  local Dask cluster: wall time, peak resident memory of each process, and whether the
-  results agree (new points, largest distance between the two sets, in d);
+  hole per 8,000 points) filled whole, in tiles in one process, in tiles on a 2-worker local
+  Dask cluster, and out of core from its PLY file: wall time, peak resident memory of each
+  process, and whether the results agree (new points, largest distance between the two sets,
+  in d);
 - a batch of `--scans` generated scans (PLY files) filled one after another in one process
   and on a 2-worker local cluster (one task per scan): wall time and speed-up, outputs
   compared byte for byte.
@@ -43,8 +44,14 @@ def generated_scan(points: int, seed: int) -> np.ndarray:
     cloud = np.column_stack([grid, z])
     keep = np.ones(len(cloud), dtype=bool)
     for _ in range(max(1, points // 8_000)):
-        centre, radius = cloud[rng.integers(len(cloud))], rng.uniform(3, 10)
-        keep &= np.sum((cloud - centre) ** 2, axis=1) > radius**2
+        centre, radius = rng.integers(len(cloud)), rng.uniform(3, 10)
+        # The grid's points within the radius in x and y (point i * side + j at about (i, j)).
+        row, column = divmod(int(centre), side)
+        reach = int(radius) + 2
+        rows = np.arange(max(0, row - reach), min(side, row + reach + 1))
+        columns = np.arange(max(0, column - reach), min(side, column + reach + 1))
+        near = (rows[:, None] * side + columns[None, :]).ravel()
+        keep[near[np.sum((cloud[near] - cloud[centre]) ** 2, axis=1) <= radius**2]] = False
     return cloud[keep] + np.array([500_000.0, 4_000_000.0, 100.0])
 
 
@@ -54,19 +61,28 @@ def child(mode: str, path: str, tile_points: int) -> dict:
 import json, resource, sys, time
 import numpy as np
 import tvfill_rs as tv
-points = np.load({path!r})
 start = time.perf_counter()
+if {mode!r} == "outofcore":  # from the scan's PLY file to a PLY file
+    options = tv.FillOptions(tile_points={tile_points})
+    tv.fill_file_streamed({path!r} + ".ply", {path!r} + ".out.ply", options)
+else:
+    points = np.load({path!r})
 if {mode!r} == "whole":
     result = tv.fill_holes(points)
 elif {mode!r} == "tiles":
     result = tv.fill_holes(points, tile_points={tile_points})
-else:
+elif {mode!r} == "cluster":
     result = tv.distributed.fill_tiles(points, workers=2, tile_points={tile_points})
 seconds = time.perf_counter() - start
-np.save({path!r} + ".{mode}.npy", result.new_points)
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-print(json.dumps({{"seconds": seconds, "peak_gb": peak, "new": int(result.is_filled.sum()),
-                  "holes": len(result.holes)}}))
+if {mode!r} == "outofcore":
+    filled = tv.read({path!r} + ".out.ply")
+    added = filled.attributes["is_filled"] == 1
+    new, holes = filled.points[added], int(filled.attributes["hole_id"].max()) + 1
+else:
+    new, holes = result.new_points, len(result.holes)
+np.save({path!r} + ".{mode}.npy", new)
+print(json.dumps({{"seconds": seconds, "peak_gb": peak, "new": len(new), "holes": holes}}))
 """
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -81,7 +97,9 @@ def large(points: int, tile_points: int) -> None:
     with tempfile.TemporaryDirectory() as folder:
         path = str(Path(folder) / "scan.npy")
         np.save(path, cloud)
-        runs = {mode: child(mode, path, tile_points) for mode in ("whole", "tiles", "cluster")}
+        tv.write(path + ".ply", cloud)
+        modes = ("whole", "tiles", "cluster", "outofcore")
+        runs = {mode: child(mode, path, tile_points) for mode in modes}
         whole = np.load(path + ".whole.npy")
         for mode, run in runs.items():
             new = np.load(path + f".{mode}.npy")
@@ -92,7 +110,8 @@ def large(points: int, tile_points: int) -> None:
                 f"| {mode} | {run['seconds']:.1f} s | {run['peak_gb']:.2f} GB | {run['new']:,} | "
                 f"{run['holes']} | {apart:.2g} |"
             )
-    print("(cluster: the client process's peak; each worker holds one tile and its halo)")
+    print("(cluster: the client process's peak; each worker holds one tile and its halo;")
+    print(" outofcore: from a PLY file to a PLY file, tvfill_rs.outofcore)")
 
 
 def batch(count: int) -> None:

@@ -7,7 +7,7 @@ best read in multiples of the cloud's spacing ``d`` (see :func:`spacing`).
 
 from importlib.metadata import PackageNotFoundError, version
 
-from . import distributed
+from . import distributed, outofcore
 from .attributes import filled_cloud, new_point_attributes
 from .boundary import Boundary, detect_boundary
 from .cloud import Cloud, knn, spacing
@@ -17,6 +17,7 @@ from .features import Features, detect_features
 from .fill import HoleFill, fill_hole
 from .holes import Detection, Hole, detect_holes, detection_field, find_holes
 from .io import PointCloud, from_open3d, from_trimesh, read, to_open3d, to_trimesh, write
+from .outofcore import fill_file_streamed
 from .pipeline import FilledHole, FillResult, fill_holes
 from .scans import FillOptions, fill_file
 from .voting import DEFAULT_SIGMA_PER_SPACING, VOTE_REACH, TensorField, eigh3, vote, vote_at
@@ -48,6 +49,7 @@ __all__ = [
     "detect_holes",
     "detection_field",
     "fill_file",
+    "fill_file_streamed",
     "fill_hole",
     "fill_holes",
     "filled_cloud",
@@ -60,6 +62,7 @@ __all__ = [
     "eigh3",
     "knn",
     "new_point_attributes",
+    "outofcore",
     "read",
     "reconstruct_features",
     "spacing",

@@ -119,7 +119,7 @@ def new_point_attributes(attributes: dict[str, NDArray[Any]], result: FillResult
         extended["normals"] = np.concatenate([attributes["normals"], result.normals[n:]])
     if len(new) == 0:
         return {name: np.asarray(values) for name, values in attributes.items()}
-    index, distance = _neighbours(result.points, n)
+    index, distance = _neighbours(result, n)
     nearest = _first_input(index, n)
     if measured:
         columns = np.column_stack([values.reshape(n, -1).astype(np.float64) for values in measured.values()])
@@ -144,14 +144,21 @@ def _as_type(values: Array, dtype: np.dtype[Any]) -> NDArray[Any]:
     return values.astype(dtype)
 
 
-def _neighbours(points: Array, n: int) -> tuple[Indices, Array]:
-    """The nearest points (itself included) of each new point (`points[n:]`) among all
-    points, and their distances, from one tree of the input points and one of the new ones;
-    at least one input point among them."""
+def _neighbours(result: FillResult, n: int) -> tuple[Indices, Array]:
+    """The nearest points (itself included) of each new point among the input points and the
+    new points of its own hole, and their distances; at least one input point among them. A
+    hole's are the same whichever other holes are filled (a tile's, out of core)."""
+    points = result.points
     new = points[n:]
     from_inputs = knn(points[:n], _NEIGHBOURS, new)
-    from_new = knn(new, min(_NEIGHBOURS + 1, len(new)), new)
-    index = np.concatenate([from_inputs[0], from_new[0] + n], axis=1)
+    from_new = (np.full((len(new), _NEIGHBOURS + 1), n), np.full((len(new), _NEIGHBOURS + 1), np.inf))
+    for hole in result.holes:
+        members = hole.new_points - n
+        if len(members):
+            found, apart = knn(new[members], min(_NEIGHBOURS + 1, len(members)), new[members])
+            from_new[0][members, : found.shape[1]] = members[found] + n
+            from_new[1][members, : found.shape[1]] = apart
+    index = np.concatenate([from_inputs[0], from_new[0]], axis=1)
     distance = np.concatenate([from_inputs[1], from_new[1]], axis=1)
     order = np.argsort(distance, axis=1, kind="stable")
     index, distance = np.take_along_axis(index, order, 1), np.take_along_axis(distance, order, 1)
