@@ -30,31 +30,6 @@ import tvfill_rs as tv
 from tests.support import shapes
 
 
-def generated_scan(points: int, seed: int) -> np.ndarray:
-    """A height field z = f(x, y) of flat stretches and bumps (radius 20-60 d, up to 15 d
-    high), sampled on a jittered grid of spacing 1, with one hole (radius 3-10) per 8,000
-    points, at a georeferenced offset."""
-    rng = np.random.default_rng(seed)
-    side = int(np.sqrt(points))
-    grid = shapes.jittered_grid(side, side, 1.0, rng)
-    z = np.zeros(len(grid))
-    for _ in range(max(1, points // 40_000)):
-        centre, radius = rng.uniform(0, side, 2), rng.uniform(20, 60)
-        z += rng.uniform(-15, 15) * np.exp(-np.sum((grid - centre) ** 2, axis=1) / radius**2)
-    cloud = np.column_stack([grid, z])
-    keep = np.ones(len(cloud), dtype=bool)
-    for _ in range(max(1, points // 8_000)):
-        centre, radius = rng.integers(len(cloud)), rng.uniform(3, 10)
-        # The grid's points within the radius in x and y (point i * side + j at about (i, j)).
-        row, column = divmod(int(centre), side)
-        reach = int(radius) + 2
-        rows = np.arange(max(0, row - reach), min(side, row + reach + 1))
-        columns = np.arange(max(0, column - reach), min(side, column + reach + 1))
-        near = (rows[:, None] * side + columns[None, :]).ravel()
-        keep[near[np.sum((cloud[near] - cloud[centre]) ** 2, axis=1) <= radius**2]] = False
-    return cloud[keep] + np.array([500_000.0, 4_000_000.0, 100.0])
-
-
 def child(mode: str, path: str, tile_points: int) -> dict:
     """Runs one fill in a child process: its time, peak memory and result."""
     code = f"""
@@ -89,7 +64,7 @@ print(json.dumps({{"seconds": seconds, "peak_gb": peak, "new": len(new), "holes"
 
 
 def large(points: int, tile_points: int) -> None:
-    cloud = generated_scan(points, 0)
+    cloud = shapes.height_field_scan(points, 0)
     d = tv.spacing(cloud)
     print(f"one scan of {len(cloud):,} points, tiles of {tile_points:,}")
     print("| run | wall time | peak memory (process) | new points | holes | max distance to whole (d) |")
@@ -120,7 +95,7 @@ def batch(count: int) -> None:
         scans = []
         for number in range(count):
             path = root / f"scan{number:02d}.ply"
-            tv.write(path, generated_scan(200_000, number + 1))
+            tv.write(path, shapes.height_field_scan(200_000, number + 1))
             scans.append(path)
         (root / "one").mkdir()
         start = time.perf_counter()

@@ -1,6 +1,8 @@
 """A scan filled out of core (read in chunks, filled tile by tile, written as it streams)
 against the same scan filled in memory in tiles: the same statistics, the same output file."""
 
+import os
+import resource
 import subprocess
 import sys
 
@@ -148,3 +150,28 @@ def test_a_hole_too_large_for_the_halo_is_reported_out_of_core_too(tmp_path, mon
     assert "no tile holds the whole hole" in large[0]["reason"]
     assert streamed.report() == {**in_memory.report(), "output": str(tmp_path / "streamed.ply")}
     assert (tmp_path / "streamed.ply").read_bytes() == (tmp_path / "memory.ply").read_bytes()
+
+
+@pytest.mark.skipif(
+    not os.environ.get("TVFILL_LARGE_SCAN"),
+    reason="a 12M-point scan, about 12 minutes: set TVFILL_LARGE_SCAN=1",
+)
+def test_a_12m_point_scan_is_filled_out_of_core_in_bounded_memory(tmp_path):
+    """`tvfill fill BIG.las -o OUT.las --tile-points 1000000` on a generated scan of 12M
+    points (1,500 holes): peak resident memory under 2.5 GB, the in-memory fill's file."""
+    source = scan_file(tmp_path / "big.las", shapes.height_field_scan(12_000_000, 3))
+    command = [
+        sys.executable,
+        "-m",
+        "tvfill_rs.cli",
+        "fill",
+        str(source),
+        "-o",
+        str(tmp_path / "streamed.las"),
+    ]
+    done = subprocess.run([*command, "--tile-points", "1000000", "--quiet"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024  # the largest child's
+    assert peak < 2.5 * 2**30, f"peak resident memory {peak / 2**30:.2f} GB"
+    fill_file(source, tmp_path / "memory.las", FillOptions(tile_points=1_000_000))
+    assert (tmp_path / "streamed.las").read_bytes() == (tmp_path / "memory.las").read_bytes()

@@ -45,8 +45,9 @@ from .holes.classify import SortedByX, hole_of_loop
 from .holes.sampling import subset_distance
 from .pipeline import FilledHole
 from .progress import Progress
-from .scans import FillOptions, filled_rows
+from .scans import FillOptions, checked_output, filled_rows
 from .tiles import (
+    BOX_POINTS,
     TILE_HOLE_RADIUS,
     UNCLOSED_WITH_TILES,
     Tile,
@@ -120,7 +121,8 @@ def fill_file_streamed(
 ) -> StreamedFill:
     """`scans.fill_file` of a cloud too large for memory, in tiles of about
     ``options.tile_points`` points (see the module): the same output file."""
-    source, target = Path(source), Path(target)
+    source, target = Path(source), checked_output(target, [Path(source)])
+    source, workers = Path(source), _validate.workers(workers)
     report = progress if progress is not None else Progress(False)
     if options.tile_points is None:
         raise InvalidParameterError("a fill out of core needs tile_points")
@@ -159,7 +161,7 @@ def fill_file_streamed(
                 steps.done(f"{_fill_tile(tiles, number, settings)} hole(s)")
         finally:
             steps.close()
-        with report.stage("holes larger than the halo"):
+        with report.stage("holes no tile holds whole"):
             owned = _holes(tiles, settings)
         with report.stage(f"writing {target}"):
             holes, new = _write(tiles, owned, target)
@@ -192,11 +194,13 @@ class _Survey:
     lowest: Array  #: the lowest corner of the points
     sample: Indices  #: the sample points' indices, in the order `Cloud` takes them
     sample_points: Array
+    box_points: Array  #: the points the tiles' boxes are cut from (`tiles.hashed_sample`)
 
 
 def _survey(source: Path) -> _Survey:
-    """The count of points and the sample points: those of smallest (coordinate hash, index)."""
-    keep = int(_core.SAMPLE_POINTS)
+    """The count of points, the sample points (those of smallest (coordinate hash, index)) and
+    the points the boxes are cut from (the BOX_POINTS of smallest hash)."""
+    keep = max(BOX_POINTS, int(_core.SAMPLE_POINTS))
     hashes = np.empty(0, dtype=np.uint64)
     indices = np.empty(0, dtype=np.int64)
     points = np.empty((0, 3))
@@ -209,12 +213,15 @@ def _survey(source: Path) -> _Survey:
         hashes = np.concatenate([hashes, _core.coordinate_hashes(np.ascontiguousarray(chunk.points))])
         indices = np.concatenate([indices, np.arange(count, count + len(chunk))])
         points = np.concatenate([points, chunk.points])
-        order = np.lexsort((indices, hashes))[:keep]
-        hashes, indices, points = hashes[order], indices[order], points[order]
+        if len(hashes) > keep:  # equal hashes are equal points: either is the same sample
+            smallest = np.argpartition(hashes, keep)[:keep]
+            hashes, indices, points = hashes[smallest], indices[smallest], points[smallest]
         count += len(chunk)
     if count < 17 or template is None:
         raise InvalidInputError(f"{source}: points has {count} points, at least 17 are needed")
-    return _Survey(count, template, lowest, indices, np.ascontiguousarray(points))
+    order = np.lexsort((indices, hashes))
+    sample = order[: int(_core.SAMPLE_POINTS)]
+    return _Survey(count, template, lowest, indices[sample], np.ascontiguousarray(points[sample]), points)
 
 
 def _chunks(source: Path) -> Iterator[tuple[int, io.PointCloud]]:
@@ -249,8 +256,7 @@ class _Tiles:
 
     def __init__(self, folder: Path, source: Path, survey: _Survey, whole: WholeCloud, tile_points: int):
         self.folder, self.source, self.survey = folder, source, survey
-        spread = whole.spread
-        self.boxes = boxes_of(spread, max(1, tile_points * len(spread) // survey.count))
+        self.boxes = boxes_of(survey.box_points, survey.count, tile_points)
         self.names = list(survey.template.attributes)
         self.halo = 0.0
 

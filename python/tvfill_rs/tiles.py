@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _core
 from ._geometry import Frame
 from ._graph import components, groups
 from .boundary import Boundary
@@ -62,18 +63,32 @@ class Tile:
     region: Indices
 
 
-def boxes_of(points: Array, tile_points: int) -> list[tuple[Array, Array]]:
-    """Boxes (low, high) of at most `tile_points` of `points` each: each box halved at the
-    median of its longest side, in coordinates alone (the same boxes for any order of the
-    points). They cover all space; a point belongs to the box with ``low <= p < high``."""
+#: The boxes are cut from this many of the cloud's points: those of smallest coordinate hash
+#: (`hashed_sample`), the same for any order of the points and picked from a stream of them.
+BOX_POINTS = 50_000
+
+
+def hashed_sample(points: Array, count: int = BOX_POINTS) -> Indices:
+    """The indices of the `count` points of smallest coordinate hash (all, for fewer points)."""
+    if len(points) <= count:
+        return np.arange(len(points))
+    return np.sort(np.argpartition(_core.coordinate_hashes(points), count)[:count])
+
+
+def boxes_of(sample: Array, count: int, tile_points: int) -> list[tuple[Array, Array]]:
+    """Boxes (low, high) of about `tile_points` of a cloud's `count` points each, from points
+    `sample`d from it (`hashed_sample`; all of them: at most `tile_points` each): each box
+    halved at the median of its longest side, in coordinates alone. They cover all space; a
+    point belongs to the box with ``low <= p < high``."""
+    most = max(1, tile_points * len(sample) // count)
     boxes: list[tuple[Array, Array]] = []
-    pending = [(np.full(3, -np.inf), np.full(3, np.inf), points)]
+    pending = [(np.full(3, -np.inf), np.full(3, np.inf), sample)]
     while pending:
         low, high, inside = pending.pop()  # never empty: a cut leaves points on both sides
         axis = int(np.argmax(np.ptp(inside, axis=0)))
         cut = float(np.partition(inside[:, axis], len(inside) // 2)[len(inside) // 2])
         below = inside[:, axis] < cut
-        if len(inside) <= tile_points or not below.any():  # all equal along the axis: no cut
+        if len(inside) <= most or not below.any():  # all equal along the axis: no cut
             boxes.append((low, high))
             continue
         upper, lower = low.copy(), high.copy()
@@ -94,7 +109,7 @@ def near_box(points: Array, low: Array, high: Array, margin: float) -> NDArray[n
 
 
 def tiles_of(points: Array, tile_points: int, halo: float) -> list[Tile]:
-    """The cloud cut into boxes of at most `tile_points` points (`boxes_of`), each with the
+    """The cloud cut into boxes of about `tile_points` points (`boxes_of`), each with the
     points within `halo` of it."""
     return [
         Tile(
@@ -103,7 +118,7 @@ def tiles_of(points: Array, tile_points: int, halo: float) -> list[Tile]:
             np.flatnonzero(in_box(points, low, high)),
             np.flatnonzero(near_box(points, low, high, halo)),
         )
-        for low, high in boxes_of(points, tile_points)
+        for low, high in boxes_of(points[hashed_sample(points)], len(points), tile_points)
     ]
 
 

@@ -220,3 +220,28 @@ def random_cube_surface(size: float, rng: np.random.Generator) -> Array:
         points[on, axis] = (face[on] % 2) * size
         points[np.ix_(on, others)] = uv[on]
     return points
+
+
+def height_field_scan(points: int, seed: int) -> Array:
+    """A height field z = f(x, y) of flat stretches and bumps (radius 20-60 d, up to 15 d
+    high), sampled on a jittered grid of spacing 1, with one hole (radius 3-10) per 8,000
+    points, at a georeferenced offset."""
+    rng = np.random.default_rng(seed)
+    side = int(np.sqrt(points))
+    grid = jittered_grid(side, side, 1.0, rng)
+    z = np.zeros(len(grid))
+    for _ in range(max(1, points // 40_000)):
+        centre, radius = rng.uniform(0, side, 2), rng.uniform(20, 60)
+        z += rng.uniform(-15, 15) * np.exp(-np.sum((grid - centre) ** 2, axis=1) / radius**2)
+    cloud = np.column_stack([grid, z])
+    keep = np.ones(len(cloud), dtype=bool)
+    for _ in range(max(1, points // 8_000)):
+        centre, radius = rng.integers(len(cloud)), rng.uniform(3, 10)
+        # The grid's points within the radius in x and y (point i * side + j at about (i, j)).
+        row, column = divmod(int(centre), side)
+        reach = int(radius) + 2
+        rows = np.arange(max(0, row - reach), min(side, row + reach + 1))
+        columns = np.arange(max(0, column - reach), min(side, column + reach + 1))
+        near = (rows[:, None] * side + columns[None, :]).ravel()
+        keep[near[np.sum((cloud[near] - cloud[centre]) ** 2, axis=1) <= radius**2]] = False
+    return cloud[keep] + np.array([500_000.0, 4_000_000.0, 100.0])
