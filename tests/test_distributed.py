@@ -192,9 +192,18 @@ def test_tiles_on_a_local_cluster_give_the_untiled_fill():
 
 
 def test_a_large_scan_of_a_batch_is_filled_in_tiles_on_the_cluster(scans, tmp_path):
+    """The plane out of core, its tiles tasks; the random sphere in memory (its holes are
+    searched on an even subset), its tiles tasks too: the command line's outputs."""
     paths, local = scans
     options = tv.FillOptions(tile_points=4000, max_hole_radius=8.0)
     reports = tv.distributed.fill_files(paths[:2], tmp_path / "out", workers=2, options=options)
+    tiled_here = [*paths[:2], "-o", tmp_path / "here", "--tile-points", 4000, "--max-hole-radius", 8]
+    code, _, err = finished(tvfill("fill", *tiled_here))
+    assert code == 0, err
+    assert "sampled irregularly" in err and err.count("filling it in memory") == 1  # the sphere
+    for path in paths[:2]:
+        name = f"{path.stem}_filled.ply"
+        assert (tmp_path / "out" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
     for path, report in zip(paths[:2], reports):
         alone = tv.fill_holes(tv.read(path).points, max_hole_radius=8.0)
         tiled = tv.read(report["output"])

@@ -198,7 +198,7 @@ def _fill(args: argparse.Namespace) -> None:
             if not args.quiet:
                 print(f"{outputs[i]} is complete: skipped")
             return {"input": str(sources[i]), "output": str(outputs[i]), "skipped": "its output is complete"}
-        if options.tile_points is not None and not (args.html or args.png):
+        if not (args.html or args.png):
             streamed = _fill_out_of_core(sources[i], outputs[i], options, progress, args.quiet)
             if streamed is not None:
                 return streamed
@@ -224,18 +224,14 @@ def _fill(args: argparse.Namespace) -> None:
 def _fill_out_of_core(
     source: Path, target: Path, options: FillOptions, progress: Progress, quiet: bool
 ) -> dict[str, Any] | None:
-    """`tvfill fill --tile-points` of a scan that can be read in chunks to a file that can be
-    written as it streams (:mod:`tvfill_rs.outofcore`): its report entry, or None (with a
-    note) where the cloud needs a fill in memory."""
-    from .outofcore import NeedsMemory, fill_file_streamed, streams
+    """`tvfill fill --tile-points` out of core where it applies (:mod:`tvfill_rs.outofcore`):
+    its report entry, or None (with a note where the cloud needs a fill in memory)."""
+    from .outofcore import fill_if_streams
 
-    if not streams(source, target):
-        return None
-    try:
-        done = fill_file_streamed(source, target, options, progress=progress)
-    except NeedsMemory as reason:
-        if not quiet:
-            print(f"{reason}: filling it in memory", file=sys.stderr)
+    done, refused = fill_if_streams(source, target, options, progress=progress)
+    if refused and not quiet:
+        print(f"{refused}: filling it in memory", file=sys.stderr)
+    if done is None:
         return None
     if not quiet:
         for row in done.holes:

@@ -19,6 +19,7 @@ from typing import Any
 
 from . import _validate
 from .errors import InvalidParameterError, TvfillError
+from .outofcore import fill_if_streams
 from .pipeline import FillResult, fill_holes
 from .progress import Progress
 from .scans import FillOptions, fill_file, output_is_current, outputs_in
@@ -124,12 +125,16 @@ def fill_tiles(
 def _fill_task(source: str, target: str, options: FillOptions, threads: int | None) -> dict[str, Any]:
     """One scan, on a worker: its report, or its failure as a report. A scan of more than
     ``options.tile_points`` points has its tiles filled as tasks of their own, on any worker
-    (this task waits for them without holding its worker's thread)."""
+    (this task waits for them without holding its worker's thread), out of core where it
+    streams (`outofcore.fill_if_streams`, as ``tvfill fill`` does)."""
     try:
         if options.tile_points is None:
             return fill_file(source, target, options, workers=threads).report()
         with _dask().worker_client() as client:
             tiles = _mapped_on(client, threads)
+            streamed, _ = fill_if_streams(source, target, options, workers=threads, tile_map=tiles)
+            if streamed is not None:
+                return streamed.report()
             return fill_file(source, target, options, workers=threads, tile_map=tiles).report()
     except _SCAN_ERRORS as error:
         return _failure(Path(source), error)

@@ -43,7 +43,7 @@ from .errors import InvalidInputError, InvalidParameterError
 from .holes import Hole, detect_holes
 from .holes.classify import SortedByX, hole_of_loop
 from .holes.sampling import subset_distance
-from .pipeline import FilledHole
+from .pipeline import FilledHole, TileMap
 from .progress import Progress
 from .scans import FillOptions, checked_output, filled_rows
 from .tiles import (
@@ -88,6 +88,29 @@ def streams(source: str | os.PathLike[str], target: str | os.PathLike[str]) -> b
     return io.streams(source) and Path(target).suffix.lower() in (".las", ".laz", ".ply")
 
 
+def fill_if_streams(
+    source: str | os.PathLike[str],
+    target: str | os.PathLike[str],
+    options: FillOptions,
+    *,
+    workers: int | None = None,
+    progress: Progress | None = None,
+    tile_map: TileMap | None = None,
+) -> tuple[StreamedFill | None, str]:
+    """`fill_file_streamed` where a fill out of core applies (``options.tile_points`` given,
+    LAS/LAZ or binary PLY in and out) and takes the cloud: its result and "". Else None (the
+    scan is to be filled in memory) and why out of core does not take it ("" where it does
+    not apply)."""
+    if options.tile_points is None or not streams(source, target):
+        return None, ""
+    try:
+        return fill_file_streamed(
+            source, target, options, workers=workers, progress=progress, tile_map=tile_map
+        ), ""
+    except NeedsMemory as reason:
+        return None, str(reason)
+
+
 @dataclasses.dataclass(frozen=True)
 class StreamedFill:
     """A scan filled out of core: what `ScanFill` tells of one filled in memory."""
@@ -118,9 +141,12 @@ def fill_file_streamed(
     *,
     workers: int | None = None,
     progress: Progress | None = None,
+    tile_map: TileMap | None = None,
 ) -> StreamedFill:
     """`scans.fill_file` of a cloud too large for memory, in tiles of about
-    ``options.tile_points`` points (see the module): the same output file."""
+    ``options.tile_points`` points (see the module): the same output file. `tile_map`: how
+    the tiles are filled (`fill_tile` of each `TileTask`), like ``map`` (the default), e.g.
+    as tasks of a Dask cluster whose workers see the output's folder."""
     source, target = Path(source), checked_output(target, [Path(source)])
     source, workers = Path(source), _validate.workers(workers)
     report = progress if progress is not None else Progress(False)
@@ -154,15 +180,16 @@ def fill_file_streamed(
             with report.stage("spilling again with a wider halo"):
                 tiles.spill(halo(d))
         _check_searched_whole(whole, source)
-        settings = _Settings(whole, sigma, limit, halo(d), _reach(limit, d), workers)
-        steps = report.steps("filling tiles", len(tiles.boxes), "tile")
+        settings = _Settings(whole, sigma, limit, halo(d), _reach(limit, d))
+        tasks = [TileTask(tiles, number, settings, workers) for number in range(len(tiles.boxes))]
+        steps = report.steps("filling tiles", len(tasks), "tile")
         try:
-            for number in range(len(tiles.boxes)):
-                steps.done(f"{_fill_tile(tiles, number, settings)} hole(s)")
+            for found in (tile_map or map)(fill_tile, tasks):
+                steps.done(f"{found} hole(s)")
         finally:
             steps.close()
         with report.stage("holes no tile holds whole"):
-            owned = _holes(tiles, settings)
+            owned = _holes(tiles, settings, workers)
         with report.stage(f"writing {target}"):
             holes, new = _write(tiles, owned, target)
     return StreamedFill(source, target, survey.count, new, d, len(tiles.boxes), filled_rows(holes, d))
@@ -177,6 +204,16 @@ class _Settings:
     limit: float | None  #: max_hole_radius
     halo: float
     reach: float  #: how far a hole's rim may reach out of its tile
+
+
+@dataclasses.dataclass(frozen=True)
+class TileTask:
+    """The fill of one tile out of core (`fill_tile`): picklable, a task of a Dask cluster
+    whose workers see the tiles' folder."""
+
+    tiles: _Tiles
+    number: int
+    settings: _Settings
     workers: int | None
 
 
@@ -351,10 +388,11 @@ def _check_searched_whole(whole: WholeCloud, source: Path) -> None:
         )
 
 
-def _fill_tile(tiles: _Tiles, number: int, settings: _Settings) -> int:
+def fill_tile(task: TileTask) -> int:
     """Fills one tile and keeps what it gives: its own points' normals and boundary points
     (their values, for `_holes`), its holes (indices in the cloud) and their new points with
     their normals, confidence and attributes. Returns the number of its holes."""
+    tiles, number, settings = task.tiles, task.number, task.settings
     low, high = tiles.boxes[number]
     points, indices, attributes = tiles.region(number)
     inside = near_box(points, low, high, settings.halo)
@@ -374,7 +412,7 @@ def _fill_tile(tiles: _Tiles, number: int, settings: _Settings) -> int:
             settings.sigma,
             settings.limit,
             settings.reach,
-            settings.workers,
+            task.workers,
         )
         result, in_core = filled_region(job)
         first_new = len(points)
@@ -415,7 +453,7 @@ def _fill_tile(tiles: _Tiles, number: int, settings: _Settings) -> int:
 _Owned = tuple[FilledHole, int]
 
 
-def _holes(tiles: _Tiles, settings: _Settings) -> list[_Owned]:
+def _holes(tiles: _Tiles, settings: _Settings, workers: int | None) -> list[_Owned]:
     """Every tile's holes and those too large for any tile to see whole (`tiles.unseen_holes`),
     in the order of their first rim points."""
     owned: list[_Owned] = []
@@ -429,14 +467,18 @@ def _holes(tiles: _Tiles, settings: _Settings) -> list[_Owned]:
     if boundaries:
         nothing = np.empty(0, dtype=np.int64)
         reason = unseen_reason(settings.reach)
-        for hole in _unseen(tiles, boundaries, [filled.hole for filled, _ in owned], settings):
+        for hole in _unseen(tiles, boundaries, [filled.hole for filled, _ in owned], settings, workers):
             owned.append((FilledHole(hole, nothing, nothing, "none", reason), -1))
     owned.sort(key=lambda each: int(each[0].hole.boundary.min()))
     return owned
 
 
 def _unseen(
-    tiles: _Tiles, boundaries: list[tuple[Indices, Array, Boundary]], seen: list[Hole], settings: _Settings
+    tiles: _Tiles,
+    boundaries: list[tuple[Indices, Array, Boundary]],
+    seen: list[Hole],
+    settings: _Settings,
+    workers: int | None,
 ) -> list[Hole]:
     """`tiles.unseen_holes` out of core: the loops of the cloud's boundary points on no rim a
     tile found (`unseen_loops`, from the tiles' boundary points alone), each made a hole in
@@ -457,9 +499,9 @@ def _unseen(
     for loop, seen_in in unseen_loops(points, boundary, np.flatnonzero(~taken)):
         low, high = points[loop].min(axis=0), points[loop].max(axis=0)
         region_points, region = _points_near(tiles, low, high, settings.halo)
-        cloud = Cloud.tile(region_points, settings.whole, settings.workers)
-        field = vote(cloud, sigma=settings.sigma, workers=settings.workers, stick_field=True)
-        detection = detect_holes(cloud, field, workers=settings.workers)
+        cloud = Cloud.tile(region_points, settings.whole, workers)
+        field = vote(cloud, sigma=settings.sigma, workers=workers, stick_field=True)
+        detection = detect_holes(cloud, field, workers=workers)
         d = detection.boundary.spacing
         sample = SortedByX.of(settings.whole.spread)
         rim = np.searchsorted(region, indices[loop])
