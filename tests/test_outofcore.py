@@ -45,7 +45,7 @@ def whole_statistics(path, tile_points):
     """The statistics out of core (the passes of `fill_file_streamed` up to the spacing)."""
     survey = outofcore._survey(path)
     whole = outofcore._sampled(path, survey, None)
-    tiles = outofcore._Tiles(path.parent / "spill", path, survey, whole, tile_points)
+    tiles = outofcore._Tiles(path.parent / "spill", path, survey, tile_points)
     tiles.folder.mkdir(exist_ok=True)
     tiles.spill(20.0)
     return outofcore._with_spacing(tiles, whole, None)

@@ -230,7 +230,7 @@ def _interpolate(
             )
         return product
 
-    harmonic = _conjugate_gradients(apply, rhs, diagonal)
+    harmonic = _conjugate_gradients(apply, rhs, diagonal, hole_of)
     return np.clip(trend + harmonic, lowest, highest)
 
 
@@ -252,7 +252,9 @@ def _same_side_graph(
     keep[np.arange(len(new)), np.argmax(index != new[:, None], axis=1)] = True  # at least the nearest
     sources = np.repeat(np.arange(len(new)), keep.sum(axis=1))
     targets = index[keep]
-    d = np.maximum(distance[keep], 1e-12 + 1e-9 * float(np.median(distance[:, 1])))
+    # Coincident points are kept apart by a floor of the point's own neighbourhood (nothing
+    # of other holes: a hole's values are the same whichever holes are filled with it).
+    d = np.maximum(distance[keep], np.broadcast_to(1e-12 + 1e-9 * distance[:, -1:], distance.shape)[keep])
     # Edges between two new points go both ways (the system must be symmetric).
     m = len(new)
     between = targets >= n
@@ -266,24 +268,36 @@ def _same_side_graph(
     return sources[first], targets[first], weights[first]
 
 
-def _conjugate_gradients(apply: Any, rhs: Array, diagonal: Array, limit: int = 5000) -> Array:
-    """Solves ``apply(u) = rhs`` (symmetric positive definite), column by column at once,
-    preconditioned by the diagonal."""
+def _conjugate_gradients(apply: Any, rhs: Array, diagonal: Array, group: Indices, limit: int = 5000) -> Array:
+    """Solves ``apply(u) = rhs`` (symmetric positive definite, and no row of one `group` linked
+    to another's: one group per hole), column by column at once, preconditioned by the
+    diagonal. Each group is solved as if alone, with its own step sizes and its own stop, its
+    sums taken over its rows in order: a hole's values do not depend on the holes solved with
+    it (those of a tile, or of the whole cloud)."""
+    count = int(group.max()) + 1 if len(group) else 0
+
+    def sums(values: Array) -> Array:  # (groups, columns): each group's sum of its rows
+        return np.stack(
+            [np.bincount(group, values[:, c], minlength=count) for c in range(values.shape[1])], 1
+        )
+
     u = rhs / diagonal[:, None]
     residual = rhs - apply(u)
-    scale = np.maximum(np.linalg.norm(rhs, axis=0), 1e-300)
+    scale = np.maximum(np.sqrt(sums(rhs * rhs)), 1e-300)
     z = residual / diagonal[:, None]
     direction = z.copy()
-    rz = np.einsum("ij,ij->j", residual, z)
+    rz = sums(residual * z)
+    active = np.ones(count, dtype=bool)
     for _ in range(limit):
-        if np.all(np.linalg.norm(residual, axis=0) <= _TOLERANCE * scale):
+        active &= ~np.all(np.sqrt(sums(residual * residual)) <= _TOLERANCE * scale, axis=1)
+        if not active.any():
             break
         product = apply(direction)
-        step = rz / np.maximum(np.einsum("ij,ij->j", direction, product), 1e-300)
-        u += step * direction
-        residual -= step * product
+        step = np.where(active[:, None], rz / np.maximum(sums(direction * product), 1e-300), 0.0)
+        u += step[group] * direction
+        residual -= step[group] * product
         z = residual / diagonal[:, None]
-        rz_next = np.einsum("ij,ij->j", residual, z)
-        direction = z + (rz_next / np.maximum(rz, 1e-300)) * direction
+        rz_next = sums(residual * z)
+        direction = z + (rz_next / np.maximum(rz, 1e-300))[group] * direction
         rz = rz_next
     return u

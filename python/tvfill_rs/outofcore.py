@@ -3,23 +3,24 @@ OUT.las --tile-points N``): read in chunks, filled tile by tile, written as it s
 
 Only a chunk of the file, or one tile and its halo, is in memory at a time:
 
-1. a pass over the file counts the points and keeps the sample points (the smallest hashes
-   of their coordinates, as `Cloud` picks them);
+1. a pass over the file counts the points and keeps those of smallest coordinate hash: the
+   sample points (as `Cloud` picks them) and the points the tiles' boxes are cut from (as
+   `tiles.tiles_of` picks them);
 2. a second pass finds the sample points' nearest neighbours chunk by chunk (their sampling
-   statistics) and keeps the points spread over the cloud (`Cloud.spread`); the tiles' boxes
-   are cut from those;
+   statistics) and keeps the points spread over the cloud (`Cloud.spread`);
 3. a third pass spills each chunk's points into the tiles whose box or halo they are in
    (files in a temporary folder beside the output);
 4. each tile then gives its own points' distances to their nearest neighbours (the
    spacing, an exact sum over tiles) and, once the spacing is known, is filled as a tile of
-   the whole cloud (`tiles.filled_region`): its holes, their new points and attributes;
+   the whole cloud (`tiles.filled_region`): its holes, their new points and attributes; the
+   holes no tile sees whole are found from the tiles' boundary points;
 5. the output is written as the input is read once more, each point with its normal, rim
    hole id and the rest, then the new points, hole by hole.
 
-The result is the in-memory fill's (docs/method.md §1, Out of core). Not handled (a clear
-error says so): clouds that repeat points exactly, and clouds sampled so irregularly that
-holes are searched on an even subset of them (thinning is not local; these are filled in
-memory, with or without tiles).
+The output is the file of the whole cloud filled in tiles in memory (docs/method.md §1, Out
+of core). Not taken (`NeedsMemory` says why; they are filled in memory): clouds that repeat
+points exactly, and clouds sampled so irregularly that holes are searched on an even subset
+of them (greedy thinning is not local).
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ from .tiles import (
     allocated_record,
     boxes_of,
     filled_region,
+    given_holes,
     halo_width,
     in_box,
     kept_rows,
@@ -165,7 +167,7 @@ def fill_file_streamed(
         whole = _sampled(source, survey, workers)
     folder = target.parent if str(target.parent) else Path(".")
     with tempfile.TemporaryDirectory(dir=folder, prefix=f".{target.name}.tiles.") as spill:
-        tiles = _Tiles(Path(spill), source, survey, whole, tile_points)
+        tiles = _Tiles(Path(spill), source, survey, tile_points)
 
         def halo(d: float) -> float:
             scale = sigma if sigma is not None else DEFAULT_SIGMA_PER_SPACING * d
@@ -291,8 +293,9 @@ class _Tiles:
     """The tiles of a cloud spilled to files: each tile's points, their indices in the cloud
     and their attributes, in file order, within `halo` of its box."""
 
-    def __init__(self, folder: Path, source: Path, survey: _Survey, whole: WholeCloud, tile_points: int):
-        self.folder, self.source, self.survey = folder, source, survey
+    def __init__(self, folder: Path, source: Path, survey: _Survey, tile_points: int):
+        self.folder, self.source = folder, source
+        self.count, self.template, self.lowest = survey.count, survey.template, survey.lowest
         self.boxes = boxes_of(survey.box_points, survey.count, tile_points)
         self.names = list(survey.template.attributes)
         self.halo = 0.0
@@ -320,7 +323,7 @@ class _Tiles:
         indices = np.fromfile(self._path(number, 1), dtype=np.int64)
         attributes = {}
         for column, name in enumerate(self.names, start=2):
-            like = self.survey.template.attributes[name]
+            like = self.template.attributes[name]
             values = np.fromfile(self._path(number, column), dtype=like.dtype)
             attributes[name] = values.reshape(-1, *like.shape[1:])
         return points, indices, attributes
@@ -359,7 +362,7 @@ def _with_spacing(tiles: _Tiles, whole: WholeCloud, workers: int | None) -> Whol
         distances = _nearest_distinct(tiles.source, far, statistics[1], workers)
         high_part, low_part = _core.spacing_sum(distances, area)
         total += (high_part << 64) | low_part
-    spacing = _core.spacing_from_sum(total >> 64, total & ((1 << 64) - 1), tiles.survey.count, area)
+    spacing = _core.spacing_from_sum(total >> 64, total & ((1 << 64) - 1), tiles.count, area)
     return dataclasses.replace(whole, statistics=(spacing, *statistics[1:]))
 
 
@@ -423,15 +426,7 @@ def fill_tile(task: TileTask) -> int:
             points[on_boundary],
             kept_rows(result.detection.boundary, on_boundary, indices),
         )
-        holes = [
-            dataclasses.replace(
-                filled,
-                hole=mapped_hole(filled.hole, indices),
-                new_points=filled.new_points - first_new,
-                feature_points=filled.feature_points - first_new,
-            )
-            for filled in result.holes
-        ]
+        holes = given_holes(result, indices)
         new = {
             "points": result.points[first_new:],
             "normals": result.normals[first_new:],
@@ -538,10 +533,10 @@ def _write(tiles: _Tiles, owned: list[_Owned], target: Path) -> tuple[list[Fille
     order with their attributes, normals, ``is_filled``, ``confidence`` and ``hole_id``, then
     the new points hole by hole (`owned`, in the order of their first rim points). Returns
     the holes (new point indices in the output) and the number of new points."""
-    n, template = tiles.survey.count, tiles.survey.template
+    n, template = tiles.count, tiles.template
     with tempfile.TemporaryFile() as backing:
         normals, hole_id = _per_point(tiles, owned, backing)
-        holes, count, lowest = [], n, tiles.survey.lowest
+        holes, count, lowest = [], n, tiles.lowest
         for filled, number in owned:
             added = np.arange(count, count + len(filled.new_points))
             on_feature = np.isin(filled.new_points, filled.feature_points)
@@ -579,7 +574,7 @@ def _per_point(
 ) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
     """Every input point's voted normal and hole id (of the hole whose rim it is on, else -1),
     memory-mapped on `backing`, a temporary file."""
-    n = tiles.survey.count
+    n = tiles.count
     backing.truncate(n * (24 + 4))
     normals = np.memmap(backing, dtype=np.float64, mode="r+", shape=(n, 3))
     hole_id = np.memmap(backing, dtype=np.int32, mode="r+", offset=n * 24, shape=(n,))

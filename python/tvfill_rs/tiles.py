@@ -208,7 +208,23 @@ def fill_tile(job: TileJob) -> Any:
     # Only the tile's own points' values go back (its halo's are other tiles'), indices in the
     # whole cloud: half the memory of the region's, and what a cluster sends.
     first_new = len(region)
-    holes = [
+    return TileFill(
+        region[in_core],
+        result.normals[:first_new][in_core],
+        kept_rows(result.field, in_core, region),
+        kept_rows(result.detection, in_core, region),
+        given_holes(result, region),
+        result.points[first_new:],
+        result.normals[first_new:],
+        result.confidence[first_new:],
+    )
+
+
+def given_holes(result: Any, region: Indices) -> list[Any]:
+    """The FilledHoles of a tile's region fill, in the whole cloud's indices, their new points
+    counted from the first new point."""
+    first_new = len(region)
+    return [
         dataclasses.replace(
             filled,
             hole=mapped_hole(filled.hole, region),
@@ -217,16 +233,6 @@ def fill_tile(job: TileJob) -> Any:
         )
         for filled in result.holes
     ]
-    return TileFill(
-        region[in_core],
-        result.normals[:first_new][in_core],
-        kept_rows(result.field, in_core, region),
-        kept_rows(result.detection, in_core, region),
-        holes,
-        result.points[first_new:],
-        result.normals[first_new:],
-        result.confidence[first_new:],
-    )
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
