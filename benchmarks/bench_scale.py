@@ -1,6 +1,7 @@
 """Scale-out, side by side in one run (not a test):
 
     python -m benchmarks.bench_scale [--points 4000000] [--tile-points 1000000] [--scans 20]
+        [--modes whole,tiles,cluster,outofcore]
 
 - one large generated scan (a height field of planes and curved patches, jittered grid, one
   hole per 8,000 points) filled whole, in tiles in one process, in tiles on a 2-worker local
@@ -63,19 +64,23 @@ print(json.dumps({{"seconds": seconds, "peak_gb": peak, "new": len(new), "holes"
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def large(points: int, tile_points: int) -> None:
+MODES = ("whole", "tiles", "cluster", "outofcore")
+
+
+def large(points: int, tile_points: int, modes: list[str]) -> None:
     cloud = shapes.height_field_scan(points, 0)
     d = tv.spacing(cloud)
     print(f"one scan of {len(cloud):,} points, tiles of {tile_points:,}")
-    print("| run | wall time | peak memory (process) | new points | holes | max distance to whole (d) |")
+    print(
+        f"| run | wall time | peak memory (process) | new points | holes | max distance to {modes[0]} (d) |"
+    )
     print("|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as folder:
         path = str(Path(folder) / "scan.npy")
         np.save(path, cloud)
         tv.write(path + ".ply", cloud)
-        modes = ("whole", "tiles", "cluster", "outofcore")
         runs = {mode: child(mode, path, tile_points) for mode in modes}
-        whole = np.load(path + ".whole.npy")
+        whole = np.load(path + f".{modes[0]}.npy")
         for mode, run in runs.items():
             new = np.load(path + f".{mode}.npy")
             apart = 0.0
@@ -123,8 +128,9 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=4_000_000)
     parser.add_argument("--tile-points", type=int, default=1_000_000)
     parser.add_argument("--scans", type=int, default=20)
+    parser.add_argument("--modes", default=",".join(MODES), help="of the large scan, the first the reference")
     args = parser.parse_args()
-    large(args.points, args.tile_points)
+    large(args.points, args.tile_points, args.modes.split(","))
     if args.scans:
         batch(args.scans)
 

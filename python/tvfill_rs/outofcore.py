@@ -301,32 +301,47 @@ class _Tiles:
         self.halo = 0.0
 
     def spill(self, halo: float) -> None:
-        """Writes every tile's points (those within `halo` of its box), replacing any before."""
+        """Writes every tile's points (those within `halo` of its box), replacing any before.
+        A chunk's points are sent down the boxes' cuts (`_cuts`), each to the side whose boxes
+        it may be near, and tested against the boxes it reaches: work in proportion to the
+        points and the depth of the cuts, not to the points times the tiles."""
         for path in self.folder.glob("region-*"):
             path.unlink()
         self.halo = halo
+        cuts = _cuts(self.boxes, list(range(len(self.boxes))))
         for start, chunk in _chunks(self.source):
-            indices = np.arange(start, start + len(chunk))
-            for number, (low, high) in enumerate(self.boxes):
-                near = near_box(chunk.points, low, high, halo)
-                if not near.any():
+            pending = [(cuts, np.arange(len(chunk)))]
+            while pending:
+                node, rows = pending.pop()
+                if isinstance(node, int):
+                    self._append(node, chunk, start, rows)
                     continue
-                columns = [chunk.points[near], indices[near]]
-                columns += [chunk.attributes[name][near] for name in self.names]
-                for column, values in enumerate(columns):
-                    with open(self._path(number, column), "ab") as handle:
-                        handle.write(np.ascontiguousarray(values).tobytes())
+                axis, value, below, above = node
+                along = chunk.points[rows, axis]
+                pending += [(below, rows[along <= value + halo]), (above, rows[along >= value - halo])]
 
-    def region(self, number: int) -> tuple[Array, Indices, dict[str, NDArray[Any]]]:
-        """A tile's spilled points, their indices in the cloud and their attributes."""
+    def _append(self, number: int, chunk: io.PointCloud, start: int, rows: Indices) -> None:
+        """Appends the chunk's points `rows` that are near tile `number`'s box to its files."""
+        low, high = self.boxes[number]
+        rows = rows[near_box(chunk.points[rows], low, high, self.halo)]
+        if len(rows) == 0:
+            return
+        columns = [chunk.points[rows], rows + start]
+        columns += [chunk.attributes[name][rows] for name in self.names]
+        for column, values in enumerate(columns):
+            with open(self._path(number, column), "ab") as handle:
+                handle.write(np.ascontiguousarray(values).tobytes())
+
+    def region(self, number: int, attributes: bool = True) -> tuple[Array, Indices, dict[str, NDArray[Any]]]:
+        """A tile's spilled points, their indices in the cloud and (if asked) their attributes."""
         points = np.fromfile(self._path(number, 0), dtype=np.float64).reshape(-1, 3)
         indices = np.fromfile(self._path(number, 1), dtype=np.int64)
-        attributes = {}
-        for column, name in enumerate(self.names, start=2):
+        values_of = {}
+        for column, name in enumerate(self.names if attributes else [], start=2):
             like = self.template.attributes[name]
             values = np.fromfile(self._path(number, column), dtype=like.dtype)
-            attributes[name] = values.reshape(-1, *like.shape[1:])
-        return points, indices, attributes
+            values_of[name] = values.reshape(-1, *like.shape[1:])
+        return points, indices, values_of
 
     def _path(self, number: int, column: int) -> Path:
         return self.folder / f"region-{number}.{column}"
@@ -336,6 +351,30 @@ class _Tiles:
         return self.folder / f"tile-{number}.{name}"
 
 
+#: A tile's number, or a cut (axis, value, the boxes below it, those above it).
+_Cuts = int | tuple[int, float, Any, Any]
+
+
+def _cuts(boxes: list[tuple[Array, Array]], members: list[int]) -> _Cuts:
+    """The cuts that split the boxes `members` (which tile all space, each a box of
+    `tiles.boxes_of`): at each, a plane that every box lies on one side of."""
+    if len(members) == 1:
+        return members[0]
+    lows = np.array([boxes[m][0] for m in members])
+    highs = np.array([boxes[m][1] for m in members])
+    for axis in range(3):
+        for value in np.unique(lows[:, axis][np.isfinite(lows[:, axis])]):
+            below = highs[:, axis] <= value
+            if below.any() and np.all(below | (lows[:, axis] >= value)):  # boxes on both sides
+                return (
+                    axis,
+                    float(value),
+                    _cuts(boxes, [m for m, b in zip(members, below) if b]),
+                    _cuts(boxes, [m for m, b in zip(members, below) if not b]),
+                )
+    raise ValueError("boxes that no plane splits")  # boxes_of cuts by planes: never
+
+
 def _with_spacing(tiles: _Tiles, whole: WholeCloud, workers: int | None) -> WholeCloud:
     """`whole` with the cloud's spacing: the exact sum over the tiles of their own points'
     distances to their nearest non-duplicate (found in the tile's halo, or for a point with
@@ -343,7 +382,7 @@ def _with_spacing(tiles: _Tiles, whole: WholeCloud, workers: int | None) -> Whol
     statistics, area = whole.statistics, whole.statistics[2]
     total, far_points = 0, []
     for number, (low, high) in enumerate(tiles.boxes):
-        points, indices, _ = tiles.region(number)
+        points, indices, _ = tiles.region(number, attributes=False)
         if len(points) == 0:
             continue
         core = in_box(points, low, high)
@@ -517,10 +556,12 @@ def _unseen(
 
 def _points_near(tiles: _Tiles, low: Array, high: Array, margin: float) -> tuple[Array, Indices]:
     """The cloud's points within `margin` of the box (low, high) and their indices, in order:
-    each tile's own points among them, from its spilled files."""
-    points, indices = [], []
+    the own points among them of each tile whose box comes that near, from its spilled files."""
+    points, indices = [np.empty((0, 3))], [np.empty(0, dtype=np.int64)]
     for number, (tile_low, tile_high) in enumerate(tiles.boxes):
-        spilled, spilled_indices, _ = tiles.region(number)
+        if np.any(tile_low > high + margin) or np.any(tile_high < low - margin):
+            continue
+        spilled, spilled_indices, _ = tiles.region(number, attributes=False)
         chosen = in_box(spilled, tile_low, tile_high) & near_box(spilled, low, high, margin)
         points.append(spilled[chosen])
         indices.append(spilled_indices[chosen])
