@@ -234,9 +234,7 @@ def _fill_out_of_core(
     if done is None:
         return None
     if not quiet:
-        for row in done.holes:
-            if row["reason"]:
-                print(f"hole {row['id']}: left unfilled: {row['reason']}")
+        _print_reasons(done.holes)
         print(
             f"{len(done.holes)} hole(s) in {done.tiles} tiles; spacing d = {done.spacing:.6g}\n"
             f"wrote {target}: {done.points} input points + {done.new_points} new"
@@ -246,13 +244,18 @@ def _fill_out_of_core(
 
 def _print_fill(done: ScanFill, rows: list[dict[str, Any]]) -> None:
     _print_table(rows, done.result.detection)
+    _print_reasons(rows)
+    print(f"wrote {done.target}: {len(done.cloud)} input points + {int(done.result.is_filled.sum())} new")
+
+
+def _print_reasons(rows: list[dict[str, Any]]) -> None:
+    """Why each hole filled otherwise than by the front, or not at all, was."""
     for row in rows:
         if row["reason"]:
             print(
                 f"hole {row['id']}: {'left unfilled' if row['method'] == 'none' else row['method']}: "
                 f"{row['reason']}"
             )
-    print(f"wrote {done.target}: {len(done.cloud)} input points + {int(done.result.is_filled.sum())} new")
 
 
 def _fill_on_cluster(

@@ -807,16 +807,25 @@ def read_chunks(path: str | os.PathLike[str], size: int) -> Iterator[PointCloud]
 
 
 def _ply_chunks(path: Path, size: int) -> Iterator[PointCloud]:
+    """The vertices of a binary PLY file `size` at a time, read where plyfile's memory map
+    finds them (read, not mapped: a map's pages would stay resident as they are read)."""
     from plyfile import PlyData
 
     try:
         vertex = PlyData.read(str(path), mmap="r")["vertex"]
-        table, names = vertex.data, [prop.name for prop in vertex.properties]
+        names = [prop.name for prop in vertex.properties]
+        mapped = vertex.data
+        dtype, offset, count = mapped.dtype, int(getattr(mapped, "offset", -1)), len(mapped)
     except Exception as error:  # plyfile raises many types for a malformed file
         raise FileFormatError(f"{path}: not a readable PLY point cloud ({error})") from None
-    for start in range(0, max(len(table), 1), size):
-        part = table[start : start + size]
-        yield _from_columns({name: np.array(part[name]) for name in names}, str(path))
+    del vertex, mapped
+    if offset < 0:
+        raise FileFormatError(f"{path}: not a binary PLY file of fixed-size vertices")
+    with open(path, "rb") as handle:
+        for start in range(0, max(count, 1), size):
+            handle.seek(offset + start * dtype.itemsize)
+            part = np.fromfile(handle, dtype=dtype, count=min(size, count - start))
+            yield _from_columns({name: np.array(part[name]) for name in names}, str(path))
 
 
 def _joined(chunks: list[PointCloud]) -> PointCloud:
