@@ -573,61 +573,82 @@ def _write(tiles: _Tiles, owned: list[_Owned], target: Path) -> tuple[list[Fille
     """Writes the filled cloud as `attributes.filled_cloud` makes it: the input points in
     order with their attributes, normals, ``is_filled``, ``confidence`` and ``hole_id``, then
     the new points hole by hole (`owned`, in the order of their first rim points). Returns
-    the holes (new point indices in the output) and the number of new points."""
+    the holes (new point indices in the output) and the number of new points. What is read
+    back from the tiles' files is read a chunk or a hole at a time."""
     n, template = tiles.count, tiles.template
-    with tempfile.TemporaryFile() as backing:
-        normals, hole_id = _per_point(tiles, owned, backing)
-        holes, count, lowest = [], n, tiles.lowest
-        for filled, number in owned:
-            added = np.arange(count, count + len(filled.new_points))
-            on_feature = np.isin(filled.new_points, filled.feature_points)
-            holes.append(FilledHole(filled.hole, added, added[on_feature], filled.method, filled.reason))
-            count += len(added)
-            if len(added):
-                new = np.load(tiles.saved(number, "points.npy"), mmap_mode="r")[filled.new_points]
-                lowest = np.minimum(lowest, new.min(axis=0))
-        like = _output_cloud(template, np.empty((0, 3)), np.empty(0), np.empty(0, dtype=np.int32), 0)
-        with io.streamed(target, like, count, lowest) as write:
-            for start, chunk in _chunks(tiles.source):
-                rows = slice(start, start + len(chunk))
-                write(_output_cloud(chunk, normals[rows], np.ones(len(chunk)), hole_id[rows], 0))
-            for h, (filled, number) in enumerate(owned):
-                if len(filled.new_points) == 0:
-                    continue
-                chosen = filled.new_points
-                points = np.load(tiles.saved(number, "points.npy"), mmap_mode="r")[chosen]
-                new = io.PointCloud(
-                    points,
-                    {
-                        name: np.load(tiles.saved(number, f"attribute-{name}.npy"), mmap_mode="r")[chosen]
-                        for name in tiles.names
-                    },
-                    template.metadata,
-                )
-                trust = np.load(tiles.saved(number, "confidence.npy"), mmap_mode="r")[chosen]
-                their_normals = np.load(tiles.saved(number, "normals.npy"), mmap_mode="r")[chosen]
-                write(_output_cloud(new, their_normals, trust, np.full(len(chosen), h, dtype=np.int32), 1))
+    holes, count, lowest = [], n, tiles.lowest
+    for filled, number in owned:
+        added = np.arange(count, count + len(filled.new_points))
+        on_feature = np.isin(filled.new_points, filled.feature_points)
+        holes.append(FilledHole(filled.hole, added, added[on_feature], filled.method, filled.reason))
+        count += len(added)
+        if len(added):
+            lowest = np.minimum(lowest, _new_rows(tiles, number, "points", filled.new_points).min(axis=0))
+    rims, rim_holes = _rims(owned)
+    starts = np.arange(0, n, CHUNK)
+    # Where each chunk's points start among each tile's own points (its core, increasing).
+    cores = [
+        np.searchsorted(np.load(tiles.saved(t, "core.npy")), [*starts, n]) for t in range(len(tiles.boxes))
+    ]
+    like = _output_cloud(template, np.empty((0, 3)), np.empty(0), np.empty(0, dtype=np.int32), 0)
+    with io.streamed(target, like, count, lowest) as write:
+        for c, (start, chunk) in enumerate(_chunks(tiles.source)):
+            end = start + len(chunk)
+            if start != starts[min(c, len(starts) - 1)]:
+                raise ValueError(f"{tiles.source}: read in chunks of other than {CHUNK} points")
+            normals = np.zeros((len(chunk), 3))
+            for number, bounds in enumerate(cores):  # each tile's own points in the chunk
+                first, last = bounds[c], bounds[c + 1]
+                if first < last:
+                    rows = _npy_rows(tiles.saved(number, "core.npy"), first, last)
+                    normals[rows - start] = _npy_rows(tiles.saved(number, "core-normals.npy"), first, last)
+            hole_id = np.full(len(chunk), -1, dtype=np.int32)
+            first, last = np.searchsorted(rims, [start, end])
+            hole_id[rims[first:last] - start] = rim_holes[first:last]
+            write(_output_cloud(chunk, normals, np.ones(len(chunk)), hole_id, 0))
+        for h, (filled, number) in enumerate(owned):
+            chosen = filled.new_points
+            if len(chosen) == 0:
+                continue
+            attributes = {name: _new_rows(tiles, number, f"attribute-{name}", chosen) for name in tiles.names}
+            new = io.PointCloud(_new_rows(tiles, number, "points", chosen), attributes, template.metadata)
+            trust = _new_rows(tiles, number, "confidence", chosen)
+            their_normals = _new_rows(tiles, number, "normals", chosen)
+            write(_output_cloud(new, their_normals, trust, np.full(len(chosen), h, dtype=np.int32), 1))
     return holes, count - n
 
 
-def _per_point(
-    tiles: _Tiles, owned: list[_Owned], backing: Any
-) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
-    """Every input point's voted normal and hole id (of the hole whose rim it is on, else -1),
-    memory-mapped on `backing`, a temporary file."""
-    n = tiles.count
-    backing.truncate(n * (24 + 4))
-    normals = np.memmap(backing, dtype=np.float64, mode="r+", shape=(n, 3))
-    hole_id = np.memmap(backing, dtype=np.int32, mode="r+", offset=n * 24, shape=(n,))
-    hole_id[:] = -1
-    for number in range(len(tiles.boxes)):
-        core = np.load(tiles.saved(number, "core.npy"))
-        normals[core] = np.load(tiles.saved(number, "core-normals.npy"))
-    for h, (filled, _) in enumerate(owned):
-        hole_id[filled.hole.boundary] = h
-        for island in filled.hole.islands:
-            hole_id[island] = h
-    return normals, hole_id
+def _rims(owned: list[_Owned]) -> tuple[Indices, NDArray[np.int32]]:
+    """The input points on the holes' rims, increasing, and the hole each is on (the later of
+    two, as `Detection.hole_ids` has it)."""
+    parts = [np.concatenate([f.hole.boundary, *f.hole.islands]) for f, _ in owned] or [np.empty(0, np.int64)]
+    rims = np.concatenate(parts)
+    ids = np.repeat(np.arange(len(parts), dtype=np.int32), [len(part) for part in parts])
+    order = np.argsort(rims, kind="stable")
+    rims, ids = rims[order], ids[order]
+    last = np.r_[rims[1:] != rims[:-1], True]  # of equal points, the later hole's
+    return rims[last], ids[last]
+
+
+def _new_rows(tiles: _Tiles, number: int, name: str, chosen: Indices) -> NDArray[Any]:
+    """The rows `chosen` of a tile's kept array of new points `name` (read from the first of
+    them to the last)."""
+    first, last = int(chosen.min()), int(chosen.max()) + 1
+    return _npy_rows(tiles.saved(number, f"{name}.npy"), first, last)[chosen - first]
+
+
+def _npy_rows(path: Path, first: int, last: int) -> NDArray[Any]:
+    """Rows `first` to `last` (excluded) of the array in the .npy file `path`, read (a memory
+    map's pages would stay resident)."""
+    with open(path, "rb") as handle:
+        version = np.lib.format.read_magic(handle)
+        read_header = (
+            np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        )
+        shape, _, dtype = read_header(handle)
+        width = int(np.prod(shape[1:], dtype=np.int64))
+        handle.seek(handle.tell() + first * width * dtype.itemsize)
+        return np.fromfile(handle, dtype=dtype, count=(last - first) * width).reshape(-1, *shape[1:])
 
 
 def _output_cloud(
