@@ -34,7 +34,7 @@ from tests.support import shapes
 def child(mode: str, path: str, tile_points: int) -> dict:
     """Runs one fill in a child process: its time, peak memory and result."""
     code = f"""
-import json, resource, sys, time
+import json, sys, time
 import numpy as np
 import tvfill_rs as tv
 start = time.perf_counter()
@@ -50,7 +50,10 @@ elif {mode!r} == "tiles":
 elif {mode!r} == "cluster":
     result = tv.distributed.fill_tiles(points, workers=2, tile_points={tile_points})
 seconds = time.perf_counter() - start
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+# The peak of this process's own memory (VmHWM): ru_maxrss would start from the parent's peak,
+# which a child started by vfork inherits.
+status = open("/proc/self/status").read().split("VmHWM:")[1]
+peak = int(status.split()[0]) / 2**20
 if {mode!r} == "outofcore":
     filled = tv.read({path!r} + ".out.ply")
     added = filled.attributes["is_filled"] == 1

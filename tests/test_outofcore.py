@@ -2,7 +2,6 @@
 against the same scan filled in memory in tiles: the same statistics, the same output file."""
 
 import os
-import resource
 import subprocess
 import sys
 
@@ -160,18 +159,24 @@ def test_a_12m_point_scan_is_filled_out_of_core_in_bounded_memory(tmp_path):
     """`tvfill fill BIG.las -o OUT.las --tile-points 1000000` on a generated scan of 12M
     points (1,500 holes): peak resident memory under 2.5 GB, the in-memory fill's file."""
     source = scan_file(tmp_path / "big.las", shapes.height_field_scan(12_000_000, 3))
-    command = [
-        sys.executable,
-        "-m",
-        "tvfill_rs.cli",
+    # The command, then its process's own peak (VmHWM: ru_maxrss of a child would start from
+    # this process's peak, which a child started by vfork inherits).
+    then_peak = (
+        "import sys; from tvfill_rs.cli import main; code = main(sys.argv[1:]); "
+        "print(open('/proc/self/status').read().split('VmHWM:')[1].split()[0]); sys.exit(code)"
+    )
+    arguments = [
         "fill",
         str(source),
         "-o",
         str(tmp_path / "streamed.las"),
+        "--tile-points",
+        "1000000",
+        "--quiet",
     ]
-    done = subprocess.run([*command, "--tile-points", "1000000", "--quiet"], capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-c", then_peak, *arguments], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024  # the largest child's
-    assert peak < 2.5 * 2**30, f"peak resident memory {peak / 2**30:.2f} GB"
+    peak = int(done.stdout.split()[-1]) * 1024
+    assert peak < 2.5 * 2**30, f"peak resident memory {peak / 2**30:.2f} GiB"
     fill_file(source, tmp_path / "memory.las", FillOptions(tile_points=1_000_000))
     assert (tmp_path / "streamed.las").read_bytes() == (tmp_path / "memory.las").read_bytes()
