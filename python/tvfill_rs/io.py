@@ -685,10 +685,9 @@ def _write_las(path: Path, cloud: PointCloud) -> None:
     is written with its own point format, scales and offsets, so its points come back exactly;
     otherwise the scale is 0.1 mm in model units (coordinates are rounded to it)."""
     header = _las_header(cloud, cloud.points.min(axis=0) if len(cloud) else np.zeros(3))
-    with atomic_path(path) as temporary:
-        with open(temporary, "wb") as handle:
-            _las_data(header, cloud).write(handle, do_compress=path.suffix.lower() == ".laz")
-        _set_extra_ranges(temporary, _extra_ranges(header, cloud, {}))
+    with atomic_file(path, "w+b") as handle:
+        _las_data(header, cloud).write(handle, do_compress=path.suffix.lower() == ".laz")
+        _set_extra_ranges(handle, _extra_ranges(header, cloud, {}))
 
 
 def _las_header(cloud: PointCloud, lowest: NDArray[np.float64]) -> Any:
@@ -729,24 +728,21 @@ _EXTRA_MIN_AT, _EXTRA_MAX_AT = 64, 88  # where in it its minimum and maximum are
 _EXTRA_MIN_MAX = 0b110  # the options bits saying the minimum and maximum are given
 
 
-def _set_extra_ranges(path: Path, ranges: dict[str, tuple[Any, Any]]) -> None:
+def _set_extra_ranges(handle: IO[bytes], ranges: dict[str, tuple[Any, Any]]) -> None:
     """Writes each extra dimension's lowest and highest value into the extra-bytes
-    descriptors of the LAS file `path` (laspy 2.7 writes there the first point's value of
-    each chunk it writes)."""
-    with open(path, "r+b") as handle:
-        for start in _extra_bytes_descriptors(handle):
-            handle.seek(start)
-            descriptor = handle.read(_EXTRA_BYTES_SIZE)
-            kind, options = descriptor[2], descriptor[3]
-            name = descriptor[4:36].rstrip(b"\0").decode("ascii", "replace")
-            if name in ranges and options & _EXTRA_MIN_MAX == _EXTRA_MIN_MAX and 1 <= kind <= 10:
-                form = "<d" if kind >= 9 else ("<Q" if kind % 2 else "<q")  # float, unsigned, signed
-                number = float if kind >= 9 else int
-                for at, value in zip((_EXTRA_MIN_AT, _EXTRA_MAX_AT), ranges[name]):
-                    handle.seek(start + at)
-                    handle.write(struct.pack(form, number(value)))
-        handle.flush()
-        os.fsync(handle.fileno())
+    descriptors of the LAS file open in `handle` (laspy 2.7 writes there the first point's
+    value of each chunk it writes)."""
+    for start in _extra_bytes_descriptors(handle):
+        handle.seek(start)
+        descriptor = handle.read(_EXTRA_BYTES_SIZE)
+        kind, options = descriptor[2], descriptor[3]
+        name = descriptor[4:36].rstrip(b"\0").decode("ascii", "replace")
+        if name in ranges and options & _EXTRA_MIN_MAX == _EXTRA_MIN_MAX and 1 <= kind <= 10:
+            form = "<d" if kind >= 9 else ("<Q" if kind % 2 else "<q")  # float, unsigned, signed
+            number = float if kind >= 9 else int
+            for at, value in zip((_EXTRA_MIN_AT, _EXTRA_MAX_AT), ranges[name]):
+                handle.seek(start + at)
+                handle.write(struct.pack(form, number(value)))
 
 
 def _extra_bytes_descriptors(handle: IO[bytes]) -> Iterator[int]:
@@ -855,29 +851,23 @@ def streamed(
             raise ValueError(f"{path}: more than the {count} points announced")
         return chunk
 
-    with atomic_path(path) as temporary:
-        with open(temporary, "wb") as handle:
-            if kind == "ply":
-                dtype = _ply_dtype(_columns(like))
-                handle.write(_ply_header(dtype, count))
-                yield lambda chunk: handle.write(_ply_table(_columns(checked(chunk)), dtype).tobytes())
-            else:
-                header = _las_header(like, lowest)
-                ranges: dict[str, tuple[Any, Any]] = {}
-                laspy = _laspy()
-                compress = path.suffix.lower() == ".laz"
+    with atomic_file(path, "w+b") as handle:
+        if kind == "ply":
+            dtype = _ply_dtype(_columns(like))
+            handle.write(_ply_header(dtype, count))
+            yield lambda chunk: handle.write(_ply_table(_columns(checked(chunk)), dtype).tobytes())
+        else:
+            header = _las_header(like, lowest)
+            ranges: dict[str, tuple[Any, Any]] = {}
+            laspy = _laspy()
+            compress = path.suffix.lower() == ".laz"
 
-                def write_las(chunk: PointCloud) -> None:
-                    _extra_ranges(header, chunk, ranges)
-                    writer.write_points(_las_data(header, checked(chunk)).points)
+            def write_las(chunk: PointCloud) -> None:
+                _extra_ranges(header, chunk, ranges)
+                writer.write_points(_las_data(header, checked(chunk)).points)
 
-                with laspy.open(
-                    handle, mode="w", header=header, do_compress=compress, closefd=False
-                ) as writer:
-                    yield write_las
-            if written != count:
-                raise ValueError(f"{path}: {written} points written of the {count} announced")
-            handle.flush()
-            os.fsync(handle.fileno())
-        if kind == "las":
-            _set_extra_ranges(temporary, ranges)
+            with laspy.open(handle, mode="w", header=header, do_compress=compress, closefd=False) as writer:
+                yield write_las
+            _set_extra_ranges(handle, ranges)
+        if written != count:
+            raise ValueError(f"{path}: {written} points written of the {count} announced")

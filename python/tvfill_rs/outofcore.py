@@ -49,24 +49,24 @@ from .progress import Progress
 from .scans import FillOptions, checked_output, filled_rows
 from .tiles import (
     BOX_POINTS,
-    TILE_HOLE_RADIUS,
-    UNCLOSED_WITH_TILES,
     Tile,
     TileJob,
     allocated_record,
     boxes_of,
+    checked_tile_points,
     filled_region,
     given_holes,
-    halo_width,
     in_box,
     kept_rows,
     mapped_hole,
     near_box,
     place_rows,
+    rim_reach,
+    tile_halo,
     unseen_loops,
     unseen_reason,
 )
-from .voting import DEFAULT_SIGMA_PER_SPACING, vote
+from .voting import vote
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -149,14 +149,12 @@ def fill_file_streamed(
     ``options.tile_points`` points (see the module): the same output file. `tile_map`: how
     the tiles are filled (`fill_tile` of each `TileTask`), like ``map`` (the default), e.g.
     as tasks of a Dask cluster whose workers see the output's folder."""
-    source, target = Path(source), checked_output(target, [Path(source)])
-    source, workers = Path(source), _validate.workers(workers)
+    source = Path(source)
+    target, workers = checked_output(target, [source]), _validate.workers(workers)
     report = progress if progress is not None else Progress(False)
     if options.tile_points is None:
         raise InvalidParameterError("a fill out of core needs tile_points")
-    tile_points = _validate.count(options.tile_points, "tile_points", minimum=1000)
-    if options.fill_unclosed:
-        raise InvalidParameterError(UNCLOSED_WITH_TILES)
+    tile_points = checked_tile_points(options.tile_points, options.fill_unclosed)
     if options.scan is not None:
         raise InvalidParameterError(f"{source}: only E57 files hold several scans to choose from")
     sigma = None if options.sigma is None else _validate.positive(options.sigma, "sigma")
@@ -168,21 +166,17 @@ def fill_file_streamed(
     folder = target.parent if str(target.parent) else Path(".")
     with tempfile.TemporaryDirectory(dir=folder, prefix=f".{target.name}.tiles.") as spill:
         tiles = _Tiles(Path(spill), source, survey, tile_points)
-
-        def halo(d: float) -> float:
-            scale = sigma if sigma is not None else DEFAULT_SIGMA_PER_SPACING * d
-            return halo_width(scale, d, _reach(limit, d))
-
         with report.stage(f"spilling {survey.count} points into {len(tiles.boxes)} tiles"):
-            tiles.spill(halo(HALO_MARGIN * whole.statistics[4]))
+            tiles.spill(tile_halo(sigma, limit, HALO_MARGIN * whole.statistics[4]))
         with report.stage("the spacing"):
             whole = _with_spacing(tiles, whole, workers)
         d = whole.statistics[0]
-        if halo(d) > tiles.halo:  # the estimate was far off: spilled again, wide enough
+        halo = tile_halo(sigma, limit, d)
+        if halo > tiles.halo:  # the estimate was far off: spilled again, wide enough
             with report.stage("spilling again with a wider halo"):
-                tiles.spill(halo(d))
+                tiles.spill(halo)
         _check_searched_whole(whole, source)
-        settings = _Settings(whole, sigma, limit, halo(d), _reach(limit, d))
+        settings = _Settings(whole, sigma, limit, halo, rim_reach(limit, d))
         tasks = [TileTask(tiles, number, settings, workers) for number in range(len(tiles.boxes))]
         steps = report.steps("filling tiles", len(tasks), "tile")
         try:
@@ -219,11 +213,6 @@ class TileTask:
     workers: int | None
 
 
-def _reach(limit: float | None, d: float) -> float:
-    """How far a hole's rim may reach out of its tile (see `tiles.tile_jobs`)."""
-    return 2 * (limit if limit is not None else TILE_HOLE_RADIUS * d)
-
-
 @dataclasses.dataclass
 class _Survey:
     """What the first pass over the file finds."""
@@ -244,18 +233,18 @@ def _survey(source: Path) -> _Survey:
     indices = np.empty(0, dtype=np.int64)
     points = np.empty((0, 3))
     count, template, lowest = 0, None, np.full(3, np.inf)
-    for chunk in io.read_chunks(source, CHUNK):
+    for start, chunk in _chunks(source):
         lowest = np.minimum(lowest, chunk.points.min(axis=0, initial=np.inf))
         if template is None:
             attributes = {name: values[:0] for name, values in chunk.attributes.items()}
             template = io.PointCloud(chunk.points[:0], attributes, chunk.metadata)
         hashes = np.concatenate([hashes, _core.coordinate_hashes(np.ascontiguousarray(chunk.points))])
-        indices = np.concatenate([indices, np.arange(count, count + len(chunk))])
+        count = start + len(chunk)
+        indices = np.concatenate([indices, np.arange(start, count)])
         points = np.concatenate([points, chunk.points])
         if len(hashes) > keep:  # equal hashes are equal points: either is the same sample
             smallest = np.argpartition(hashes, keep)[:keep]
             hashes, indices, points = hashes[smallest], indices[smallest], points[smallest]
-        count += len(chunk)
     if count < 17 or template is None:
         raise InvalidInputError(f"{source}: points has {count} points, at least 17 are needed")
     order = np.lexsort((indices, hashes))
@@ -281,7 +270,7 @@ def _sampled(source: Path, survey: _Survey, workers: int | None) -> WholeCloud:
     spread = []
     for start, chunk in _chunks(source):
         spread.append(chunk.points[(-start) % step :: step])
-        index = _core.Cloud(np.ascontiguousarray(chunk.points), _validate.workers(workers))
+        index = _core.Cloud(np.ascontiguousarray(chunk.points), workers)
         found, distances = index.knn(survey.sample_points, min(width + 1, len(chunk)), workers)
         distances[found + start == survey.sample[:, None]] = np.inf  # the point itself
         nearest = np.sort(np.concatenate([nearest, distances], axis=1), axis=1)[:, :width]
@@ -386,7 +375,7 @@ def _with_spacing(tiles: _Tiles, whole: WholeCloud, workers: int | None) -> Whol
         if len(points) == 0:
             continue
         core = in_box(points, low, high)
-        index = _core.Cloud.with_statistics(points, statistics, _validate.workers(workers))
+        index = _core.Cloud.with_statistics(points, statistics, workers)
         if np.any(index.first_equal(workers)[core] != np.flatnonzero(core)):
             raise NeedsMemory(
                 f"{tiles.source}: the cloud repeats points exactly (a fill out of core needs distinct points)"
@@ -394,15 +383,18 @@ def _with_spacing(tiles: _Tiles, whole: WholeCloud, workers: int | None) -> Whol
         distances = index.distinct_distances(workers)[core]
         far = (distances == 0) | (distances > tiles.halo)  # its nearest may lie beyond the halo
         far_points.append(points[core][far])
-        high_part, low_part = _core.spacing_sum(np.ascontiguousarray(distances[~far]), area)
-        total += (high_part << 64) | low_part
+        total += _spacing_sum(distances[~far], area)
     far = np.concatenate(far_points) if far_points else np.empty((0, 3))
     if len(far):
-        distances = _nearest_distinct(tiles.source, far, statistics[1], workers)
-        high_part, low_part = _core.spacing_sum(distances, area)
-        total += (high_part << 64) | low_part
+        total += _spacing_sum(_nearest_distinct(tiles.source, far, statistics[1], workers), area)
     spacing = _core.spacing_from_sum(total >> 64, total & ((1 << 64) - 1), tiles.count, area)
     return dataclasses.replace(whole, statistics=(spacing, *statistics[1:]))
+
+
+def _spacing_sum(distances: Array, area: float) -> int:
+    """The spacing's exact sum of `distances` (`_core.spacing_sum`) as one integer."""
+    high, low = _core.spacing_sum(np.ascontiguousarray(distances), area)
+    return (high << 64) | low
 
 
 def _nearest_distinct(source: Path, queries: Array, floor2: float, workers: int | None) -> Array:
@@ -412,7 +404,7 @@ def _nearest_distinct(source: Path, queries: Array, floor2: float, workers: int 
     queries = np.ascontiguousarray(queries)
     best = np.full(len(queries), np.inf)
     for _, chunk in _chunks(source):
-        index = _core.Cloud(np.ascontiguousarray(chunk.points), _validate.workers(workers))
+        index = _core.Cloud(np.ascontiguousarray(chunk.points), workers)
         _, distances = index.knn(queries, min(17, len(chunk)), workers)
         beyond = np.where(distances * distances > floor2, distances, np.inf)
         best = np.minimum(best, beyond.min(axis=1))
@@ -574,16 +566,17 @@ def _write(tiles: _Tiles, owned: list[_Owned], target: Path) -> tuple[list[Fille
     order with their attributes, normals, ``is_filled``, ``confidence`` and ``hole_id``, then
     the new points hole by hole (`owned`, in the order of their first rim points). Returns
     the holes (new point indices in the output) and the number of new points. What is read
-    back from the tiles' files is read a chunk or a hole at a time."""
+    back from the tiles' files is read a chunk, a hole or a tile's new points at a time."""
     n, template = tiles.count, tiles.template
-    holes, count, lowest = [], n, tiles.lowest
-    for filled, number in owned:
+    holes, count = [], n
+    for filled, _ in owned:
         added = np.arange(count, count + len(filled.new_points))
         on_feature = np.isin(filled.new_points, filled.feature_points)
         holes.append(FilledHole(filled.hole, added, added[on_feature], filled.method, filled.reason))
         count += len(added)
-        if len(added):
-            lowest = np.minimum(lowest, _new_rows(tiles, number, "points", filled.new_points).min(axis=0))
+    lowest = tiles.lowest  # of the input points and every tile's new points
+    for number in range(len(tiles.boxes)):
+        lowest = np.minimum(lowest, np.load(tiles.saved(number, "points.npy")).min(axis=0, initial=np.inf))
     rims, rim_holes = _rims(owned)
     starts = np.arange(0, n, CHUNK)
     # Where each chunk's points start among each tile's own points (its core, increasing).

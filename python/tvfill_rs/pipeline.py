@@ -16,13 +16,13 @@ from numpy.typing import NDArray
 
 from . import _validate
 from .cloud import Cloud, knn
-from .errors import InvalidInputError, InvalidParameterError
+from .errors import InvalidInputError
 from .fill import HoleFill, fill_hole, spacing_around
 from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
 from .holes.detection import Detection, detect_holes, spread_detection
 from .progress import Progress
-from .tiles import UNCLOSED_WITH_TILES, fill_tile, merged, tile_jobs
+from .tiles import checked_tile_points, fill_tile, merged, tile_jobs
 from .voting import TensorField, vote
 
 Array = NDArray[np.float64]
@@ -98,9 +98,7 @@ def fill_holes(
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
     limit = None if max_hole_radius is None else _validate.positive(max_hole_radius, "max_hole_radius")
     if tile_points is not None:
-        tile_points = _validate.count(tile_points, "tile_points", minimum=1000)
-        if fill_unclosed:
-            raise InvalidParameterError(UNCLOSED_WITH_TILES)
+        tile_points = checked_tile_points(tile_points, fill_unclosed)
     distinct, owner = _distinct(cloud, workers)
     if len(distinct) < len(cloud):
         # Points given twice (merged or re-exported scans repeat some exactly) would vote

@@ -21,11 +21,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
+from . import _core, _validate
 from ._geometry import Frame
 from ._graph import components, groups
 from .boundary import Boundary
 from .cloud import Cloud, WholeCloud
+from .errors import InvalidParameterError
 from .holes import Detection, Hole, detect_holes
 from .holes.classify import SortedByX, hole_frame, hole_of_loop
 from .holes.loops import linked_pairs, order_loop
@@ -42,6 +43,26 @@ TILE_HOLE_RADIUS = 40.0
 
 #: Why a fill in tiles cannot fill the notches of a scan's border.
 UNCLOSED_WITH_TILES = "fill_unclosed needs the scan's whole border: it cannot be used with tiles"
+
+
+def checked_tile_points(tile_points: Any, fill_unclosed: bool) -> int:
+    """`tile_points` checked (at least 1000), where a fill in tiles can do what is asked."""
+    if fill_unclosed:
+        raise InvalidParameterError(UNCLOSED_WITH_TILES)
+    return _validate.count(tile_points, "tile_points", minimum=1000)
+
+
+def rim_reach(max_hole_radius: float | None, d: float) -> float:
+    """How far a hole's rim may reach out of its tile and its fill be the untiled one: twice
+    the largest radius filled (`max_hole_radius`, else TILE_HOLE_RADIUS d)."""
+    return 2 * (max_hole_radius if max_hole_radius is not None else TILE_HOLE_RADIUS * d)
+
+
+def tile_halo(sigma: float | None, max_hole_radius: float | None, d: float) -> float:
+    """The halo of a cloud's tiles (`halo_width`) at the fill's voting scale (`sigma`, else
+    the default for spacing `d`)."""
+    scale = sigma if sigma is not None else DEFAULT_SIGMA_PER_SPACING * d
+    return halo_width(scale, d, rim_reach(max_hole_radius, d))
 
 
 def halo_width(sigma: float, d: float, rim_reach: float) -> float:
@@ -146,9 +167,8 @@ def tile_jobs(
 ) -> list[TileJob]:
     """The cloud's tiles, each as a job for `fill_tile`."""
     d = cloud.spacing(workers)
-    scale = sigma if sigma is not None else DEFAULT_SIGMA_PER_SPACING * d
-    reach = 2 * (max_hole_radius if max_hole_radius is not None else TILE_HOLE_RADIUS * d)
-    tiles = tiles_of(cloud.points, tile_points, halo_width(scale, d, reach))
+    reach = rim_reach(max_hole_radius, d)
+    tiles = tiles_of(cloud.points, tile_points, tile_halo(sigma, max_hole_radius, d))
     whole, subset = whole_of(cloud)
     jobs = []
     for tile in tiles:
