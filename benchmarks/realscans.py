@@ -1,6 +1,7 @@
 """Holes in what scanners produce, ours beside Open3D's screened Poisson (depth 9), per hole.
 
     pip install ".[bench]" && python -m benchmarks.realscans [--part organic|scans] [--rounds N]
+        [--scene NAME]...
 
 * ``organic``: holes of radius 8, 14 and 25 d cut at random into even 30k-point samples of the
   bunny (gpytoolbox) and the armadillo (libigl), where what the ball removes is one sheet (its
@@ -179,12 +180,14 @@ def mesh_scene(path):
     )
 
 
-def scans(rounds, rows):
+def scans(rounds, rows, only=None):
     scenes = {"sphere on floor": sphere_on_floor}
     for name, path in (("fandisk", meshes.FANDISK), ("block", meshes.BLOCK), ("bunny", meshes.BUNNY)):
         if path.exists():
             scenes[name] = lambda path=path: mesh_scene(path)
     for name, make in scenes.items():
+        if only and name not in only:
+            continue
         surface, distance, views, size, spacing = make()
         for view_count in (1, 2):
             for row_ratio in (1.0, 2.0):
@@ -236,6 +239,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--part", choices=["organic", "scans", "all"], default="all")
     parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--scene", action="append", help="only these scenes of the scans part (repeatable)")
     args = parser.parse_args()
     rows: list[tuple[float, float, float, float, bool]] = []
     print(
@@ -246,7 +250,7 @@ def main() -> None:
     if args.part in ("organic", "all"):
         organic(args.rounds, rows)
     if args.part in ("scans", "all"):
-        scans(args.rounds, rows)
+        scans(args.rounds, rows, args.scene)
     if rows:
         table = np.array([r[:4] for r in rows], dtype=float)
         no_worse = np.array([r[4] for r in rows])

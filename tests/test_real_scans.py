@@ -27,16 +27,16 @@ def off_surface(points: np.ndarray) -> np.ndarray:
 
 def scan(
     seed: int, stations: int, noise: float, row_ratio: float = 1.0, spacing: float = 1.0
-) -> tuple[np.ndarray, float]:
+) -> tuple[scanner.Scan, float]:
     """A scan of the scene with `noise` (in d, rms along the rays), its columns `spacing` and
     its rows `row_ratio` times that apart, its views misregistered by up to 0.2 d; and d."""
     views, options = STATIONS[:stations], dict(size=WINDOW, row_ratio=row_ratio)
     d = tv.spacing(scanner.merged_scan(SCENE, views, spacing, **options).points)
     rng = np.random.default_rng(seed)
-    points = scanner.merged_scan(
+    scanned = scanner.merged_scan(
         SCENE, views, spacing, noise=noise * d, misregistration=0.2 * d, rng=rng, **options
-    ).points
-    return points, d
+    )
+    return scanned, d
 
 
 def no_curtain(result: tv.FillResult, d: float) -> None:
@@ -57,7 +57,8 @@ def no_curtain(result: tv.FillResult, d: float) -> None:
 def test_an_uncut_scan_gets_nothing_off_its_surface(seed, stations, noise):
     """Left as scanned, the scan's borders and shadows (behind the sphere, under it) are left
     alone or filled on the true surface: no new point 1 d off it."""
-    points, d = scan(seed, stations, noise)
+    scanned, d = scan(seed, stations, noise)
+    points = scanned.points
     result = tv.fill_holes(points)
     np.testing.assert_array_equal(result.points[: len(points)], points)
     if len(result.new_points):
@@ -65,19 +66,26 @@ def test_an_uncut_scan_gets_nothing_off_its_surface(seed, stations, noise):
     no_curtain(result, d)
 
 
-def local_spacing(points: np.ndarray) -> np.ndarray:
-    """Each point's spacing there: the mean nearest-neighbour distance of its 16 neighbours."""
-    neighbours, distances = tv.knn(points, 16)
-    return distances[:, 0][neighbours].mean(axis=1)
+def local_spacing(scanned: scanner.Scan) -> np.ndarray:
+    """Each point's spacing there: the mean distance of its 16 neighbours to their nearest
+    neighbours of the same view (where views overlap, a point's nearest neighbour is often
+    its twin of the other view, nearer than the view's sampling by up to the
+    misregistration)."""
+    own = np.empty(len(scanned.points))
+    for view in np.unique(scanned.view):
+        members = np.flatnonzero(scanned.view == view)
+        own[members] = tv.knn(scanned.points[members], 1)[1][:, 0]
+    return own[tv.knn(scanned.points, 16)[0]].mean(axis=1)
 
 
-def whole_around(points: np.ndarray, radius: float, d: float, rng: np.random.Generator):
+def whole_around(scanned: scanner.Scan, radius: float, d: float, rng: np.random.Generator):
     """A point whose ball of `radius` local spacings keeps 6 of the scan's spacings `d` from the
     scan's borders and shadows (boundary points nearer than the link, 3.5 d, join the hole to
     the border), and that local spacing; None if there is none."""
+    points = scanned.points
     border = points[tv.detect_holes(points).boundary.mask]
     to_border = tv.knn(border, 1, points)[1][:, 0] if len(border) else np.full(len(points), np.inf)
-    spacing = local_spacing(points)
+    spacing = local_spacing(scanned)
     pool = np.flatnonzero(to_border >= radius * spacing + 6 * d)
     if len(pool) == 0:
         return None
@@ -120,8 +128,9 @@ def test_holes_in_a_scan_with_scan_lines(seed, stations, noise, row_ratio, rows)
 def check_cut_hole(
     seed: int, stations: int, noise: float, radius: float, row_ratio: float, spacing: float = 1.0
 ) -> None:
-    points, scan_d = scan(seed, stations, noise, row_ratio, spacing)
-    place = whole_around(points, radius, scan_d, np.random.default_rng(seed))
+    scanned, scan_d = scan(seed, stations, noise, row_ratio, spacing)
+    points = scanned.points
+    place = whole_around(scanned, radius, scan_d, np.random.default_rng(seed))
     assert place is not None
     centre, d = place
     kept = shapes.cut(points, centre, radius * d)

@@ -19,7 +19,7 @@ from .errors import InvalidInputError, InvalidParameterError
 from .front import ROOM, KnownSurface, Region, advance, tree_of
 from .holes.classify import Hole
 from .holes.detection import Detection
-from .sheet import MIN_COVERAGE, RimSheet, confidence_near, covered_share, curtain, sheet_fill
+from .sheet import MIN_COVERAGE, RimSheet, confidence_near, covered_share, crowded, curtain, sheet_fill
 from .subholes import SubHoles, by_face, faces_apart, trimmed_faces
 from .surface import quadric_height, surface_share
 
@@ -214,8 +214,18 @@ def _fill(
         return HoleFill.unfilled("no face of the hole has points to grow from")
     points, normals, confidence, on_feature = (np.concatenate(parts) for parts in zip(*results))
     confidence = confidence * confidence_near(points, cloud[around], d)
-    # A featured fill turns at its rebuilt edges and wraps round corners: no height field over
-    # the hole's plane to check it against (its faces are held to their edges' planes instead).
+    if hole.featured:
+        # A featured fill turns at its rebuilt edges and wraps round corners: no height field
+        # over the hole's plane to check it against (its faces are held to their edges'
+        # planes), and no smooth sheet to take its place. But its faces are one sheet each:
+        # faces grown across each other under noise (a block's edge at 0.3 d, 385 points where
+        # 217 fit, 5 d off) are no fill. Its faces can fold over each other in the hole's
+        # plane (a hole across a thin plate's rim, onto both its sides): their area is at
+        # least a disc of the hole's radius.
+        disc = np.pi * hole.radius**2
+        crowd = crowded(int(np.count_nonzero(~on_feature)), rim.outline, rim.normals, rim.frame, step, disc)
+        if crowd is not None:
+            return HoleFill.unfilled(f"the faces' fill was more than one sheet ({crowd})")
     problem = None if hole.featured else rim.curtain(points, normals, step, d)
     if problem is not None:
         return _sheet(rim, cloud[nearby], step, d, f"the front was not one sheet ({problem})")

@@ -158,11 +158,9 @@ def curtain(
     the bulge its normals predict."""
     if len(points) == 0:
         return None
-    tilt = np.abs(rim_normals @ frame.normal).clip(0.2, 1.0)
-    area = polygon_area(outline) / float(np.mean(tilt))  # the slope makes a sheet larger than its shadow
-    need = area / step**2
-    if len(points) > MAX_DENSITY * need + 3:
-        return f"{len(points)} new points where a sheet of the hole's area needs about {need:.0f}"
+    too_many = crowded(len(points), outline, rim_normals, frame, step)
+    if too_many is not None:
+        return too_many
     if len(points) > 1:
         neighbours, distances = knn(points, min(8, len(points) - 1))
         near = distances <= FOLD_REACH * d
@@ -171,6 +169,7 @@ def curtain(
         if folded.any():
             count = int(folded.any(axis=1).sum())
             return f"the fill folds: {count} new points turn more than {FOLD_ANGLE:.0f}° from a neighbour"
+    tilt = _tilt(rim_normals, frame)
     radius = float(np.linalg.norm(outline, axis=1).max())
     bulge = 0.5 * radius * float(np.max(np.sqrt(1 - tilt**2) / tilt))
     allowance = 2 * d + bulge
@@ -179,6 +178,26 @@ def curtain(
         beyond = max(rim_heights.min() - heights.min(), heights.max() - rim_heights.max())
         return f"new points reach {beyond / d:.1f} d beyond the rim's band (allowed {allowance / d:.1f} d)"
     return None
+
+
+def crowded(
+    count: int, outline: Array, rim_normals: Array, frame: Frame, step: float, least_area: float = 0.0
+) -> str | None:
+    """Why `count` new points are more than one sheet over the hole's `outline` can hold
+    (MAX_DENSITY times the points its area needs at `step`), or None. The area is the
+    outline's in the hole's plane over the mean cosine of the rim's normals to it (the slope
+    makes a sheet larger than its shadow, and so do the faces of an edge or a corner), and
+    at least `least_area`."""
+    area = max(polygon_area(outline) / float(np.mean(_tilt(rim_normals, frame))), least_area)
+    need = area / step**2
+    if count > MAX_DENSITY * need + 3:
+        return f"{count} new points where a sheet of the hole's area needs about {need:.0f}"
+    return None
+
+
+def _tilt(rim_normals: Array, frame: Frame) -> Array:
+    """The cosines of the rim's normals to the hole's plane, at least 0.2."""
+    return np.abs(rim_normals @ frame.normal).clip(0.2, 1.0)
 
 
 def covered_share(points: Array, outline: Array, islands: list[Array], frame: Frame, step: float) -> float:

@@ -291,11 +291,20 @@ def _detect(
             fragments.append(members[group])
     # Fragments of a rim beside sharp features may be a small hole's: round a cube corner cut
     # to 3.0 d, 6-7 of its 12 rim points scored as boundary (3 of 30 such holes were lost).
-    loops += [
-        (fragment, False) for fragment in fragments if beside_features(cloud, fragment, features, d).any()
+    beside = [beside_features(cloud, fragment, features, d).any() for fragment in fragments]
+    loops += [(fragment, False) for fragment, near in zip(fragments, beside) if near]
+    # Other fragments may bridge the gaps of a rim sampled sparsely (see `joined_chains`).
+    bridges = [
+        order_loop(cloud, fragment, boundary, link * d)[0]
+        for fragment, near in zip(fragments, beside)
+        if not near
     ]
     loops = closed_with_weak_points(cloud, loops, boundary, link * d, threshold - 2 * FEATURE_RELIEF)
-    loops = joined_chains(cloud, loops, link * d)
+    # How much more sparsely than along a typical rim the surface is sampled at each point
+    # (a face seen at a grazing angle, a scan's rows): ends of chains that far apart may meet.
+    typical = np.median(boundary.mean_radius[members]) if len(members) else 1.0
+    coarseness = np.maximum(boundary.mean_radius / typical, 1.0)
+    loops = joined_chains(cloud, loops, link * d, coarseness, bridges)
     loops = [(loop, closed) for loop, closed in loops if len(loop) >= min_points]
     mask = boundary.mask.copy()
     for loop, _ in loops:

@@ -61,34 +61,67 @@ def empty_sides_face_centre(cloud: Array, gap_directions: Array, loop: Indices) 
     return bool(np.mean(np.sum(gap_directions[loop] * towards, axis=1)) > 0)
 
 
-def joined_chains(cloud: Array, loops: list[tuple[Indices, bool]], link: float) -> list[tuple[Indices, bool]]:
-    """Open chains whose two ends each meet an end of another (within 2 `link`) joined into
-    one loop, kept where it winds at least three quarters round (as a single walk's dead ends
-    are). Where a scan thins out, a rim can hold a step longer than the link: the Stanford
-    bunny's rims have steps of up to 3.8 d, and 3 of its 5 holes came out as two open halves
-    each, taken for borders and left unfilled."""
+#: At most this many open chains are joined into one loop by `joined_chains`.
+MAX_JOINED_CHAINS = 4
+
+
+def joined_chains(
+    cloud: Array,
+    loops: list[tuple[Indices, bool]],
+    link: float,
+    coarseness: Array,
+    bridges: list[Indices] = [],  # noqa: B006 (never changed)
+) -> list[tuple[Indices, bool]]:
+    """Open chains joined end to end into one loop of up to MAX_JOINED_CHAINS chains, kept
+    where it winds at least three quarters round (as a single walk's dead ends are); ordered
+    `bridges` (pieces of boundary too short to be a loop's) may join them, and are dropped
+    where they join none. Two ends meet within 2 `link` times the larger of their
+    `coarseness` (per point, at least 1: how much more sparsely the surface is sampled there
+    than along a typical rim). Where a scan
+    thins out, a rim can hold a step longer than the link: the Stanford bunny's rims have
+    steps of up to 3.8 d, and 3 of its 5 holes came out as two open halves each; in a scan of
+    Fandisk with 0.1 d noise a 14 d hole came out as three chains 3.6-4.1 d apart, and an 8 d
+    hole on a face seen at a grazing angle (its rows 3 d apart) as two chains 9.1 d apart,
+    each taken for a border and left unfilled."""
     closed_loops = [(loop, True) for loop, closed in loops if closed]
     chains = [loop for loop, closed in loops if not closed]
-    while (joined := _closing_pair(cloud, chains, link)) is not None:
-        a, b, loop = joined
+    while (joined := _closing_ring(cloud, chains + bridges, len(chains), link, coarseness)) is not None:
+        used, loop = joined
         closed_loops.append((loop, True))
-        chains = [chain for i, chain in enumerate(chains) if i not in (a, b)]
+        bridges = [bridge for i, bridge in enumerate(bridges) if len(chains) + i not in used]
+        chains = [chain for i, chain in enumerate(chains) if i not in used]
     return closed_loops + [(chain, False) for chain in chains]
 
 
-def _closing_pair(cloud: Array, chains: list[Indices], link: float) -> tuple[int, int, Indices] | None:
-    """The first two chains (and their loop) that `joined_chains` joins, if any."""
-    for a in range(len(chains)):
-        for b in range(a + 1, len(chains)):
-            first, second = chains[a], chains[b]
-            ends_a, ends_b = cloud[first[[0, -1]]], cloud[second[[0, -1]]]
-            straight = np.linalg.norm(ends_a - ends_b, axis=1).max()  # start to start, end to end
-            crossed = np.linalg.norm(ends_a - ends_b[::-1], axis=1).max()
-            if min(straight, crossed) > 2 * link:
-                continue
-            loop = np.concatenate([first, second[::-1] if straight <= crossed else second])
-            if _winds_round(cloud[loop]):
-                return a, b, loop
+def _closing_ring(
+    cloud: Array, chains: list[Indices], starts: int, link: float, coarseness: Array
+) -> tuple[list[int], Indices] | None:
+    """The first ring of chains (their positions in `chains`, and their loop) that
+    `joined_chains` joins, if any: from each of the first `starts` chains in turn, the nearest
+    free end that meets the ring's last end is added, until the ring's last end meets its
+    first and the ring winds round."""
+    if len(chains) < 2:
+        return None
+    end_points = np.array([chain[[0, -1]] for chain in chains])  # (chains, 2) point indices
+    ends, reach = cloud[end_points], 2 * link * coarseness[end_points]
+    for first in range(starts):
+        used, pieces = [first], [chains[first]]
+        head, tail = end_points[first]
+        while len(used) < MAX_JOINED_CHAINS:
+            gaps = np.linalg.norm(ends - cloud[tail], axis=2) / np.maximum(reach, 2 * link * coarseness[tail])
+            gaps[used] = np.inf
+            chain, end = divmod(int(np.argmin(gaps)), 2)
+            if gaps[chain, end] > 1:
+                break
+            used.append(chain)
+            pieces.append(chains[chain] if end == 0 else chains[chain][::-1])
+            tail = end_points[chain, 1 - end]
+            if np.linalg.norm(cloud[tail] - cloud[head]) <= 2 * link * max(
+                coarseness[tail], coarseness[head]
+            ):
+                loop = np.concatenate(pieces)
+                if _winds_round(cloud[loop]):
+                    return used, loop
     return None
 
 
