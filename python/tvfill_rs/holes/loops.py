@@ -74,18 +74,18 @@ def joined_chains(
 ) -> list[tuple[Indices, bool]]:
     """Open chains joined end to end into one loop of up to MAX_JOINED_CHAINS chains, kept
     where it winds at least three quarters round (as a single walk's dead ends are); ordered
-    `bridges` (pieces of boundary too short to be a loop's) may join them, and are dropped
-    where they join none. Two ends meet within 2 `link` times the larger of their
-    `coarseness` (per point, at least 1: how much more sparsely the surface is sampled there
-    than along a typical rim). Where a scan
-    thins out, a rim can hold a step longer than the link: the Stanford bunny's rims have
-    steps of up to 3.8 d, and 3 of its 5 holes came out as two open halves each; in a scan of
-    Fandisk with 0.1 d noise a 14 d hole came out as three chains 3.6-4.1 d apart, and an 8 d
-    hole on a face seen at a grazing angle (its rows 3 d apart) as two chains 9.1 d apart,
-    each taken for a border and left unfilled."""
+    `bridges` (pieces of boundary too short to be a loop's alone) may join them or each
+    other, and are dropped where they join none. Two ends meet within 2 `link` times the
+    larger of their `coarseness` (per point, at least 1: how much more sparsely the surface
+    is sampled there than along a typical rim). Where a scan thins out, a rim can hold a step
+    longer than the link: the Stanford bunny's rims have steps of up to 3.8 d, and 3 of its 5
+    holes came out as two open halves each; in a scan of Fandisk with 0.1 d noise a 14 d hole
+    came out as three chains 3.6-4.1 d apart, an 8 d hole on a face seen at a grazing angle
+    (its rows 3 d apart) as two chains 9.1 d apart, and a 4 d hole there as two pieces of 5
+    and 6 points: each taken for a border or noise and left unfilled."""
     closed_loops = [(loop, True) for loop, closed in loops if closed]
     chains = [loop for loop, closed in loops if not closed]
-    while (joined := _closing_ring(cloud, chains + bridges, len(chains), link, coarseness)) is not None:
+    while (joined := _closing_ring(cloud, chains + bridges, link, coarseness)) is not None:
         used, loop = joined
         closed_loops.append((loop, True))
         bridges = [bridge for i, bridge in enumerate(bridges) if len(chains) + i not in used]
@@ -94,17 +94,17 @@ def joined_chains(
 
 
 def _closing_ring(
-    cloud: Array, chains: list[Indices], starts: int, link: float, coarseness: Array
+    cloud: Array, chains: list[Indices], link: float, coarseness: Array
 ) -> tuple[list[int], Indices] | None:
     """The first ring of chains (their positions in `chains`, and their loop) that
-    `joined_chains` joins, if any: from each of the first `starts` chains in turn, the nearest
-    free end that meets the ring's last end is added, until the ring's last end meets its
-    first and the ring winds round."""
+    `joined_chains` joins, if any: from each chain in turn, the nearest free end that meets
+    the ring's last end is added, until the ring's last end meets its first and the ring
+    winds round."""
     if len(chains) < 2:
         return None
     end_points = np.array([chain[[0, -1]] for chain in chains])  # (chains, 2) point indices
     ends, reach = cloud[end_points], 2 * link * coarseness[end_points]
-    for first in range(starts):
+    for first in range(len(chains)):
         used, pieces = [first], [chains[first]]
         head, tail = end_points[first]
         while len(used) < MAX_JOINED_CHAINS:
