@@ -1,4 +1,5 @@
-"""Holes in what scanners produce, ours beside Open3D's screened Poisson (depth 9), per hole.
+"""Holes in what scanners produce, ours beside screened Poisson (Open3D's and MeshLab's, depth
+9), per hole, and summed up by scene, noise and hole radius.
 
     pip install ".[bench]" && python -m benchmarks.realscans [--part organic|scans] [--rounds N]
         [--scene NAME]...
@@ -11,11 +12,15 @@
   0, 0.1 or 0.3 d; holes of 4-14 d cut where the scan is whole around them (their rims at least
   4 d from the scan's own borders).
 
-Error: distance to the reference surface (the mesh or the analytic shape) in d, the cloud's mean
+Poisson: each library estimates and orients the normals itself (16 neighbours), then
+reconstructs at depth 9 (MeshLab through `pymeshlab`; skipped if it is not installed). Error:
+distance to the reference surface (the mesh or the analytic shape) in d, the cloud's mean
 nearest-neighbour distance; ours over the hole's new points, Poisson over its mesh sampled 4
 points per d² inside the cut ball. Covered: the share of the reference surface inside the cut
-(sampled as finely) within 1 d (scans: within the scan's own 99 % coverage radius) of the output.
-Each row says which is better on max error; the summary counts holes where ours is no worse.
+(sampled as finely) within 1 d (scans: within the scan's own 99 % coverage radius) of the
+output. "No worse": our max error at most the better Poisson's (the one with the smaller max
+error on that hole) and our coverage at most 2 points below its; "within 0.25 d": at most
+0.25 d and 2 points worse. A hole not found counts as neither.
 """
 
 from __future__ import annotations
@@ -61,31 +66,40 @@ def mesh_distance(vertices, faces):
 
 def mesh_reference(vertices, faces, d):
     """The mesh as reference: its distance and a sample of 20 points per d²."""
-    area = (
-        0.5
-        * np.linalg.norm(
-            np.cross(
-                vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]]
-            ),
-            axis=1,
-        ).sum()
-    )
-    fine = evaluate.sample_mesh(vertices, faces, int(20 * area / d**2), np.random.default_rng(3))
-    return Reference(mesh_distance(vertices, faces), fine)
+    return Reference(mesh_distance(vertices, faces), _sampled(vertices, faces, d, 20.0, seed=3))
 
 
-def poisson_surface(points, d, density=4.0):
-    """Open3D's screened Poisson surface (depth 9, normals estimated and oriented by Open3D),
-    sampled `density` points per d²."""
+def poisson_surfaces(points, d, density=4.0):
+    """Screened Poisson surfaces of `points` (depth 9, each library's own normals, oriented
+    by it), sampled `density` points per d², by library."""
     import open3d as o3d
 
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16))
     cloud.orient_normals_consistent_tangent_plane(16)
     mesh, _ = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=9)
-    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.triangles)
-    area = mesh.get_surface_area()
-    return evaluate.sample_mesh(vertices, faces, int(density * area / d**2), np.random.default_rng(4))
+    surfaces = {"Open3D": _sampled(np.asarray(mesh.vertices), np.asarray(mesh.triangles), d, density)}
+    try:
+        import pymeshlab
+    except ImportError:
+        return surfaces
+    meshes = pymeshlab.MeshSet()
+    meshes.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+    meshes.compute_normal_for_point_clouds(k=16)
+    meshes.generate_surface_reconstruction_screened_poisson(depth=9, preclean=True)
+    mesh = meshes.current_mesh()
+    surfaces["MeshLab"] = _sampled(mesh.vertex_matrix(), mesh.face_matrix(), d, density)
+    return surfaces
+
+
+def _sampled(vertices, faces, d, density, seed=4):
+    """`density` points per d² of the mesh, at random."""
+    corners = vertices[faces]
+    area = (
+        0.5
+        * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1).sum()
+    )
+    return evaluate.sample_mesh(vertices, faces, int(density * area / d**2), np.random.default_rng(seed))
 
 
 def one_sheet(points, d):
@@ -100,30 +114,41 @@ def one_sheet(points, d):
     return bool(np.all(np.abs(normals @ mean) >= np.cos(np.radians(75))))
 
 
-def measure(label, cut, holes, reference, d, coverage_radius, rows):
-    """Fill `cut` ours and Poisson's way; a row per (centre, radius) hole."""
+def measure(label, groups, cut, holes, reference, d, coverage_radius, rows):
+    """Fill `cut` ours and Poisson's ways; a printed row per (centre, radius) hole, and a
+    record of it in `rows` with the `groups` it is summed up in."""
     result = tv.fill_holes(cut)
-    theirs = poisson_surface(cut, d)
+    theirs = poisson_surfaces(cut, d)
     for centre, radius in holes:
         truth = reference.within(centre, radius)
+
+        def scored(new):
+            error = reference.distance(new).max() / d if len(new) else np.nan
+            covered = np.mean(tv.knn(np.vstack([cut, new]), 1, truth)[1][:, 0] <= coverage_radius)
+            return float(error), float(covered)
+
         found = [h for h in result.holes if np.linalg.norm(h.hole.centroid - centre) <= radius]
         new = result.points[np.concatenate([h.new_points for h in found])] if found else np.empty((0, 3))
+        ours = scored(new)
+        poisson = {
+            name: scored(s[np.linalg.norm(s - centre, axis=1) <= radius]) for name, s in theirs.items()
+        }
+        best = min(poisson.values(), key=lambda score: np.inf if np.isnan(score[0]) else score[0])
+        filled = len(new) > 0
+        record = dict(groups, radius=f"{radius / d:.0f}", ours=ours, poisson=best, filled=filled)
+        record["no_worse"] = filled and ours[0] <= best[0] and ours[1] >= best[1] - 0.02
+        record["near"] = filled and ours[0] <= best[0] + 0.25 and ours[1] >= best[1] - 0.02
+        rows.append(record)
         method = "+".join(sorted({h.method for h in found})) or "not found"
-        ours_error = reference.distance(new).max() / d if len(new) else np.nan
-        ours_covered = np.mean(tv.knn(np.vstack([cut, new]), 1, truth)[1][:, 0] <= coverage_radius)
-        patch = theirs[np.linalg.norm(theirs - centre, axis=1) <= radius]
-        their_error = reference.distance(patch).max() / d if len(patch) else np.nan
-        their_covered = np.mean(tv.knn(np.vstack([cut, patch]), 1, truth)[1][:, 0] <= coverage_radius)
-        no_worse = len(new) > 0 and ours_error <= their_error and ours_covered >= their_covered - 0.02
-        rows.append((ours_error, ours_covered, their_error, their_covered, no_worse))
         featured = any(h.hole.featured for h in found)
-        cells = [label, f"{radius / d:.0f}", method + (" (featured)" if featured else ""), str(len(new))]
-        cells += [f"{ours_error:.2f}", f"{100 * ours_covered:.0f} %", f"{their_error:.2f}"]
-        cells += [f"{100 * their_covered:.0f} %", "yes" if no_worse else "no"]
+        cells = [label, record["radius"], method + (" (featured)" if featured else ""), str(len(new))]
+        for error, covered in (ours, *poisson.values()):
+            cells += [f"{error:.2f}", f"{100 * covered:.0f} %"]
+        cells.append("yes" if record["no_worse"] else "within 0.25 d" if record["near"] else "no")
         print("| " + " | ".join(cells) + " |", flush=True)
         for h in found:
             if h.reason:
-                print(f"|  | | {h.reason} | | | | | | |")
+                print(f"|  | | {h.reason} |" + " |" * (len(cells) - 3))
 
 
 def organic(rounds, rows):
@@ -145,7 +170,8 @@ def organic(rounds, rows):
                 else:
                     continue
                 cut = points[np.linalg.norm(points - centre, axis=1) > radius * d]
-                measure(f"{name} {round_}", cut, [(centre, radius * d)], reference, d, d, rows)
+                groups = dict(scene=name)
+                measure(f"{name} {round_}", groups, cut, [(centre, radius * d)], reference, d, d, rows)
 
 
 SPHERE = scanner.Sphere(np.array([0.0, 0.0, 0.0]), 20.0)
@@ -214,7 +240,9 @@ def scans(rounds, rows, only=None):
                         for centre, radius in holes:
                             cut = cut[np.linalg.norm(cut - centre, axis=1) > radius]
                         label = f"{name} {view_count}v r{row_ratio:.0f} n{noise} {round_}"
-                        measure(label, cut, holes, Reference(distance, fine), d, coverage_radius, rows)
+                        groups = dict(scene=name, ratio=f"{row_ratio:.0f}", noise=f"{noise}")
+                        reference = Reference(distance, fine)
+                        measure(label, groups, cut, holes, reference, d, coverage_radius, rows)
 
 
 def _holes_away_from_borders(points, d, rng, radii=(4.0, 8.0, 14.0)):
@@ -241,29 +269,58 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--scene", action="append", help="only these scenes of the scans part (repeatable)")
     args = parser.parse_args()
-    rows: list[tuple[float, float, float, float, bool]] = []
-    print(
-        "| cloud | radius (d) | ours | new points | ours max (d) | ours covered | Poisson max (d) | "
-        "Poisson covered | ours no worse |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|")
+    rows: list[dict] = []
+    heads = ["cloud", "radius (d)", "ours", "new points", "ours max (d)", "ours covered"]
+    for library in ("Open3D", "MeshLab") if _has_pymeshlab() else ("Open3D",):
+        heads += [f"{library} max (d)", f"{library} covered"]
+    heads.append("ours no worse")
+    print("| " + " | ".join(heads) + " |")
+    print("|" + "---|" * len(heads))
     if args.part in ("organic", "all"):
         organic(args.rounds, rows)
     if args.part in ("scans", "all"):
         scans(args.rounds, rows, args.scene)
-    if rows:
-        table = np.array([r[:4] for r in rows], dtype=float)
-        no_worse = np.array([r[4] for r in rows])
-        ours, theirs = table[:, :2], table[:, 2:]
-        print(
-            f"\n{len(rows)} holes: ours no worse than Poisson on {no_worse.sum()} "
-            f"({100 * no_worse.mean():.0f} %)"
-        )
-        for name, (error, covered) in (("ours", ours.T), ("Poisson", theirs.T)):
-            print(
-                f"{name}: median max error {np.nanmedian(error):.2f} d, worst {np.nanmax(error):.2f} d, "
-                f"median coverage {100 * np.median(covered):.0f} %, least {100 * np.min(covered):.0f} %"
-            )
+    for part, keep in (("organic", lambda r: "ratio" not in r), ("scans", lambda r: "ratio" in r)):
+        chosen = [r for r in rows if keep(r)]
+        if chosen:
+            print(f"\n{part}: ours beside the better Poisson on each hole")
+            summary(chosen, ["scene", "radius"] if part == "organic" else ["scene", "ratio"])
+            if part == "scans":
+                summary(chosen, ["noise"])
+                summary(chosen, ["radius"])
+            summary(chosen, [])
+
+
+def _has_pymeshlab() -> bool:
+    try:
+        import pymeshlab  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def summary(rows: list[dict], keys: list[str]) -> None:
+    """A table of `rows` summed up by the values of `keys` (all in one row if none)."""
+    heads = ["holes", "filled", "ours no worse", "within 0.25 d", "ours median max", "Poisson median max"]
+    heads += ["ours worst", "Poisson worst", "ours least coverage", "Poisson least coverage"]
+    print("\n| " + " | ".join(keys + heads) + " |")
+    print("|" + "---|" * (len(keys) + len(heads)))
+    groups: dict[tuple, list[dict]] = {}
+    for row in rows:
+        groups.setdefault(tuple(row[key] for key in keys), []).append(row)
+    for values, members in groups.items():
+        ours = np.array([r["ours"] for r in members])
+        theirs = np.array([r["poisson"] for r in members])
+        cells = list(values) + [str(len(members))]
+        cells += [str(sum(r[flag] for r in members)) for flag in ("filled", "no_worse", "near")]
+        cells += [_d(np.nanmedian(ours[:, 0])), _d(np.nanmedian(theirs[:, 0]))]
+        cells += [_d(np.nanmax(ours[:, 0])), _d(np.nanmax(theirs[:, 0]))]
+        cells += [f"{100 * ours[:, 1].min():.0f} %", f"{100 * theirs[:, 1].min():.0f} %"]
+        print("| " + " | ".join(cells) + " |")
+
+
+def _d(value: float) -> str:
+    return "-" if np.isnan(value) else f"{value:.2f} d"
 
 
 if __name__ == "__main__":
