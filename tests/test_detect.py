@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 import tvfill_rs as tv
 from tests.support import shapes
 from tests.support.strategies import motion, offsets, seeds
-from tvfill_rs.holes import classify, detection, sampling
+from tvfill_rs.holes import classify, detection, loops, sampling
 
 
 def place(points, seed, offset, noise):
@@ -375,3 +375,57 @@ def test_hole_ids():
 def test_bad_input(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def _arcs(radius: float, spans: list[tuple[float, float]], step: float = 1.0):
+    """A circle's arcs (start and end angles, degrees) as ordered chains of points `step`
+    apart, and the cloud holding them all."""
+    pieces = []
+    for start, end in spans:
+        count = max(int(np.radians(end - start) * radius / step), 1) + 1
+        angles = np.radians(np.linspace(start, end, count))
+        pieces.append(radius * np.column_stack([np.cos(angles), np.sin(angles), np.zeros(count)]))
+    cloud = np.vstack(pieces)
+    bounds = np.cumsum([0] + [len(piece) for piece in pieces])
+    return cloud, [np.arange(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+@given(turn=st.floats(0, 360), reverse=st.booleans())
+def test_chains_of_a_broken_rim_are_joined_into_one_loop(turn, reverse):
+    """Three arcs of a rim of radius 12, gaps of 5 between them (beyond the link of 3.5, within
+    two), walked either way: one closed loop of all their points; without one of them the rest
+    does not wind round and stays open."""
+    spans = [(turn + a, turn + b) for a, b in ((0, 96), (120, 216), (240, 336))]
+    cloud, chains = _arcs(12.0, spans)
+    if reverse:
+        chains = [chain[::-1] for chain in chains]
+    coarse = np.ones(len(cloud))
+    joined = loops.joined_chains(cloud, [(chain, False) for chain in chains], 3.5, coarse, [])
+    assert len(joined) == 1 and joined[0][1] and sorted(joined[0][0]) == list(range(len(cloud)))
+    two = loops.joined_chains(cloud, [(chain, False) for chain in chains[:2]], 3.5, coarse, [])
+    assert [closed for _, closed in two] == [False, False]
+
+
+def test_a_coarse_rim_joins_farther_and_short_pieces_bridge_it():
+    """Gaps of 8.4 (beyond two links of 3.5) join where the rim is sampled 1.3 times as
+    coarsely as a typical rim; pieces too short to be loops join a ring, or make one alone,
+    and are dropped where they join none."""
+    cloud, chains = _arcs(12.0, [(0, 140), (180, 320)])
+    loop_input = [(chain, False) for chain in chains]
+    assert all(
+        not closed for _, closed in loops.joined_chains(cloud, loop_input, 3.5, np.ones(len(cloud)), [])
+    )
+    closed = loops.joined_chains(cloud, loop_input, 3.5, np.full(len(cloud), 1.3), [])
+    assert len(closed) == 1 and closed[0][1]
+    # The same rim, its gaps each bridged by a short piece (and a stray piece far off).
+    cloud, pieces = _arcs(12.0, [(0, 140), (150, 170), (180, 320), (330, 350)])
+    stray = np.array([[40.0, 0, 0], [41, 0, 0], [42, 0, 0]])
+    cloud = np.vstack([cloud, stray])
+    bridges = [pieces[1], pieces[3], np.arange(len(cloud) - 3, len(cloud))]
+    loop_input = [(pieces[0], False), (pieces[2], False)]
+    joined = loops.joined_chains(cloud, loop_input, 3.5, np.ones(len(cloud)), bridges)
+    assert len(joined) == 1 and joined[0][1] and len(joined[0][0]) == len(cloud) - 3
+    # Short pieces alone close a small rim.
+    cloud, pieces = _arcs(4.0, [(0, 150), (180, 330)])
+    joined = loops.joined_chains(cloud, [], 3.5, np.ones(len(cloud)), pieces)
+    assert len(joined) == 1 and joined[0][1]

@@ -70,7 +70,7 @@ def joined_chains(
     loops: list[tuple[Indices, bool]],
     link: float,
     coarseness: Array,
-    bridges: list[Indices] = [],  # noqa: B006 (never changed)
+    bridges: list[Indices],
 ) -> list[tuple[Indices, bool]]:
     """Open chains joined end to end into one loop of up to MAX_JOINED_CHAINS chains, kept
     where it winds at least three quarters round (as a single walk's dead ends are); ordered
