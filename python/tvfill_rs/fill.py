@@ -365,6 +365,14 @@ def _around_rims(cloud: Array, hole: Hole, radius: float, margin: float) -> tupl
     return rims, nearby, around
 
 
+def outline_covered(cloud: Array, hole: Hole, fill: HoleFill, known: Array, step: float) -> float:
+    """The share of the hole's outline (seen in its plane) that `fill` and the `known`
+    points around it cover (`covered_share`)."""
+    frame = Frame.facing(hole.centroid, hole.normal, cloud[hole.boundary])
+    outline, islands = frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands]
+    return covered_share(np.vstack([fill.points, known]), outline, islands, frame, step)
+
+
 def spacing_around(cloud: Array, hole: Hole, radius: float) -> tuple[float, Array]:
     """`_sample_spacing` of the points within `radius` of a hole's rims, and the points that
     holds (every point in the hole's reach, `radius` beyond its rims)."""

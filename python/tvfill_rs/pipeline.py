@@ -17,11 +17,12 @@ from numpy.typing import NDArray
 from . import _validate
 from .cloud import Cloud, knn
 from .errors import InvalidInputError
-from .fill import HoleFill, fill_hole, spacing_around
+from .fill import HoleFill, fill_hole, outline_covered, spacing_around
 from .front import FRONT_SPACING, ROOM
 from .holes.classify import Hole
 from .holes.detection import Detection, detect_holes, spread_detection
 from .progress import Progress
+from .sheet import MIN_COVERAGE
 from .tiles import checked_tile_points, fill_tile, merged, tile_jobs
 from .voting import TensorField, vote
 
@@ -334,4 +335,15 @@ def _filled_from(cloud: Array, number: int, detection: Detection, workers: int |
     room = np.ones(len(found), dtype=bool)
     if len(found):
         room = knn(nearby, 1, found.points)[1][:, 0] >= ROOM * FRONT_SPACING * step
-    return found.where(room)
+    found = found.where(room)
+    # Where a scan's rows lie far apart, the subset's normals can fail where the whole
+    # cloud's hold (a face of Fandisk seen at a grazing angle, rows 5 d apart: 12 new points
+    # from the subset, 236 within 0.14 d of the surface from the whole cloud). A fill that
+    # covers too little of its hole is made from the whole cloud too, and the one that
+    # covers more is kept.
+    share = outline_covered(cloud, hole, found, nearby, step)
+    if share < MIN_COVERAGE:
+        whole = fill_hole(cloud, hole, detection, workers=workers)
+        if outline_covered(cloud, hole, whole, nearby, step) > share:
+            return whole
+    return found
