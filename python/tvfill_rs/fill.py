@@ -4,7 +4,7 @@ grown from its own rim (:func:`fill_hole`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -36,7 +36,7 @@ class HoleFill:
     confidence: Array  #: (m,) how far to trust each point, in (0, 1] (docs/method.md §8)
     on_feature: NDArray[np.bool_]  #: (m,) which points lie on rebuilt edges and corners
     method: str = "front"  #: "front" (grown from the rim), "sheet" (the rim's smooth sheet) or "none"
-    reason: str = ""  #: why the front was not kept ("sheet"), or why the hole is left unfilled ("none")
+    reason: str = ""  #: why the first fill tried was not kept, or why the hole is left unfilled ("none")
 
     def __len__(self) -> int:
         return len(self.points)
@@ -230,9 +230,19 @@ def _fill(
     if problem is not None:
         return _sheet(rim, cloud[nearby], step, d, f"the front was not one sheet ({problem})")
     fronts = HoleFill(points, normals, confidence, on_feature)
-    share = 1.0 if hole.featured else rim.covered(points, cloud[nearby], step)
+    share = rim.covered(points, cloud[nearby], step)
     if share >= MIN_COVERAGE:
         return fronts
+    if hole.featured:
+        # Faces that do not grow (feature ends found beside a rim that no crease enters: in a
+        # noisy scan of Fandisk, a hole 2 d from an edge got 29 new points over a third of
+        # it): the hole filled as one smooth face instead, where that covers more.
+        smooth = replace(hole, featured=False, feature_ends=hole.feature_ends[:0])
+        plain = _fill(cloud, smooth, detection, surface, workers, spacing, rebuild_edges=False)
+        if plain.method == "none" or rim.covered(plain.points, cloud[nearby], step) <= share:
+            return fronts
+        why = f"filled as one smooth face: its faces covered {100 * share:.0f} % of the hole"
+        return replace(plain, reason="; ".join(filter(None, [why, plain.reason])))
     sheet = _sheet(rim, cloud[nearby], step, d, f"the front covered {100 * share:.0f} % of the hole")
     better = sheet.method == "sheet" and rim.covered(sheet.points, cloud[nearby], step) > share
     return sheet if better else fronts
