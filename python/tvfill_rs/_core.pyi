@@ -47,6 +47,19 @@ class Sampling:
     spacing_estimate: float
     nearest_variation: float
 
+class CubicSpline:
+    def __init__(
+        self,
+        centres: NDArray[np.float64],
+        values: NDArray[np.float64],
+        regularisation: float,
+        base: list[float],
+        workers: int | None = None,
+    ) -> None: ...
+    def project(
+        self, points: NDArray[np.float64], iterations: int, workers: int | None = None
+    ) -> NDArray[np.float64]: ...
+
 class Cloud:
     def __init__(self, points: NDArray[np.float64], workers: int | None = None) -> None: ...
     @staticmethod

@@ -184,3 +184,32 @@ def normal_groups(normals: Array, count: int) -> Indices | None:
             return None
         centres = np.array([mean_axis(normals[labels == k]) for k in range(count)])
     return labels
+
+
+def plane_fit(offsets: Array) -> tuple[Array, Array, Array]:
+    """Least-squares planes of rows of points (m, k, 3): their centroids, rms distances from
+    the plane and unit normals."""
+    mean = offsets.mean(axis=1)
+    centred = offsets - mean[:, None, :]
+    values, vectors = _core.eigh3(np.ascontiguousarray(np.einsum("nki,nkj->nij", centred, centred)))
+    return mean, np.sqrt(np.maximum(values[:, 2], 0) / offsets.shape[1]), vectors[:, :, 2]
+
+
+def algebraic_sphere(points: Array, normals: Array) -> Array:
+    """The algebraic sphere u0 + u·x + u4 |x|² = 0 through `points` whose gradient u + 2 u4 x
+    matches their unit `normals`, by least squares (Guennebaud and Gross's APSS fit, with every
+    point weighted alike): a plane when u4 vanishes, so flat rims stay flat. Solved by its
+    normal equations, summed in a fixed order (the same bits on any number of BLAS threads)."""
+    n = len(points)
+    design = np.zeros((4 * n, 5))
+    design[:n, 0] = 1.0
+    design[:n, 1:4] = points
+    design[:n, 4] = np.sum(points**2, axis=1)
+    for axis in range(3):
+        rows = slice((axis + 1) * n, (axis + 2) * n)
+        design[rows, 1 + axis] = 1.0
+        design[rows, 4] = 2 * points[:, axis]
+    target = np.concatenate([np.zeros(n), normals.T.ravel()])
+    normal_matrix = np.einsum("ki,kj->ij", design, design)
+    solution = np.linalg.lstsq(normal_matrix, np.einsum("ki,k->i", design, target), rcond=None)[0]
+    return np.asarray(solution, dtype=np.float64)

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _graph, _validate
-from ._geometry import Frame, signed_like, within
+from ._geometry import Frame, inside_polygon, signed_like, within
 from ._graph import near_pairs
 from .cloud import Cloud, knn
 from .curves import FeatureCurve, following, in_hole, reconstruct_features
@@ -19,6 +19,7 @@ from .errors import InvalidInputError, InvalidParameterError
 from .front import ROOM, KnownSurface, Region, advance, tree_of
 from .holes.classify import Hole
 from .holes.detection import Detection
+from .implicit import RimImplicit
 from .sheet import MIN_COVERAGE, RimSheet, confidence_near, covered_share, crowded, curtain, sheet_fill
 from .subholes import SubHoles, by_face, faces_apart, trimmed_faces
 from .surface import quadric_height, surface_share
@@ -71,7 +72,8 @@ def fill_hole(
 
     Featured holes get their edges rebuilt first and are filled face by face (sub-holes).
     `surface` picks how a new point finds the surface along its normal: ``"quadric"`` (a
-    weighted quadric fit to the known points near it; default) or ``"voting"`` (the peak of
+    weighted quadric fit to the known points near it, and across a smooth hole of radius 6 d or
+    more the implicit surface its whole rim predicts, `RimImplicit`; default) or ``"voting"`` (the peak of
     normalised surface saliency of dense votes, the paper's plane-guided search). `spacing`
     (model units): of the new points; by default that of the points around the hole.
     """
@@ -170,6 +172,16 @@ def _fill(
         sub_holes,
     )
 
+    # Where a smooth hole's middle lies beyond a quadric fit's reach from its rim (its 64
+    # points lie within about 4.5 d), the front grows on the implicit surface the whole rim
+    # predicts. A slit, however long, keeps to the quadrics: every point of it is near the rim
+    # (on a noisy scan's 2 d slit, the implicit's near-coincident constraints from its two
+    # sides put new points 1.1 d off).
+    along: str | RimImplicit = surface
+    if surface == "quadric" and not hole.featured and rim.depth(d) >= IMPLICIT_DEPTH * d:
+        along = (
+            RimImplicit.fit(rim.around, rim.around_normals, cloud[around], hole.normal, d, workers) or surface
+        )
     results = []
     for side, (own, seeds, seed_normals, seed_strength) in enumerate(faces):
         if len(seeds) < 3:
@@ -185,7 +197,7 @@ def _fill(
             # a guess's surface may tilt about that line (on a 100k Fandisk's hole III a plane
             # face grown from its edge too goes 1.9 d off, 5 d from the edge).
         known = KnownSurface(np.vstack([cloud[around], curve_points]), seeds, seed_normals, seed_strength)
-        grown = advance(front, front_normals, known, region, side, step, sigma, surface, workers)
+        grown = advance(front, front_normals, known, region, side, step, sigma, along, workers)
         if curve is None and len(faces) > 1 and len(grown[0]):
             # A face filled across the whole hole can run out of it: only new points level
             # with the rim (a fillet's quadric, carried 7 d, rose 7 d off) and within 1.3
@@ -248,6 +260,10 @@ def _fill(
     return sheet if better else fronts
 
 
+#: Smooth holes whose middle lies at least this many spacings from their rim are filled on
+#: their rim's implicit surface.
+IMPLICIT_DEPTH = 5.0
+
 #: The sheet is fitted to the points within this many spacings of the rim.
 SHEET_BAND = 4.0
 
@@ -281,6 +297,26 @@ class _Rim:
             cloud[around],
             signed_like(normals[around], hole.normal),
         )
+
+    def depth(self, d: float) -> float:
+        """How far inside the hole (in its plane, outside its islands) a point can lie from
+        every rim point, to about `d`."""
+        low, high = self.outline.min(axis=0), self.outline.max(axis=0)
+        u, v = np.arange(low[0], high[0] + d, d), np.arange(low[1], high[1] + d, d)
+        grid = np.column_stack([np.repeat(u, len(v)), np.tile(v, len(u))])
+        inside = inside_polygon(self.outline, grid)
+        for island in self.islands:
+            inside &= ~inside_polygon(island, grid)
+        if not inside.any():
+            return 0.0
+        rim = np.column_stack(
+            [
+                np.vstack([self.outline, *self.islands]),
+                np.zeros(len(self.outline) + sum(map(len, self.islands))),
+            ]
+        )
+        flat = np.column_stack([grid[inside], np.zeros(int(inside.sum()))])
+        return float(knn(rim, 1, flat)[1].max())
 
     def curtain(self, points: Array, normals: Array, step: float, d: float) -> str | None:
         return curtain(points, normals, self.outline, self.normals, self.frame, self.heights, step, d)

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from . import _core
 from ._geometry import Frame, inside_polygon, spaced_subset, tangent_axes
+from .implicit import RimImplicit
 from .surface import quadric_height, saliency_peak, voted_normals
 
 if TYPE_CHECKING:  # sub-holes use the front's spacing: imported for the annotation only
@@ -109,7 +110,7 @@ def advance(
     side: int,
     step: float,
     sigma: float,
-    surface: str,
+    surface: str | RimImplicit,
     workers: int | None,
 ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
     """Grow new points into the hole from its rim, front by front (an advancing front).
@@ -218,7 +219,7 @@ def _grow(
     spacing: float,
     room: float,
     sigma: float,
-    surface: str,
+    surface: str | RimImplicit,
     workers: int | None,
 ) -> tuple[Array, Array, Array] | None:
     """The guesses that become new points `(points, normals, confidence)`: moved along
@@ -228,7 +229,9 @@ def _grow(
     guess, search = guess[keep], search[keep]
     if len(guess) == 0:
         return None
-    if surface == "voting":
+    if isinstance(surface, RimImplicit):
+        points = surface.project(guess, workers)
+    elif surface == "voting":
         points = saliency_peak(
             guess, search, known.voting(), known.normals, known.strength, sigma, spacing, workers
         )

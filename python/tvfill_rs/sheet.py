@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ._geometry import Frame, inside_polygon, polygon_area, spaced_subset
+from ._geometry import Frame, algebraic_sphere, inside_polygon, polygon_area, spaced_subset
 from .cloud import knn
 from .front import FRONT_SPACING
 
@@ -73,7 +73,7 @@ class RimSheet:
         local = np.column_stack([uv, h])
         scale = float(np.linalg.norm(uv, axis=1).max())
         turned = np.column_stack([normals @ frame.u, normals @ frame.v, normals @ frame.normal])
-        sphere = _algebraic_sphere(local / scale, turned)
+        sphere = algebraic_sphere(local / scale, turned)
         residual = h - _sphere_height(sphere, scale, uv)
         # Heights averaged over 2 d discs (scanner noise averages out), one datum per disc: a
         # well-conditioned spline that follows the rim's shape, not its noise.
@@ -244,23 +244,6 @@ def _sphere_height(sphere: Array, scale: float, uv: Array) -> Array:
     with np.errstate(divide="ignore", invalid="ignore"):
         near = np.where(np.abs(denominator) > 1e-12, -2 * constant / denominator, -c / (2 * u4))
     return scale * near
-
-
-def _algebraic_sphere(points: Array, normals: Array) -> Array:
-    """The algebraic sphere u0 + u·x + u4 |x|² = 0 through `points` whose gradient u + 2 u4 x
-    matches their unit `normals`, by least squares (Guennebaud and Gross's APSS fit, with every
-    point weighted alike): a plane when u4 vanishes, so flat rims stay flat."""
-    n = len(points)
-    design = np.zeros((4 * n, 5))
-    design[:n, 0] = 1.0
-    design[:n, 1:4] = points
-    design[:n, 4] = np.sum(points**2, axis=1)
-    for axis in range(3):
-        rows = slice((axis + 1) * n, (axis + 2) * n)
-        design[rows, 1 + axis] = 1.0
-        design[rows, 4] = 2 * points[:, axis]
-    target = np.concatenate([np.zeros(n), normals.T.ravel()])
-    return np.asarray(np.linalg.lstsq(design, target, rcond=None)[0], dtype=np.float64)
 
 
 def _kernel(a: Array, b: Array) -> Array:

@@ -11,6 +11,7 @@
 //!   sparse voting among the points ([`tensor_field`], [`stick_field_near`]) and dense voting
 //!   at receiver-only locations ([`vote_at`]).
 //! * [`surface`]: heights of fitted quadric surfaces at new points ([`quadric_heights`]).
+//! * [`spline`]: the cubic polyharmonic spline a smooth hole's fill grows on ([`CubicSpline`]).
 //! * [`parallel`]: the thread pools the work runs on ([`with_threads`]).
 //!
 //! Everything here is float64, deterministic (each output is computed by one thread in a
@@ -27,6 +28,7 @@ pub mod order;
 pub mod parallel;
 pub mod sampling;
 mod simd;
+pub mod spline;
 pub mod surface;
 pub mod sym3;
 pub mod token;
@@ -39,6 +41,7 @@ pub use eigen::{eigh3, eigh3_batch, eigh3_columns, eigh3_lanes, eigh3_rows, Eige
 pub use error::Error;
 pub use parallel::{with_threads, with_threads_for};
 pub use sampling::Sampling;
+pub use spline::CubicSpline;
 pub use surface::quadric_heights;
 pub use sym3::Sym3;
 pub use token::{tokens_from_rows, Token};

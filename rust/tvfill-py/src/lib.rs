@@ -47,6 +47,49 @@ type Tensors<'py> = Bound<'py, PyArray3<f64>>;
 type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Matrix<'py>);
 type EigenArrays<'py> = (Matrix<'py>, Tensors<'py>);
 
+/// The cubic polyharmonic spline through values at centres (`tvfill_core::CubicSpline`).
+#[pyclass(frozen, module = "tvfill_rs._core")]
+struct CubicSpline {
+    spline: core::CubicSpline,
+}
+
+#[pymethods]
+impl CubicSpline {
+    #[new]
+    #[pyo3(signature = (centres, values, regularisation, base, workers=None))]
+    fn new(
+        py: Python<'_>,
+        centres: PyReadonlyArray2<'_, f64>,
+        values: PyReadonlyArray1<'_, f64>,
+        regularisation: f64,
+        base: [f64; 5],
+        workers: Option<usize>,
+    ) -> PyResult<CubicSpline> {
+        let centres = as_points(&centres, "centres")?;
+        let values = values.as_slice().map_err(|_| not_contiguous("values"))?;
+        let n = centres.len();
+        let spline = run(py, workers, n * n * n / 3, || {
+            core::CubicSpline::fit(centres, values, regularisation, base)
+        })?;
+        Ok(CubicSpline { spline })
+    }
+
+    /// `points` moved onto the spline's zero set (`iterations` Newton steps along the gradient).
+    #[pyo3(signature = (points, iterations, workers=None))]
+    fn project<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f64>,
+        iterations: usize,
+        workers: Option<usize>,
+    ) -> PyResult<Matrix<'py>> {
+        let points = as_points(&points, "points")?;
+        let cost = points.len() * self.spline.centres.len() * iterations;
+        let moved = run(py, workers, cost, || self.spline.project(points, iterations))?;
+        vectors(py, &moved, workers)
+    }
+}
+
 /// The Python exception of a core error: bad data, or a bad setting.
 fn to_python(error: core::Error) -> PyErr {
     match error {
@@ -528,6 +571,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SAMPLE_POINTS", core::sampling::SAMPLE_POINTS)?;
     m.add("SAMPLE_NEIGHBOURS", core::sampling::SAMPLE_NEIGHBOURS)?;
     m.add_class::<Cloud>()?;
+    m.add_class::<CubicSpline>()?;
     m.add_class::<VotedField>()?;
     m.add_class::<Criteria>()?;
     m.add_class::<Sampling>()?;
