@@ -186,15 +186,6 @@ def normal_groups(normals: Array, count: int) -> Indices | None:
     return labels
 
 
-def plane_fit(offsets: Array) -> tuple[Array, Array, Array]:
-    """Least-squares planes of rows of points (m, k, 3): their centroids, rms distances from
-    the plane and unit normals."""
-    mean = offsets.mean(axis=1)
-    centred = offsets - mean[:, None, :]
-    values, vectors = _core.eigh3(np.ascontiguousarray(np.einsum("nki,nkj->nij", centred, centred)))
-    return mean, np.sqrt(np.maximum(values[:, 2], 0) / offsets.shape[1]), vectors[:, :, 2]
-
-
 def algebraic_sphere(points: Array, normals: Array) -> Array:
     """The algebraic sphere u0 + u·x + u4 |x|² = 0 through `points` whose gradient u + 2 u4 x
     matches their unit `normals`, by least squares (Guennebaud and Gross's APSS fit, with every

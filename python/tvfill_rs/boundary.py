@@ -13,9 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, _validate
-from ._geometry import plane_fit
 from .cloud import Cloud, knn
 from .errors import InvalidParameterError
+from .voting import eigh3
 
 Array = NDArray[np.float64]
 Indices = NDArray[np.int64]
@@ -167,7 +167,7 @@ def _strays(
         among = searched if len(kept) == len(cloud) else _core.Cloud(cloud[kept])
         index = among.knn(cloud[suspects], k + 1)[0][:, 1:]  # the suspect itself first
         offsets = cloud[kept[index]] - cloud[suspects][:, None, :]
-        mean, _, normal = plane_fit(offsets)
+        mean, _, normal = _plane_fit(offsets)
         residual = np.abs(np.einsum("nkc,nc->nk", offsets - mean[:, None, :], normal))
         closest = np.argsort(residual, axis=1, kind="stable")[:, : k - STRAY_TRIM]
         # Also without the nearest ones (neighbours come nearest first): two strays side by
@@ -178,13 +178,22 @@ def _strays(
             np.take_along_axis(offsets, closest[:, :, None], axis=1),
             offsets[:, STRAY_TRIM:],
         ):
-            mean, rms, normal = plane_fit(kept_offsets)
+            mean, rms, normal = _plane_fit(kept_offsets)
             again = np.abs(np.sum(mean * normal, axis=1))
             found |= (again >= STRAY_HEIGHT * d) & (again >= STRAY_SIGNIFICANCE * rms)
         if not found.any():
             break
         stray[suspects[found]] = True
     return stray
+
+
+def _plane_fit(offsets: Array) -> tuple[Array, Array, Array]:
+    """Least-squares planes of rows of points (m, k, 3): their centroids, rms distances from
+    the plane and unit normals."""
+    mean = offsets.mean(axis=1)
+    centred = offsets - mean[:, None, :]
+    values, vectors = eigh3(np.einsum("nki,nkj->nij", centred, centred))
+    return mean, np.sqrt(np.maximum(values[:, 2], 0) / offsets.shape[1]), vectors[:, :, 2]
 
 
 def _front_row(cloud: Array, mask: NDArray[np.bool_], gap_directions: Array, d: float) -> NDArray[np.bool_]:

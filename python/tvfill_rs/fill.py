@@ -72,9 +72,10 @@ def fill_hole(
 
     Featured holes get their edges rebuilt first and are filled face by face (sub-holes).
     `surface` picks how a new point finds the surface along its normal: ``"quadric"`` (a
-    weighted quadric fit to the known points near it, and across a smooth hole of radius 6 d or
-    more the implicit surface its whole rim predicts, `RimImplicit`; default) or ``"voting"`` (the peak of
-    normalised surface saliency of dense votes, the paper's plane-guided search). `spacing`
+    weighted quadric fit to the known points near it, and across a smooth hole whose middle
+    lies 5 d or more from its rim the implicit surface its whole rim predicts, `RimImplicit`;
+    default) or ``"voting"`` (the peak of normalised surface saliency of dense votes, the
+    paper's plane-guided search). `spacing`
     (model units): of the new points; by default that of the points around the hole.
     """
     if surface not in ("quadric", "voting"):

@@ -3,10 +3,10 @@
 A front that moves each new point onto a quadric fitted to the points nearest it extrapolates
 each fit from one side of the hole: across a hole of 8-25 d on an organic surface it drifts
 off and fronts from opposite sides meet at different heights. `RimImplicit` is solved for the
-whole hole at once: a triharmonic radial basis function (Carr et al. 2001) that is zero on the
-points around the rim and ±`OFFSET` spacings along their normals, the smoothest such function
-in between. A front grown on its zero set continues the rim's curvature to the hole's middle
-and need not be a height field over the hole's plane.
+whole hole at once: the rim's algebraic sphere plus the smoothest correction (a cubic
+polyharmonic spline, Carr et al. 2001) that makes it zero on the points around the rim and
+±`OFFSET` spacings along their normals. A front grown on its zero set continues the rim's
+curvature to the hole's middle and need not be a height field over the hole's plane.
 """
 
 from __future__ import annotations
@@ -114,7 +114,7 @@ def _on_local_quadrics(points: Array, normals: Array, pool: Array, d: float) -> 
     x, y = np.einsum("nkc,nc->nk", offsets, a), np.einsum("nkc,nc->nk", offsets, b)
     h = np.einsum("nkc,nc->nk", offsets, normals)
     design = np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=2)
-    gram = np.einsum("nki,nkj->nij", design, design) + 1e-9 * np.eye(6)
+    gram = np.einsum("nki,nkj->nij", design, design) + 1e-9 * np.eye(6)  # posed where neighbours lie on a line
     c = np.linalg.solve(gram, np.einsum("nki,nk->ni", design, h)[..., None])[..., 0]
     moved = points + (c[:, 0] * d)[:, None] * normals
     turned = normals - c[:, 1:2] * a - c[:, 2:3] * b
