@@ -114,9 +114,8 @@ def _on_local_quadrics(points: Array, normals: Array, pool: Array, d: float) -> 
     x, y = np.einsum("nkc,nc->nk", offsets, a), np.einsum("nkc,nc->nk", offsets, b)
     h = np.einsum("nkc,nc->nk", offsets, normals)
     design = np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=2)
-    gram = np.einsum("nki,nkj->nij", design, design) + 1e-9 * np.eye(
-        6
-    )  # posed where neighbours lie on a line
+    ridge = 1e-9 * np.eye(6)  # a posed system where the neighbours lie on a line
+    gram = np.einsum("nki,nkj->nij", design, design) + ridge
     c = np.linalg.solve(gram, np.einsum("nki,nk->ni", design, h)[..., None])[..., 0]
     moved = points + (c[:, 0] * d)[:, None] * normals
     turned = normals - c[:, 1:2] * a - c[:, 2:3] * b
