@@ -96,8 +96,10 @@ def _fill(
     workers: int | None,
     spacing: float | None,
     rebuild_edges: bool,
+    whole_rim: bool = True,
 ) -> HoleFill:
-    """`fill_hole` on checked input, with its edges rebuilt or not."""
+    """`fill_hole` on checked input, with its edges rebuilt or not, and where it is smooth
+    and large, on its `whole_rim`'s implicit surface or not."""
     field = detection.field
     d, sigma = field.spacing, field.sigma
     frame = Frame.facing(hole.centroid, hole.normal, cloud[hole.boundary])
@@ -179,7 +181,7 @@ def _fill(
     # (on a noisy scan's 2 d slit, the implicit's near-coincident constraints from its two
     # sides put new points 1.1 d off).
     along: str | RimImplicit = surface
-    if surface == "quadric" and not hole.featured and rim.depth(d) >= IMPLICIT_DEPTH * d:
+    if whole_rim and surface == "quadric" and not hole.featured and rim.depth(d) >= IMPLICIT_DEPTH * d:
         along = (
             RimImplicit.fit(rim.around, rim.around_normals, cloud[around], hole.normal, d, workers) or surface
         )
@@ -249,9 +251,13 @@ def _fill(
     if hole.featured:
         # Faces that do not grow (feature ends found beside a rim that no crease enters: in a
         # noisy scan of Fandisk, a hole 2 d from an edge got 29 new points over a third of
-        # it): the hole filled as one smooth face instead, where that covers more.
+        # it): the hole filled as one smooth face instead, where that covers more. From local
+        # quadrics: a crease may yet run into it, and the whole rim's implicit would round it
+        # (in a Fandisk scan, a 14 d hole an edge crosses went 2.7 d off).
         smooth = replace(hole, featured=False, feature_ends=hole.feature_ends[:0])
-        plain = _fill(cloud, smooth, detection, surface, workers, spacing, rebuild_edges=False)
+        plain = _fill(
+            cloud, smooth, detection, surface, workers, spacing, rebuild_edges=False, whole_rim=False
+        )
         if plain.method == "none" or rim.covered(plain.points, cloud[nearby], step) <= share:
             return fronts
         why = f"filled as one smooth face: its faces covered {100 * share:.0f} % of the hole"
