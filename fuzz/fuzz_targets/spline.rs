@@ -42,13 +42,10 @@ fuzz_target!(|data: &[u8]| {
             entries
         }
     };
-    let unknowns: Vec<f64> = spline
-        .weights
-        .iter()
-        .copied()
-        .chain((0..4).map(|k| spline.affine[k] - base[k]))
-        .collect();
-    let sphere = |c: DVec3| base[0] + base[1] * c.x + base[2] * c.y + base[3] * c.z + base[4] * c.length_squared();
+    let unknowns: Vec<f64> =
+        spline.weights.iter().copied().chain((0..4).map(|k| spline.affine[k] - base[k])).collect();
+    let sphere =
+        |c: DVec3| base[0] + base[1] * c.x + base[2] * c.y + base[3] * c.z + base[4] * c.length_squared();
     let mut scale = 0.0f64;
     let mut worst = 0.0f64;
     for i in 0..n + 4 {
