@@ -9,7 +9,9 @@ from hypothesis import strategies as st
 import tvfill_rs as tv
 from tests.support import shapes
 from tests.support.strategies import seeds
+from tvfill_rs import _core
 from tvfill_rs._geometry import Frame
+from tvfill_rs.errors import InvalidInputError
 from tvfill_rs.sheet import RimSheet, curtain, sheet_fill
 
 FLAT = Frame(np.zeros(3), np.array([0.0, 0, 1]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0]))
@@ -117,3 +119,24 @@ def test_noise_does_not_reach_the_sheet():
     assert isinstance(sheet, RimSheet)
     points, _ = sheet_fill(sheet, disc_outline(RIM), [], band, 1.0, 0.0)
     assert np.abs(band[:, 2]).max() >= 0.8 and np.abs(points[:, 2]).max() <= 0.5
+
+
+@given(seed=seeds, n=st.integers(1, 200))
+def test_the_splines_dense_solve_matches_lapack_and_refuses_bad_systems(seed, n):
+    """`_core.solve_dense` (the sheet's and the implicit's solver, the same bits on any number
+    of threads) solves well-conditioned systems as LAPACK does, to 1e-10 of the solution."""
+    rng = np.random.default_rng(seed)
+    matrix = rng.normal(size=(n, n)) + n * np.eye(n)  # diagonally dominant: condition about 3
+    rhs = rng.normal(size=n)
+    solution = _core.solve_dense(matrix, rhs)
+    np.testing.assert_allclose(solution, np.linalg.solve(matrix, rhs), atol=1e-10 * np.abs(solution).max())
+    for bad_matrix, bad_rhs in (
+        (np.zeros((n, n)), rhs),
+        (matrix[:, :-1].copy(), rhs),
+        (matrix, rhs * np.nan),
+    ):
+        try:
+            _core.solve_dense(np.ascontiguousarray(bad_matrix), bad_rhs)
+        except InvalidInputError:
+            continue
+        raise AssertionError("a singular, misshapen or non-finite system was solved")

@@ -47,6 +47,10 @@ class Sampling:
     spacing_estimate: float
     nearest_variation: float
 
+def solve_dense(
+    matrix: NDArray[np.float64], rhs: NDArray[np.float64], workers: int | None = None
+) -> NDArray[np.float64]: ...
+
 class CubicSpline:
     def __init__(
         self,

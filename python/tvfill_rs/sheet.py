@@ -17,8 +17,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _core
 from ._geometry import Frame, algebraic_sphere, inside_polygon, polygon_area, spaced_subset
 from .cloud import knn
+from .errors import InvalidInputError
 from .front import FRONT_SPACING
 
 Array = NDArray[np.float64]
@@ -83,7 +85,10 @@ class RimSheet:
         total = residual + np.sum(np.where(near, residual[neighbours], 0.0), axis=1)  # knn leaves itself out
         smoothed = total / (1 + near.sum(axis=1))
         keep = spaced_subset(flat, 2 * d)
-        weights, affine = _thin_plate(uv[keep], smoothed[keep], d)
+        try:
+            weights, affine = _thin_plate(uv[keep], smoothed[keep], d)
+        except InvalidInputError:  # a singular system: the rim's discs on one line
+            return "the points around the rim lie along one line"
         sheet = RimSheet(frame, sphere, scale, uv[keep], weights, affine, 0.0)
         return replace(sheet, disagreement=float(np.sqrt(np.mean((h - sheet.height(uv)) ** 2))))
 
@@ -105,7 +110,8 @@ class RimSheet:
         out = np.empty(len(uv))
         for start in range(0, len(uv), 4096):  # kernel rows a block at a time
             block = uv[start : start + 4096]
-            out[start : start + 4096] = _kernel(block, self.centres) @ self.weights
+            # Summed by einsum, not BLAS: the same bits on any number of BLAS threads.
+            out[start : start + 4096] = np.einsum("mn,n->m", _kernel(block, self.centres), self.weights)
         return out + self.affine[0] + uv @ self.affine[1:]
 
 
@@ -261,5 +267,7 @@ def _thin_plate(centres: Array, values: Array, d: float) -> tuple[Array, Array]:
     system[:n, n + 1 :] = centres
     system[n, :n] = 1.0
     system[n + 1 :, :n] = centres.T
-    solution = np.linalg.solve(system, np.concatenate([values, np.zeros(3)]))
+    # Solved in Rust: the same bits on any number of threads (a LAPACK solve's blocking
+    # follows its thread count).
+    solution = _core.solve_dense(system, np.concatenate([values, np.zeros(3)]))
     return solution[:n], solution[n:]

@@ -129,18 +129,26 @@ impl CubicSpline {
 }
 
 /// Solves the square system `matrix · x = rhs` (row-major) in place by Gaussian elimination
-/// with partial pivoting; `rhs` holds `x` after.
-fn solve_dense(matrix: &mut [f64], rhs: &mut [f64]) -> Result<()> {
+/// with partial pivoting; `rhs` holds `x` after. The same bits on any number of threads.
+pub fn solve_dense(matrix: &mut [f64], rhs: &mut [f64]) -> Result<()> {
     let n = rhs.len();
+    if matrix.len() != n * n {
+        return Err(Error::mismatch(format!(
+            "a system of {n} unknowns needs {} matrix entries, got {}",
+            n * n,
+            matrix.len()
+        )));
+    }
+    if !matrix.iter().chain(rhs.iter()).all(|v| v.is_finite()) {
+        return Err(Error::value("the system contains NaN or infinite values"));
+    }
     let largest = matrix.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for k in 0..n {
         let pivot =
             (k..n).max_by(|&a, &b| matrix[a * n + k].abs().total_cmp(&matrix[b * n + k].abs())).unwrap_or(k);
         let size = matrix[pivot * n + k].abs();
         if size.is_nan() || size <= SINGULAR * largest {
-            return Err(Error::value(
-                "the spline's system is singular (its centres lie on a line or a plane)",
-            ));
+            return Err(Error::value("the system is singular (a spline's centres on a line or in a plane)"));
         }
         if pivot != k {
             for column in 0..n {

@@ -90,6 +90,28 @@ impl CubicSpline {
     }
 }
 
+/// The solution of the square system `matrix · x = rhs` (`tvfill_core::spline::solve_dense`:
+/// Gaussian elimination with partial pivoting, the same bits on any number of threads).
+#[pyfunction]
+#[pyo3(signature = (matrix, rhs, workers=None))]
+fn solve_dense<'py>(
+    py: Python<'py>,
+    matrix: PyReadonlyArray2<'py, f64>,
+    rhs: PyReadonlyArray1<'py, f64>,
+    workers: Option<usize>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let n = rhs.len();
+    if matrix.shape() != [n, n] {
+        return Err(InvalidInputError::new_err(format!(
+            "matrix must have shape ({n}, {n}), as rhs has {n} rows"
+        )));
+    }
+    let mut entries = matrix.as_slice().map_err(|_| not_contiguous("matrix"))?.to_vec();
+    let mut solution = rhs.as_slice().map_err(|_| not_contiguous("rhs"))?.to_vec();
+    run(py, workers, n * n * n / 3, || core::spline::solve_dense(&mut entries, &mut solution))?;
+    Ok(PyArray1::from_vec(py, solution))
+}
+
 /// The Python exception of a core error: bad data, or a bad setting.
 fn to_python(error: core::Error) -> PyErr {
     match error {
@@ -568,6 +590,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sampling_of_neighbours, m)?)?;
     m.add_function(wrap_pyfunction!(spacing_sum, m)?)?;
     m.add_function(wrap_pyfunction!(spacing_from_sum, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_dense, m)?)?;
     m.add("SAMPLE_POINTS", core::sampling::SAMPLE_POINTS)?;
     m.add("SAMPLE_NEIGHBOURS", core::sampling::SAMPLE_NEIGHBOURS)?;
     m.add_class::<Cloud>()?;
