@@ -75,8 +75,8 @@ def fill_hole(
     weighted quadric fit to the known points near it, and across a smooth hole whose middle
     lies 5 d or more from its rim the implicit surface its whole rim predicts, `RimImplicit`;
     default) or ``"voting"`` (the peak of normalised surface saliency of dense votes, the
-    paper's plane-guided search). `spacing`
-    (model units): of the new points; by default that of the points around the hole.
+    paper's plane-guided search). `spacing` (model units): of the new points; by default that
+    of the points around the hole.
     """
     if surface not in ("quadric", "voting"):
         raise InvalidParameterError(f"surface must be 'quadric' or 'voting', got {surface!r}")
@@ -102,7 +102,7 @@ def _fill(
     and large, on its `whole_rim`'s implicit surface or not."""
     field = detection.field
     d, sigma = field.spacing, field.sigma
-    frame = Frame.facing(hole.centroid, hole.normal, cloud[hole.boundary])
+    frame = _hole_frame(cloud, hole)
     # The surface around the hole: points within 3σ of its rim (not of its centroid, which on
     # a deep hole would also take in the far side of the object).
     # `nearby`: a superset of those points and of their neighbours within 3 d, so that no
@@ -297,8 +297,7 @@ class _Rim:
         around = around[knn(cloud[rims], 1, cloud[around])[1][:, 0] <= SHEET_BAND * d]
         return _Rim(
             frame,
-            frame.project(cloud[hole.boundary]),
-            [frame.project(cloud[i]) for i in hole.islands],
+            *_in_plane(cloud, hole, frame),
             (cloud[rims] - hole.centroid) @ hole.normal,
             signed_like(normals[rims], hole.normal),
             cloud[around],
@@ -421,9 +420,18 @@ def _around_rims(cloud: Array, hole: Hole, radius: float, margin: float) -> tupl
 def outline_covered(cloud: Array, hole: Hole, fill: HoleFill, known: Array, step: float) -> float:
     """The share of the hole's outline (seen in its plane) that `fill` and the `known`
     points around it cover (`covered_share`)."""
-    frame = Frame.facing(hole.centroid, hole.normal, cloud[hole.boundary])
-    outline, islands = frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands]
-    return covered_share(np.vstack([fill.points, known]), outline, islands, frame, step)
+    frame = _hole_frame(cloud, hole)
+    return covered_share(np.vstack([fill.points, known]), *_in_plane(cloud, hole, frame), frame, step)
+
+
+def _hole_frame(cloud: Array, hole: Hole) -> Frame:
+    """The hole's plane and in-plane axes, the cloud's own (see `Frame.facing`)."""
+    return Frame.facing(hole.centroid, hole.normal, cloud[hole.boundary])
+
+
+def _in_plane(cloud: Array, hole: Hole, frame: Frame) -> tuple[Array, list[Array]]:
+    """The hole's outline and its islands' seen in its plane."""
+    return frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands]
 
 
 def spacing_around(cloud: Array, hole: Hole, radius: float) -> tuple[float, Array]:
