@@ -79,14 +79,17 @@ def local_spacing(scanned: scanner.Scan) -> np.ndarray:
 
 
 def whole_around(scanned: scanner.Scan, radius: float, d: float, rng: np.random.Generator):
-    """A point whose ball of `radius` local spacings keeps 6 of the scan's spacings `d` from the
-    scan's borders and shadows (boundary points nearer than the link, 3.5 d, join the hole to
-    the border), and that local spacing; None if there is none."""
+    """A point whose ball of `radius` local spacings keeps 6 spacings from the scan's borders
+    and shadows, and that local spacing; None if there is none. The 6 spacings are the scan's
+    `d` or, if more, the spacing holes are searched at (an even subset of a scan with scan
+    lines, `Detection.sample`): boundary points nearer than the link, 3.5 of those, join the
+    hole to the border."""
     points = scanned.points
-    border = points[tv.detect_holes(points).boundary.mask]
+    detection = tv.detect_holes(points)
+    border = points[detection.boundary.mask]
     to_border = tv.knn(border, 1, points)[1][:, 0] if len(border) else np.full(len(points), np.inf)
     spacing = local_spacing(scanned)
-    pool = np.flatnonzero(to_border >= radius * spacing + 6 * d)
+    pool = np.flatnonzero(to_border >= radius * spacing + 6 * max(d, detection.boundary.spacing))
     if len(pool) == 0:
         return None
     chosen = rng.choice(pool)
