@@ -257,7 +257,8 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
     """Rebuild the sharp edges (and corners) missing inside a featured hole (docs/method.md §6).
 
     Ends are paired when each one's tangent points at the other within 30° and the lateral
-    offsets are small (tangent projection); three or more unpaired ends whose tangent lines
+    offsets are small (tangent projection), and the last two as two ends alone would be when
+    the others have paired (`_matched_ends`); three or more unpaired ends whose tangent lines
     nearly meet recover a corner (least-squares meeting point), joined to each end; four whose
     lines meet in two pairs recover two corners, joined to their ends and to each other.
     """
@@ -268,42 +269,10 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
         _feature_end(cloud, next(s for s in detection.features.sets if end in s), int(end), hole, detection)
         for end in hole.feature_ends
     ]
-    # Two ends only: they can only be each other's; allow 75° each (120° together: the edge
-    # turns by their sum) and any lateral offset, so that a curved edge matches (its end
-    # tangents are 20-50° off the chord; on Fandisk an edge turning 96° through a hole of 7 d
-    # had them 36° and 60° off, and with 60° each the hole was filled as two faces, 2.2 d off).
-    limit = np.cos(np.radians(75.0 if len(ends) == 2 else 30.0))
-    pairs = []
-    for i, a in enumerate(ends):
-        for j in range(i + 1, len(ends)):
-            b = ends[j]
-            offset = b.position - a.position
-            length = float(np.linalg.norm(offset))
-            u = offset / length
-            if a.tangent @ u < limit or -b.tangent @ u < limit:
-                continue
-            if (
-                len(ends) == 2
-                and np.degrees(
-                    np.arccos(np.clip(a.tangent @ u, -1, 1)) + np.arccos(np.clip(-b.tangent @ u, -1, 1))
-                )
-                > 120.0
-            ):
-                continue
-            lateral = max(
-                np.linalg.norm(offset - (offset @ a.tangent) * a.tangent),
-                np.linalg.norm(offset - (offset @ b.tangent) * b.tangent),
-            )
-            if lateral > max(2 * d, 0.25 * length) and len(ends) > 2:
-                continue
-            score = 2 * lateral / length + (1 - a.tangent @ u) + (1 + b.tangent @ u)
-            pairs.append((score, i, j))
-    matched: set[int] = set()
+    matches = _matched_ends(ends, d)
+    matched = {i for pair in matches for i in pair}
     pieces, heads, tails = [], [], []
-    for _, i, j in sorted(pairs):
-        if i in matched or j in matched:
-            continue
-        matched.update((i, j))
+    for i, j in matches:
         a, b = ends[i], ends[j]
         middle = _edge_between(a, b, d)
         pieces.append(np.vstack([a.position, middle, b.position]))
@@ -331,6 +300,58 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
     if not pieces:
         return None
     return FeatureCurve(pieces, heads, tails, corners, joints)
+
+
+def _matched_ends(ends: list[_FeatureEnd], d: float) -> list[tuple[int, int]]:
+    """The pairs of `ends` (their positions) that make one edge each, best first (see
+    `_pair_score`), each end in one pair at most."""
+    pairs = [
+        (score, i, j)
+        for i in range(len(ends))
+        for j in range(i + 1, len(ends))
+        if (score := _pair_score(ends[i], ends[j], d, only_two=len(ends) == 2)) is not None
+    ]
+    matches: list[tuple[int, int]] = []
+    taken: set[int] = set()
+    for _, i, j in sorted(pairs):
+        if i not in taken and j not in taken:
+            taken.update((i, j))
+            matches.append((i, j))
+    left = [i for i in range(len(ends)) if i not in taken]
+    if len(left) == 2 and matches and _pair_score(ends[left[0]], ends[left[1]], d, only_two=True) is not None:
+        # The other ends paired: the last two can only be each other's, as two ends alone
+        # (in a block scan an edge ran along a 14 d hole's rim for 12 d, its ends 4.4 d
+        # apart across its line; unpaired, two faces were filled as one and 36 % covered).
+        matches.append((left[0], left[1]))
+    return matches
+
+
+def _pair_score(a: _FeatureEnd, b: _FeatureEnd, d: float, only_two: bool) -> float | None:
+    """How well ends `a` and `b` make one edge (lower is better), or None if they cannot: each
+    tangent points at the other within 30° and the lateral offsets are small (tangent
+    projection). Two ends that can only be each other's (`only_two`) may turn 75° each (120°
+    together: the edge turns by their sum) with any lateral offset, so that a curved edge
+    matches (its end tangents are 20-50° off the chord; on Fandisk an edge turning 96° through
+    a hole of 7 d had them 36° and 60° off, and with 60° each the hole was filled as two faces,
+    2.2 d off)."""
+    offset = b.position - a.position
+    length = float(np.linalg.norm(offset))
+    if length == 0.0:
+        return None
+    u = offset / length
+    limit = np.cos(np.radians(75.0 if only_two else 30.0))
+    if a.tangent @ u < limit or -b.tangent @ u < limit:
+        return None
+    turn = np.degrees(np.arccos(np.clip(a.tangent @ u, -1, 1)) + np.arccos(np.clip(-b.tangent @ u, -1, 1)))
+    if only_two and turn > 120.0:
+        return None
+    lateral = max(
+        np.linalg.norm(offset - (offset @ a.tangent) * a.tangent),
+        np.linalg.norm(offset - (offset @ b.tangent) * b.tangent),
+    )
+    if lateral > max(2 * d, 0.25 * length) and not only_two:
+        return None
+    return float(2 * lateral / length + (1 - a.tangent @ u) + (1 + b.tangent @ u))
 
 
 def _corners(ends: list[_FeatureEnd], hole: Hole, d: float) -> tuple[list[Array], list[list[_FeatureEnd]]]:
