@@ -7,6 +7,10 @@
 * ``organic``: holes of radius 8, 14 and 25 d cut at random into even 30k-point samples of the
   bunny (gpytoolbox) and the armadillo (libigl), where what the ball removes is one sheet (its
   points one piece at 2 d, their normals within 75° of their mean: not through an ear or a limb).
+* ``cad``: Fandisk, block and the joint (even 30k-point samples): holes of 12 d centred on a
+  sharp edge or a corner (where three sharp edges meet), and holes of 6 d on flat and curved
+  faces, edges and corners under depth noise of 0.1 and 0.3 d rms (Gaussian, each axis).
+  "Right": coverage at least 95 % and max error at most 0.5 d (1 d under 0.3 d of noise).
 * ``scans``: simulated range scans (`tests/support/scanner.py`) of a sphere on a floor and of
   Fandisk, block and the bunny: one or two views, scan lines 1 or 2 columns apart, depth noise
   0, 0.1 or 0.3 d; holes of 4-14 d cut where the scan is whole around them (their rims at least
@@ -34,6 +38,14 @@ from tests.support import meshes, scanner
 from tvfill_rs import _graph, evaluate
 
 ORGANIC = {"bunny": meshes.BUNNY, "armadillo": meshes.MODELS / "libigl-tutorial-data" / "armadillo.obj"}
+CAD = {"fandisk": meshes.FANDISK, "block": meshes.BLOCK, "joint": meshes.JOINT}
+
+#: The cad part's holes: (noise in d, radius in d, the places they are centred on).
+CAD_HOLES = [
+    (0.0, 12.0, ("edge", "corner")),
+    (0.1, 6.0, ("flat", "curved", "edge", "corner")),
+    (0.3, 6.0, ("flat", "curved", "edge", "corner")),
+]
 
 
 class Reference:
@@ -114,12 +126,14 @@ def one_sheet(points, d):
     return bool(np.all(np.abs(normals @ mean) >= np.cos(np.radians(75))))
 
 
-def measure(label, groups, cut, holes, reference, d, coverage_radius, rows):
+def measure(label, groups, cut, holes, reference, d, coverage_radius, rows, places=None):
     """Fill `cut` ours and Poisson's ways; a printed row per (centre, radius) hole, and a
-    record of it in `rows` with the `groups` it is summed up in."""
+    record of it in `rows` with the `groups` it is summed up in (and its place, if `places`
+    names one for each hole)."""
     result = tv.fill_holes(cut)
     theirs = poisson_surfaces(cut, d)
-    for centre, radius in holes:
+    for number, (centre, radius) in enumerate(holes):
+        place = {} if places is None else {"place": places[number]}
         truth = reference.within(centre, radius)
 
         def scored(new):
@@ -135,13 +149,14 @@ def measure(label, groups, cut, holes, reference, d, coverage_radius, rows):
         }
         best = min(poisson.values(), key=lambda score: np.inf if np.isnan(score[0]) else score[0])
         filled = len(new) > 0
-        record = dict(groups, radius=f"{radius / d:.0f}", ours=ours, poisson=best, filled=filled)
+        record = dict(groups, **place, radius=f"{radius / d:.0f}", ours=ours, poisson=best, filled=filled)
         record["no_worse"] = filled and ours[0] <= best[0] and ours[1] >= best[1] - 0.02
         record["near"] = filled and ours[0] <= best[0] + 0.25 and ours[1] >= best[1] - 0.02
         rows.append(record)
         method = "+".join(sorted({h.method for h in found})) or "not found"
         featured = any(h.hole.featured for h in found)
-        cells = [label, record["radius"], method + (" (featured)" if featured else ""), str(len(new))]
+        name = " ".join([label, *place.values()])
+        cells = [name, record["radius"], method + (" (featured)" if featured else ""), str(len(new))]
         for error, covered in (ours, *poisson.values()):
             cells += [f"{error:.2f}", f"{100 * covered:.0f} %"]
         cells.append("yes" if record["no_worse"] else "within 0.25 d" if record["near"] else "no")
@@ -172,6 +187,72 @@ def organic(rounds, rows):
                 cut = points[np.linalg.norm(points - centre, axis=1) > radius * d]
                 groups = dict(scene=name)
                 measure(f"{name} {round_}", groups, cut, [(centre, radius * d)], reference, d, d, rows)
+
+
+def cad(rounds, rows):
+    for name, path in CAD.items():
+        if not path.exists():
+            print(f"{name}: {path} not found, skipped")
+            continue
+        vertices, faces = evaluate.read_mesh(path)
+        clean = meshes.sample_evenly(vertices, faces, 30_000, np.random.default_rng(1))
+        d = tv.spacing(clean)
+        reference = mesh_reference(vertices, faces, d)
+        places = hole_places(vertices, faces, clean, d)
+        for noise, radius, kinds in CAD_HOLES:
+            for round_ in range(rounds):
+                rng = np.random.default_rng(round_)
+                points = clean + rng.normal(0.0, noise * d, clean.shape)
+                holes, named = [], []
+                for kind in kinds:
+                    for _ in range(200):
+                        centre = clean[rng.choice(places[kind](radius))]
+                        if all(np.linalg.norm(centre - c) > radius * d + r + 6 * d for c, r in holes):
+                            holes.append((centre, radius * d))
+                            named.append(kind)
+                            break
+                cut = points
+                for centre, r in holes:
+                    cut = cut[np.linalg.norm(cut - centre, axis=1) > r]
+                groups = dict(scene=name, noise=f"{noise}")
+                first = len(rows)
+                measure(f"{name} n{noise} {round_}", groups, cut, holes, reference, d, d, rows, named)
+                limit = 1.0 if noise >= 0.3 else 0.5
+                for record in rows[first:]:
+                    error, covered = record["ours"]
+                    record["right"] = bool(record["filled"] and error <= limit and covered >= 0.95)
+
+
+def hole_places(vertices, faces, points, d):
+    """For each place a hole can be centred on, the indices of the `points` there, by hole
+    radius (in d): on a sharp edge (within 1 d of it, its rim clear of corners), at a corner
+    (within 1 d of a mesh vertex where three sharp edges meet), on a face (the ball clear of
+    sharp edges by 2 d), flat (the mesh's normals in it within 3° of each other) or curved."""
+    segments = meshes.sharp_edges(vertices, faces)
+    ends, counts = np.unique(np.round(segments.reshape(-1, 3), 9), axis=0, return_counts=True)
+    corners = ends[counts >= 3]
+    to_edge = meshes.distance_to_segments(points, segments) / d
+    to_corner = tv.knn(corners, 1, points)[1][:, 0] / d if len(corners) else np.full(len(points), np.inf)
+    centroids = vertices[faces].mean(axis=1)
+    normals = np.cross(
+        vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]]
+    )
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+
+    def flat(index, radius):
+        inside = normals[np.linalg.norm(centroids - points[index], axis=1) <= radius * d]
+        return bool(np.all(inside @ inside[0] >= np.cos(np.radians(3.0))))
+
+    def faces_of(radius, want_flat):
+        clear = np.flatnonzero(to_edge > radius + 2)
+        return np.array([i for i in clear[:: max(1, len(clear) // 2000)] if flat(i, radius) == want_flat])
+
+    return {
+        "edge": lambda radius: np.flatnonzero((to_edge <= 1) & (to_corner > radius + 2)),
+        "corner": lambda radius: np.flatnonzero(to_corner <= 1),
+        "flat": lambda radius: faces_of(radius, True),
+        "curved": lambda radius: faces_of(radius, False),
+    }
 
 
 SPHERE = scanner.Sphere(np.array([0.0, 0.0, 0.0]), 20.0)
@@ -265,7 +346,7 @@ def _holes_away_from_borders(points, d, rng, radii=(4.0, 8.0, 14.0)):
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--part", choices=["organic", "scans", "all"], default="all")
+    parser.add_argument("--part", choices=["organic", "cad", "scans", "all"], default="all")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--scene", action="append", help="only these scenes of the scans part (repeatable)")
     args = parser.parse_args()
@@ -278,17 +359,22 @@ def main() -> None:
     print("|" + "---|" * len(heads))
     if args.part in ("organic", "all"):
         organic(args.rounds, rows)
+    if args.part in ("cad", "all"):
+        cad(args.rounds, rows)
     if args.part in ("scans", "all"):
         scans(args.rounds, rows, args.scene)
-    for part, keep in (("organic", lambda r: "ratio" not in r), ("scans", lambda r: "ratio" in r)):
+    # Each part's rows, and the keys they are summed up by (then all together).
+    parts = {
+        "organic": (lambda r: "noise" not in r, [["scene", "radius"]]),
+        "cad": (lambda r: "place" in r, [["scene", "noise"], ["noise", "radius", "place"]]),
+        "scans": (lambda r: "ratio" in r, [["scene", "ratio"], ["noise"], ["radius"]]),
+    }
+    for part, (keep, groupings) in parts.items():
         chosen = [r for r in rows if keep(r)]
         if chosen:
             print(f"\n{part}: ours beside the better Poisson on each hole")
-            summary(chosen, ["scene", "radius"] if part == "organic" else ["scene", "ratio"])
-            if part == "scans":
-                summary(chosen, ["noise"])
-                summary(chosen, ["radius"])
-            summary(chosen, [])
+            for keys in [*groupings, []]:
+                summary(chosen, keys)
 
 
 def _has_pymeshlab() -> bool:
@@ -301,7 +387,9 @@ def _has_pymeshlab() -> bool:
 
 def summary(rows: list[dict], keys: list[str]) -> None:
     """A table of `rows` summed up by the values of `keys` (all in one row if none)."""
-    heads = ["holes", "filled", "ours no worse", "within 0.25 d", "ours median max", "Poisson median max"]
+    flags = ["filled", "no_worse", "near"] + (["right"] if all("right" in r for r in rows) else [])
+    heads = ["holes", "filled", "ours no worse", "within 0.25 d"] + (["right"] if "right" in flags else [])
+    heads += ["ours median max", "Poisson median max"]
     heads += ["ours worst", "Poisson worst", "ours least coverage", "Poisson least coverage"]
     print("\n| " + " | ".join(keys + heads) + " |")
     print("|" + "---|" * (len(keys) + len(heads)))
@@ -312,7 +400,7 @@ def summary(rows: list[dict], keys: list[str]) -> None:
         ours = np.array([r["ours"] for r in members])
         theirs = np.array([r["poisson"] for r in members])
         cells = list(values) + [str(len(members))]
-        cells += [str(sum(r[flag] for r in members)) for flag in ("filled", "no_worse", "near")]
+        cells += [str(sum(r[flag] for r in members)) for flag in flags]
         cells += [_d(np.nanmedian(ours[:, 0])), _d(np.nanmedian(theirs[:, 0]))]
         cells += [_d(np.nanmax(ours[:, 0])), _d(np.nanmax(theirs[:, 0]))]
         cells += [f"{100 * ours[:, 1].min():.0f} %", f"{100 * theirs[:, 1].min():.0f} %"]

@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 
 import tvfill_rs as tv
 from tests.support import shapes
-from tests.support.strategies import seeds
-from tvfill_rs import _core
+from tests.support.strategies import motion, offsets, seeds
+from tvfill_rs import _core, sheet
 from tvfill_rs._geometry import Frame
 from tvfill_rs.errors import InvalidInputError
 from tvfill_rs.sheet import RimSheet, curtain, sheet_fill
@@ -140,3 +140,41 @@ def test_the_splines_dense_solve_matches_lapack_and_refuses_bad_systems(seed, n)
         except InvalidInputError:
             continue
         raise AssertionError("a singular, misshapen or non-finite system was solved")
+
+
+def moved_frame(rotation: np.ndarray, translation: np.ndarray) -> Frame:
+    return Frame(translation, FLAT.normal @ rotation.T, FLAT.u @ rotation.T, FLAT.v @ rotation.T)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=seeds, offset=offsets, gap=st.floats(2.2, 6.0), noise=st.floats(0.0, 0.3))
+def test_two_layers_facing_the_same_way_are_layered(seed, offset, gap, noise):
+    """A fill of two sheets, one `gap` spacings over the other over half the hole and both
+    facing along its normal, is two layers; either sheet alone (noise up to 0.3 d) is one,
+    moved and rotated with the hole's frame."""
+    rotation, translation = motion(seed, offset)
+    rng = np.random.default_rng(seed)
+    points, normals = flat_fill()
+    points = points + rng.normal(0.0, noise, points.shape) * [0, 0, 1]
+    upper = points[points[:, 0] > 0] + [0.0, 0.0, gap]
+    frame = moved_frame(rotation, translation)
+    both = np.vstack([points, upper]) @ rotation.T + translation
+    facing = np.vstack([normals, normals[: len(upper)]]) @ rotation.T
+    # A step of 2.5 d: each point has its sheet's neighbours within half a step.
+    assert sheet.layered(both, facing, frame, 2.5, 1.0) is not None
+    alone = points @ rotation.T + translation
+    assert sheet.layered(alone, normals @ rotation.T, frame, 2.5, 1.0) is None
+
+
+def test_walls_and_steep_faces_are_one_layer():
+    """Points one over another on a wall (normals across the hole's plane) or on a face 55°
+    steep (heights up to 1.8 d apart within half a step of 2.5 d) are no layers."""
+    points, _ = flat_fill()
+    wall = np.column_stack([points[:, 0], np.zeros(len(points)), points[:, 1]])
+    assert sheet.layered(wall, np.tile([0.0, 1, 0], (len(wall), 1)), FLAT, 2.5, 1.0) is None
+    slope = np.tan(np.radians(55.0))
+    steep = np.column_stack([points[:, :2], slope * points[:, 0]])
+    normal = np.array([-slope, 0.0, 1.0]) / np.hypot(slope, 1.0)
+    assert sheet.layered(steep, np.tile(normal, (len(steep), 1)), FLAT, 2.5, 1.0) is None
+    # Facing the hole's normal, the wall's points are two layers and more.
+    assert sheet.layered(wall, np.tile([0.0, 0, 1], (len(wall), 1)), FLAT, 2.5, 1.0) is not None

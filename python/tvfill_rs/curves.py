@@ -302,6 +302,11 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
     return FeatureCurve(pieces, heads, tails, corners, joints)
 
 
+#: The last two ends left when the others have paired make an edge turning at most this
+#: much (degrees) from one end's tangent to the other's (`_matched_ends`).
+LAST_TWO_TURN = 45.0
+
+
 def _matched_ends(ends: list[_FeatureEnd], d: float) -> list[tuple[int, int]]:
     """The pairs of `ends` (their positions) that make one edge each, best first (see
     `_pair_score`), each end in one pair at most."""
@@ -318,11 +323,16 @@ def _matched_ends(ends: list[_FeatureEnd], d: float) -> list[tuple[int, int]]:
             taken.update((i, j))
             matches.append((i, j))
     left = [i for i in range(len(ends)) if i not in taken]
-    if len(left) == 2 and matches and _pair_score(ends[left[0]], ends[left[1]], d, only_two=True) is not None:
-        # The other ends paired: the last two can only be each other's, as two ends alone
-        # (in a block scan an edge ran along a 14 d hole's rim for 12 d, its ends 4.4 d
-        # apart across its line; unpaired, two faces were filled as one and 36 % covered).
-        matches.append((left[0], left[1]))
+    if len(left) == 2 and matches:
+        # The other ends paired: the last two are each other's, as two ends alone would be,
+        # where the edge between them turns little (in a block scan an edge ran along a 14 d
+        # hole's rim for 12 d, its ends 4.4 d apart across its line; unpaired, two faces were
+        # filled as one and 36 % covered). Two edges that leave a corner beside the hole turn
+        # 90° from one end to the other: no edge of the hole's.
+        a, b = ends[left[0]], ends[left[1]]
+        straight = -(a.tangent @ b.tangent) >= np.cos(np.radians(LAST_TWO_TURN))
+        if straight and _pair_score(a, b, d, only_two=True) is not None:
+            matches.append((left[0], left[1]))
     return matches
 
 

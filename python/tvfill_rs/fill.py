@@ -20,7 +20,16 @@ from .front import ROOM, KnownSurface, Region, advance, tree_of
 from .holes.classify import Hole
 from .holes.detection import Detection
 from .implicit import RimImplicit
-from .sheet import MIN_COVERAGE, RimSheet, confidence_near, covered_share, crowded, curtain, sheet_fill
+from .sheet import (
+    MIN_COVERAGE,
+    RimSheet,
+    confidence_near,
+    covered_share,
+    crowded,
+    curtain,
+    layered,
+    sheet_fill,
+)
 from .subholes import SubHoles, by_face, faces_apart, trimmed_faces
 from .surface import quadric_height, surface_share
 
@@ -241,6 +250,20 @@ def _fill(
         crowd = crowded(int(np.count_nonzero(~on_feature)), rim.outline, rim.normals, rim.frame, step, disc)
         if crowd is not None:
             return HoleFill.unfilled(f"the faces' fill was more than one sheet ({crowd})")
+    # Featured faces filled each across the hole and trimmed can lie over each other where
+    # no crease parts them (an armadillo's 14 d hole beside a fold of its skin, read as
+    # featured: two layers 3 d apart, 6.3 d off): filled as one smooth face instead, where
+    # that is one front (beside a block's curved edge a smooth fill folds, and the faces,
+    # 13 points over others, were nearer the surface). Not where the surface around the hole
+    # lies in layers itself: a hole across a thin plate's rim, onto both its sides.
+    layers = None
+    if hole.featured and layered(cloud[around], field.normals[around], frame, step, d) is None:
+        layers = layered(points[~on_feature], normals[~on_feature], frame, step, d)
+    if layers is not None:
+        why = f"its faces lay in {layers}"
+        plain = _as_smooth(cloud, hole, detection, surface, workers, spacing, why, whole_rim=True)
+        if plain.method == "front":
+            return plain
     problem = None if hole.featured else rim.curtain(points, normals, step, d)
     if problem is not None:
         return _sheet(rim, cloud[nearby], step, d, f"the front was not one sheet ({problem})")
@@ -251,20 +274,35 @@ def _fill(
     if hole.featured:
         # Faces that do not grow (feature ends found beside a rim that no crease enters: in a
         # noisy scan of Fandisk, a hole 2 d from an edge got 29 new points over a third of
-        # it): the hole filled as one smooth face instead, where that covers more. From local
-        # quadrics: a crease may yet run into it, and the whole rim's implicit would round it
-        # (in a Fandisk scan, a 14 d hole an edge crosses went 2.7 d off).
-        smooth = replace(hole, featured=False, feature_ends=hole.feature_ends[:0])
-        plain = _fill(
-            cloud, smooth, detection, surface, workers, spacing, rebuild_edges=False, whole_rim=False
-        )
+        # it): the hole filled as one smooth face instead, where that covers more.
+        why = f"its faces covered {100 * share:.0f} % of the hole"
+        plain = _as_smooth(cloud, hole, detection, surface, workers, spacing, why)
         if plain.method == "none" or rim.covered(plain.points, cloud[nearby], step) <= share:
             return fronts
-        why = f"filled as one smooth face: its faces covered {100 * share:.0f} % of the hole"
-        return replace(plain, reason="; ".join(filter(None, [why, plain.reason])))
+        return plain
     sheet = _sheet(rim, cloud[nearby], step, d, f"the front covered {100 * share:.0f} % of the hole")
     better = sheet.method == "sheet" and rim.covered(sheet.points, cloud[nearby], step) > share
     return sheet if better else fronts
+
+
+def _as_smooth(
+    cloud: Array,
+    hole: Hole,
+    detection: Detection,
+    surface: str,
+    workers: int | None,
+    spacing: float | None,
+    why: str,
+    whole_rim: bool = False,
+) -> HoleFill:
+    """A featured hole filled as one smooth face, `why` in its reason. From local quadrics: a
+    crease may yet run into it, and the whole rim's implicit would round it (in a Fandisk
+    scan, a 14 d hole an edge crosses went 2.7 d off)."""
+    smooth = replace(hole, featured=False, feature_ends=hole.feature_ends[:0])
+    plain = _fill(
+        cloud, smooth, detection, surface, workers, spacing, rebuild_edges=False, whole_rim=whole_rim
+    )
+    return replace(plain, reason="; ".join(filter(None, [f"filled as one smooth face: {why}", plain.reason])))
 
 
 #: Smooth holes whose middle lies at least this many spacings from their rim are filled on

@@ -7,7 +7,7 @@ spheres), then a thin-plate spline through what the sphere leaves, so that the s
 little as the rim allows (the fairing of mesh hole fillers, solved for the whole hole at once).
 It fills holes whose front is not one sheet or stops short, and it is what a fill is checked
 against: `curtain` tells why a fill is not one sheet continuing its rim's surface (too many
-points, folds, points outside the rim's band).
+points, folds, points outside the rim's band), `layered` why a featured one is two sheets.
 """
 
 from __future__ import annotations
@@ -38,6 +38,11 @@ MAX_DENSITY = 1.3
 #: degrees fold the fill over.
 FOLD_ANGLE = 45.0
 FOLD_REACH = 2.0
+
+#: New points facing along the hole's normal within LAYER_FACING degrees, one over another
+#: LAYER_GAP spacings or more apart, are two layers (`layered`).
+LAYER_FACING = 60.0
+LAYER_GAP = 2.0
 
 #: A front that leaves more than 1 - MIN_COVERAGE of its hole's outline uncovered stopped
 #: short (a large hole on a curved surface): the rim's sheet is tried in its place.
@@ -198,6 +203,26 @@ def crowded(
     need = area / step**2
     if count > MAX_DENSITY * need + 3:
         return f"{count} new points where a sheet of the hole's area needs about {need:.0f}"
+    return None
+
+
+def layered(points: Array, normals: Array, frame: Frame, step: float, d: float) -> str | None:
+    """Why `points` (`normals` of either sign) lie in more than one layer, or None: points
+    facing along the hole's normal (within LAYER_FACING) with another such point within half
+    a `step` of them in the hole's plane, LAYER_GAP spacings or more above or below it. A
+    wall's points (normals across the hole's plane) stack as they should; so do the two sides
+    of a thin part, which the points around such a hole show too."""
+    facing = np.flatnonzero(np.abs(normals @ frame.normal) >= np.cos(np.radians(LAYER_FACING)))
+    if len(facing) < 2:
+        return None
+    flat = np.column_stack([frame.project(points[facing]), np.zeros(len(facing))])
+    neighbours, distances = knn(flat, min(8, len(facing) - 1))
+    heights = (points[facing] - frame.origin) @ frame.normal
+    apart = np.abs(heights[:, None] - heights[neighbours]) >= LAYER_GAP * d
+    over = ((distances <= 0.5 * step) & apart).any(axis=1)
+    count = int(np.count_nonzero(over))
+    if count > 2:
+        return f"two layers: {count} new points lie over others, {LAYER_GAP:.0f} d or more apart"
     return None
 
 

@@ -13,6 +13,7 @@ from tvfill_rs._geometry import spaced_subset
 MODELS = Path(__file__).resolve().parents[3] / "shared" / "data" / "models"
 FANDISK = MODELS / "common-3d-test-models" / "fandisk.obj"
 BLOCK = MODELS / "meshlab" / "block.off"
+JOINT = MODELS / "cea-directional-fields-school" / "joint.off"
 BUNNY = MODELS / "gpytoolbox" / "bunny.ply"  # a real scan: its mesh has five scanner holes
 
 #: Hole centres on Fandisk (the paper's Table 3): plane, smooth curved, plane-plane edge, plane-curve edge,
