@@ -47,13 +47,13 @@ def test_the_last_two_ends_are_each_others(seed, offset, lateral, twist, order):
 
 def test_ends_that_turn_away_stay_unpaired():
     """The last two ends are paired only as two ends alone would be, and only where the edge
-    between them turns at most 45°: an edge that would turn more than 120° between them (ends
-    pointing away from each other) is none."""
+    between them bends no tighter than an arc of 3 d: an edge that would turn more than 120°
+    between them (ends pointing away from each other) is none."""
     first = [end([-15, -3, 0], [1, 0, 0]), end([15, -3, 0], [-1, 0, 0])]
     away = [end([-6, 13, 0], turned(80)), end([6, 13, 0], turned(100))]
     assert _matched_ends(first + away, 1.0) == [(0, 1)]
     # Nor are two edges that leave a corner beside the hole (at x = -16): between their ends
-    # an edge would turn 90°, though each tangent is 45° from the chord.
+    # an edge would turn 90° within 1.4 d, though each tangent is 45° from the chord.
     corner = [end([-16, 1, 0], [0, -1, 0]), end([-16, 0, 1], [0, 0, -1])]
     assert _matched_ends(first + corner, 1.0) == [(0, 1)]
     # Alone, the strict test still pairs ends that meet it, and pairs nothing else.

@@ -302,9 +302,10 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
     return FeatureCurve(pieces, heads, tails, corners, joints)
 
 
-#: The last two ends left when the others have paired make an edge turning at most this
-#: much (degrees) from one end's tangent to the other's (`_matched_ends`).
-LAST_TWO_TURN = 45.0
+#: The last two ends left when the others have paired make an edge bending no tighter than
+#: an arc of this many spacings' radius (`_matched_ends`): about the voting scale, below which
+#: a bend reads as a corner.
+LAST_TWO_RADIUS = 3.0
 
 
 def _matched_ends(ends: list[_FeatureEnd], d: float) -> list[tuple[int, int]]:
@@ -325,13 +326,15 @@ def _matched_ends(ends: list[_FeatureEnd], d: float) -> list[tuple[int, int]]:
     left = [i for i in range(len(ends)) if i not in taken]
     if len(left) == 2 and matches:
         # The other ends paired: the last two are each other's, as two ends alone would be,
-        # where the edge between them turns little (in a block scan an edge ran along a 14 d
-        # hole's rim for 12 d, its ends 4.4 d apart across its line; unpaired, two faces were
-        # filled as one and 36 % covered). Two edges that leave a corner beside the hole turn
-        # 90° from one end to the other: no edge of the hole's.
+        # where the edge between them bends no tighter than a corner would (in a block scan
+        # an edge ran along a 14 d hole's rim for 12 d, its ends 4.4 d apart across its line;
+        # unpaired, two faces were filled as one and 36 % covered). Two edges that leave a
+        # corner beside the hole turn 90° within a spacing or two: no edge of the hole's.
         a, b = ends[left[0]], ends[left[1]]
-        straight = -(a.tangent @ b.tangent) >= np.cos(np.radians(LAST_TWO_TURN))
-        if straight and _pair_score(a, b, d, only_two=True) is not None:
+        turn = np.arccos(np.clip(-(a.tangent @ b.tangent), -1.0, 1.0))
+        chord = float(np.linalg.norm(b.position - a.position))
+        gentle = chord >= 2 * LAST_TWO_RADIUS * d * np.sin(turn / 2)
+        if gentle and _pair_score(a, b, d, only_two=True) is not None:
             matches.append((left[0], left[1]))
     return matches
 
