@@ -16,6 +16,14 @@ def end(position, tangent) -> _FeatureEnd:
     return _FeatureEnd(position, tangent, position[None])
 
 
+def in_void(place) -> bool:
+    return True
+
+
+def on_surface(place) -> bool:
+    return False
+
+
 def turned(angle: float) -> np.ndarray:
     """The unit vector at `angle` degrees from x in the xy plane."""
     return np.array([np.cos(np.radians(angle)), np.sin(np.radians(angle)), 0.0])
@@ -41,20 +49,22 @@ def test_the_last_two_ends_are_each_others(seed, offset, lateral, twist, order):
     second = [end([-6, 13, 0], [1, 0, 0]), end([6, 13 + lateral, 0], -turned(twist))]
     ends = [(first + second)[i] for i in order]
     moved = [end(e.position @ rotation.T + translation, e.tangent @ rotation.T) for e in ends]
-    matches = {frozenset((order[i], order[j])) for i, j in _matched_ends(moved, 1.0)}
+    matches = {frozenset((order[i], order[j])) for i, j in _matched_ends(moved, 1.0, on_surface)}
     assert matches == {frozenset((0, 1)), frozenset((2, 3))}
 
 
 def test_ends_that_turn_away_stay_unpaired():
     """The last two ends are paired only as two ends alone would be, and only where the edge
-    between them bends no tighter than an arc of 3 d: an edge that would turn more than 120°
-    between them (ends pointing away from each other) is none."""
+    between them turns at most 45° or crosses the hole's void: an edge that would turn more
+    than 120° between them (ends pointing away from each other) is none."""
     first = [end([-15, -3, 0], [1, 0, 0]), end([15, -3, 0], [-1, 0, 0])]
     away = [end([-6, 13, 0], turned(80)), end([6, 13, 0], turned(100))]
-    assert _matched_ends(first + away, 1.0) == [(0, 1)]
+    assert _matched_ends(first + away, 1.0, in_void) == [(0, 1)]
     # Nor are two edges that leave a corner beside the hole (at x = -16): between their ends
-    # an edge would turn 90° within 1.4 d, though each tangent is 45° from the chord.
+    # an edge would turn 90° on the surface, though each tangent is 45° from the chord; across
+    # the void it would be one.
     corner = [end([-16, 1, 0], [0, -1, 0]), end([-16, 0, 1], [0, 0, -1])]
-    assert _matched_ends(first + corner, 1.0) == [(0, 1)]
+    assert _matched_ends(first + corner, 1.0, on_surface) == [(0, 1)]
+    assert _matched_ends(first + corner, 1.0, in_void) == [(0, 1), (2, 3)]
     # Alone, the strict test still pairs ends that meet it, and pairs nothing else.
-    assert _matched_ends(first, 1.0) == [(0, 1)]
+    assert _matched_ends(first, 1.0, in_void) == [(0, 1)]

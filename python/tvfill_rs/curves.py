@@ -5,6 +5,7 @@ stretch of each edge sampled at the spacing (the paper's Sec. 5).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -269,7 +270,7 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
         _feature_end(cloud, next(s for s in detection.features.sets if end in s), int(end), hole, detection)
         for end in hole.feature_ends
     ]
-    matches = _matched_ends(ends, d)
+    matches = _matched_ends(ends, d, lambda place: len(within(cloud, place, 2 * d)) == 0)
     matched = {i for pair in matches for i in pair}
     pieces, heads, tails = [], [], []
     for i, j in matches:
@@ -302,15 +303,18 @@ def reconstruct_features(cloud: Array, hole: Hole, detection: Detection) -> Feat
     return FeatureCurve(pieces, heads, tails, corners, joints)
 
 
-#: The last two ends left when the others have paired make an edge bending no tighter than
-#: an arc of this many spacings' radius (`_matched_ends`): about the voting scale, below which
-#: a bend reads as a corner.
-LAST_TWO_RADIUS = 3.0
+#: The last two ends left when the others have paired make an edge turning at most this
+#: much (degrees) from one end's tangent to the other's, or one whose chord crosses the
+#: hole's void (`_matched_ends`).
+LAST_TWO_TURN = 45.0
 
 
-def _matched_ends(ends: list[_FeatureEnd], d: float) -> list[tuple[int, int]]:
+def _matched_ends(
+    ends: list[_FeatureEnd], d: float, in_void: Callable[[Array], bool]
+) -> list[tuple[int, int]]:
     """The pairs of `ends` (their positions) that make one edge each, best first (see
-    `_pair_score`), each end in one pair at most."""
+    `_pair_score`), each end in one pair at most. `in_void`: whether a place lies in the
+    hole, away from the cloud's points."""
     pairs = [
         (score, i, j)
         for i in range(len(ends))
@@ -326,15 +330,16 @@ def _matched_ends(ends: list[_FeatureEnd], d: float) -> list[tuple[int, int]]:
     left = [i for i in range(len(ends)) if i not in taken]
     if len(left) == 2 and matches:
         # The other ends paired: the last two are each other's, as two ends alone would be,
-        # where the edge between them bends no tighter than a corner would (in a block scan
-        # an edge ran along a 14 d hole's rim for 12 d, its ends 4.4 d apart across its line;
-        # unpaired, two faces were filled as one and 36 % covered). Two edges that leave a
-        # corner beside the hole turn 90° within a spacing or two: no edge of the hole's.
+        # where the edge between them turns little (in a block scan an edge ran along a 14 d
+        # hole's rim for 12 d, its ends 4.4 d apart across its line; unpaired, two faces were
+        # filled as one and 36 % covered) or crosses the hole (a block's curved edge turned
+        # 60°, its chord's middle 7 d from any point). Two edges that leave a corner beside
+        # the hole turn 90° with their chord on the surface: no edge of the hole's.
         a, b = ends[left[0]], ends[left[1]]
-        turn = np.arccos(np.clip(-(a.tangent @ b.tangent), -1.0, 1.0))
-        chord = float(np.linalg.norm(b.position - a.position))
-        gentle = chord >= 2 * LAST_TWO_RADIUS * d * np.sin(turn / 2)
-        if gentle and _pair_score(a, b, d, only_two=True) is not None:
+        straight = -(a.tangent @ b.tangent) >= np.cos(np.radians(LAST_TWO_TURN))
+        if (straight or in_void(0.5 * (a.position + b.position))) and _pair_score(
+            a, b, d, only_two=True
+        ) is not None:
             matches.append((left[0], left[1]))
     return matches
 
