@@ -295,9 +295,9 @@ def _as_smooth(
     why: str,
     whole_rim: bool = False,
 ) -> HoleFill:
-    """A featured hole filled as one smooth face, `why` in its reason. From local quadrics: a
-    crease may yet run into it, and the whole rim's implicit would round it (in a Fandisk
-    scan, a 14 d hole an edge crosses went 2.7 d off)."""
+    """A featured hole filled as one smooth face, `why` in its reason. From local quadrics
+    unless on its `whole_rim`'s implicit: a crease may yet run into it, and the implicit
+    would round it (in a Fandisk scan, a 14 d hole an edge crosses went 2.7 d off)."""
     smooth = replace(hole, featured=False, feature_ends=hole.feature_ends[:0])
     plain = _fill(
         cloud, smooth, detection, surface, workers, spacing, rebuild_edges=False, whole_rim=whole_rim

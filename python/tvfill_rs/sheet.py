@@ -222,7 +222,7 @@ def layered(points: Array, normals: Array, frame: Frame, step: float, d: float) 
     over = ((distances <= 0.5 * step) & apart).any(axis=1)
     count = int(np.count_nonzero(over))
     if count > 2:
-        return f"two layers: {count} new points lie over others, {LAYER_GAP:.0f} d or more apart"
+        return f"two layers: {count} points lie over others, {LAYER_GAP:.0f} d or more apart"
     return None
 
 
