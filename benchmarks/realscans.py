@@ -9,7 +9,7 @@
   points one piece at 2 d, their normals within 75° of their mean: not through an ear or a limb).
 * ``cad``: Fandisk, block and the joint (even 30k-point samples): holes of 12 d centred on a
   sharp edge or a corner (where three sharp edges meet), and holes of 6 d on flat and curved
-  faces, edges and corners under depth noise of 0.1 and 0.3 d rms (Gaussian, each axis).
+  faces, edges and corners under noise of 0.1 and 0.3 d rms (Gaussian, on each axis).
   "Right": coverage at least 95 % and max error at most 0.5 d (1 d under 0.3 d of noise).
 * ``scans``: simulated range scans (`tests/support/scanner.py`) of a sphere on a floor and of
   Fandisk, block and the bunny: one or two views, scan lines 1 or 2 columns apart, depth noise
@@ -205,8 +205,9 @@ def cad(rounds, rows):
                 points = clean + rng.normal(0.0, noise * d, clean.shape)
                 holes, named = [], []
                 for kind in kinds:
-                    for _ in range(200):
-                        centre = clean[rng.choice(places[kind](radius))]
+                    pool = places[kind](radius)
+                    for _ in range(200 if len(pool) else 0):
+                        centre = clean[rng.choice(pool)]
                         if all(np.linalg.norm(centre - c) > radius * d + r + 6 * d for c, r in holes):
                             holes.append((centre, radius * d))
                             named.append(kind)
@@ -227,7 +228,7 @@ def hole_places(vertices, faces, points, d):
     """For each place a hole can be centred on, the indices of the `points` there, by hole
     radius (in d): on a sharp edge (within 1 d of it, its rim clear of corners), at a corner
     (within 1 d of a mesh vertex where three sharp edges meet), on a face (the ball clear of
-    sharp edges by 2 d), flat (the mesh's normals in it within 3° of each other) or curved."""
+    sharp edges by 2 d), flat (the mesh's normals in it within 3° of the first's) or curved."""
     segments = meshes.sharp_edges(vertices, faces)
     ends, counts = np.unique(np.round(segments.reshape(-1, 3), 9), axis=0, return_counts=True)
     corners = ends[counts >= 3]
