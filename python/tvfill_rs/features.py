@@ -92,7 +92,7 @@ def detect_features(
     values = np.maximum(stick_values, 0.0)
     top = np.where(values[:, 0] > 0, values[:, 0], 1.0)
     rho2, rho3 = values[:, 1] / top, values[:, 2] / top
-    tangents = stick_vectors[:, :, 2]
+    tangents = np.ascontiguousarray(stick_vectors[:, :, 2])  # a copy: the eigenvectors are not kept
     corner_candidates = np.flatnonzero(rho3 >= corner_ratio)
     edge_candidates = np.flatnonzero((rho2 >= edge_ratio) & (rho3 < corner_ratio))
 

@@ -53,7 +53,7 @@ class FillResult:
     confidence: Array  #: (n + m,) 1 for input points; normalised surface saliency of new ones
     holes: list[FilledHole]
     detection: Detection
-    field: TensorField
+    field: TensorField  #: the refined field (without its stick field, which detection alone reads)
 
     @property
     def new_points(self) -> Array:
@@ -172,9 +172,11 @@ def _fill_cloud(
         field = vote(cloud, sigma=chosen, normals=given, workers=workers, stick_field=True)
     with report.stage("finding holes"):
         detection = detect_holes(cloud, field, workers=workers)
+    # Detection alone reads the stick field (72 bytes a point): the result keeps the field without it.
+    field = replace(field, stick_field=None)
+    detection = replace(detection, field=field)
     points = cloud.points
-    known_normals = field.normals.copy()
-    all_points, all_normals, all_confidence = [points], [known_normals], [np.ones(len(points))]
+    all_points, all_normals, all_confidence = [points], [field.normals], [np.ones(len(points))]
     filled, count = [], len(points)
     holes = detection.holes if owns is None else [hole for hole in detection.holes if owns(hole)]
     numbers = {id(hole): number for number, hole in enumerate(detection.holes)}
@@ -242,7 +244,6 @@ def _with_copies(inner: FillResult, points: Array, distinct: Indices, owner: Ind
         tensors=f.tensors[owner],
         eigenvalues=f.eigenvalues[owner],
         eigenvectors=f.eigenvectors[owner],
-        stick_field=None if f.stick_field is None else f.stick_field[owner],
     )
     found = inner.detection
     detection = spread_detection(

@@ -297,18 +297,17 @@ pub fn boundary_criteria(cloud: &Cloud, k: usize) -> Result<BoundaryCriteria> {
     let quantum = sampling.quantum();
     let spacing =
         spacing_from_sum(quantized_sum(rows.iter().map(|row| row.0), quantum), points.len(), quantum);
-    let rows: Vec<Row> = rows.into_iter().map(|(_, row)| row).collect();
     cloud.remember_spacing(spacing);
     Ok(BoundaryCriteria {
-        angle: rows.iter().map(|r| r.angle).collect(),
-        half_disc: rows.iter().map(|r| r.half_disc).collect(),
-        shape: rows.iter().map(|r| r.shape).collect(),
-        mean_radius: rows.iter().map(|r| r.mean_radius).collect(),
-        gap_direction: rows.iter().map(|r| r.gap_direction).collect(),
-        normal: rows.iter().map(|r| r.normal).collect(),
-        gap_neighbours: rows.iter().map(|r| r.gap_neighbours).collect(),
-        height: rows.iter().map(|r| r.height).collect(),
-        roughness: rows.iter().map(|r| r.roughness).collect(),
+        angle: rows.iter().map(|(_, r)| r.angle).collect(),
+        half_disc: rows.iter().map(|(_, r)| r.half_disc).collect(),
+        shape: rows.iter().map(|(_, r)| r.shape).collect(),
+        mean_radius: rows.iter().map(|(_, r)| r.mean_radius).collect(),
+        gap_direction: rows.iter().map(|(_, r)| r.gap_direction).collect(),
+        normal: rows.iter().map(|(_, r)| r.normal).collect(),
+        gap_neighbours: rows.iter().map(|(_, r)| r.gap_neighbours).collect(),
+        height: rows.iter().map(|(_, r)| r.height).collect(),
+        roughness: rows.iter().map(|(_, r)| r.roughness).collect(),
         spacing,
         area_per_point: sampling.area_per_point,
         duplicate_share: sampling.duplicate_share,
