@@ -77,22 +77,7 @@ def detect_features(
     field = checked_field(cloud, field, workers)
     points = cloud.points
     d = field.spacing
-    # The stick field: every point a unit stick along its normal. The refined field has
-    # λ2/λ1 ≈ 0.10 on flat faces (the refined tokens keep a plate part), too close to the
-    # edge threshold; the stick field has ≈ 0.00 on faces and tan²(φ/2) on edges. Sticks
-    # along the first-pass normals (voted in the field's own second pass) find Fandisk's and
-    # block's edges as well as a third pass along the refined normals would.
-    if field.stick_field is field.tensors:  # voted with normals: decomposed already
-        stick_values, stick_vectors = field.eigenvalues, field.eigenvectors
-    elif field.stick_field is not None:
-        stick_values, stick_vectors = eigh3(field.stick_field, workers=workers)
-    else:
-        sticks = vote(points, sigma=field.sigma, normals=field.normals, workers=workers)
-        stick_values, stick_vectors = sticks.eigenvalues, sticks.eigenvectors
-    values = np.maximum(stick_values, 0.0)
-    top = np.where(values[:, 0] > 0, values[:, 0], 1.0)
-    rho2, rho3 = values[:, 1] / top, values[:, 2] / top
-    tangents = np.ascontiguousarray(stick_vectors[:, :, 2])  # a copy: the eigenvectors are not kept
+    rho2, rho3, tangents = _stick_shape(field, points, workers)
     corner_candidates = np.flatnonzero(rho3 >= corner_ratio)
     edge_candidates = np.flatnonzero((rho2 >= edge_ratio) & (rho3 < corner_ratio))
 
@@ -115,6 +100,37 @@ def detect_features(
     near_corner = np.zeros(len(points), dtype=bool)
     near_corner[edge_points[cut]] = True
     return Features(edge & (kept | near_corner), corner, tangents, sets, rho2, rho3)
+
+
+#: The stick field is decomposed this many points at a time: its eigenvectors, 72 bytes a
+#: point, are never all held (a multiple of 4, as the eigensolver groups its rows).
+DECOMPOSED_AT_ONCE = 1 << 16
+
+
+def _stick_shape(field: TensorField, points: Array, workers: int | None) -> tuple[Array, Array, Array]:
+    """``λ2/λ1``, ``λ3/λ1`` and the tangent ``e3`` of the stick field at every point.
+
+    The stick field: every point a unit stick along its normal. The refined field has
+    λ2/λ1 ≈ 0.10 on flat faces (the refined tokens keep a plate part), too close to the
+    edge threshold; the stick field has ≈ 0.00 on faces and tan²(φ/2) on edges. Sticks
+    along the first-pass normals (voted in the field's own second pass) find Fandisk's and
+    block's edges as well as a third pass along the refined normals would."""
+    sticks = field.stick_field
+    if sticks is None:
+        field = vote(points, sigma=field.sigma, normals=field.normals, workers=workers, stick_field=True)
+        sticks = field.tensors
+    n = len(points)
+    rho2, rho3, tangents = np.empty(n), np.empty(n), np.empty((n, 3))
+    for start in range(0, n, DECOMPOSED_AT_ONCE):
+        part = slice(start, start + DECOMPOSED_AT_ONCE)
+        if sticks is field.tensors:  # voted with normals: decomposed already
+            values, vectors = field.eigenvalues[part], field.eigenvectors[part]
+        else:
+            values, vectors = eigh3(sticks[part], workers=workers)
+        values = np.maximum(values, 0.0)
+        top = np.where(values[:, 0] > 0, values[:, 0], 1.0)
+        rho2[part], rho3[part], tangents[part] = values[:, 1] / top, values[:, 2] / top, vectors[:, :, 2]
+    return rho2, rho3, tangents
 
 
 def _short_edges(

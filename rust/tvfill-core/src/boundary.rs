@@ -10,10 +10,11 @@
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::cloud::Cloud;
 use crate::eigen::{any_orthogonal, eigh3_batch, Eigen3};
-use crate::order::compute_in_order;
+use crate::order::{by_blocks, positions_of};
 use crate::sampling::{nearest_distinct, quantized_sum, spacing_from_sum};
 use crate::sym3::Sym3;
 use crate::{Error, Result};
@@ -54,6 +55,16 @@ pub struct BoundaryCriteria {
     /// [`crate::TensorField`] has them (from the same points spread over the cloud).
     pub area_per_point: f64,
     pub duplicate_share: f64,
+}
+
+/// One value of every row (`rows` in tree order, `position_of` each input index's position
+/// there), in input order.
+fn in_input_order<T: Send>(
+    position_of: &[u32],
+    rows: &[(f64, Row)],
+    value: impl Fn(&Row) -> T + Sync,
+) -> Vec<T> {
+    position_of.par_iter().with_min_len(256).map(|&p| value(&rows[p as usize].1)).collect()
 }
 
 /// Everything computed for one point (one row of [`BoundaryCriteria`]).
@@ -265,7 +276,7 @@ pub fn boundary_criteria(cloud: &Cloud, k: usize) -> Result<BoundaryCriteria> {
     // decompositions four at a time, then the angles; the spacing comes from the same search.
     let sampling = cloud.sampling();
     let floor2 = sampling.duplicate_floor2;
-    let rows = compute_in_order(tree.original(), 1, 64, (0.0, Row::default()), |first, out| {
+    let rows = by_blocks(points.len(), 1, 64, (0.0, Row::default()), |first, out| {
         let mut best = vec![(0.0f64, 0u32); k];
         let mut offsets = Vec::with_capacity(k * out.len());
         let mut indices = Vec::with_capacity(k * out.len());
@@ -298,16 +309,18 @@ pub fn boundary_criteria(cloud: &Cloud, k: usize) -> Result<BoundaryCriteria> {
     let spacing =
         spacing_from_sum(quantized_sum(rows.iter().map(|row| row.0), quantum), points.len(), quantum);
     cloud.remember_spacing(spacing);
+    // Each column gathered from the rows, in tree order, into input order: no second list of rows.
+    let position_of = positions_of(tree.original());
     Ok(BoundaryCriteria {
-        angle: rows.iter().map(|(_, r)| r.angle).collect(),
-        half_disc: rows.iter().map(|(_, r)| r.half_disc).collect(),
-        shape: rows.iter().map(|(_, r)| r.shape).collect(),
-        mean_radius: rows.iter().map(|(_, r)| r.mean_radius).collect(),
-        gap_direction: rows.iter().map(|(_, r)| r.gap_direction).collect(),
-        normal: rows.iter().map(|(_, r)| r.normal).collect(),
-        gap_neighbours: rows.iter().map(|(_, r)| r.gap_neighbours).collect(),
-        height: rows.iter().map(|(_, r)| r.height).collect(),
-        roughness: rows.iter().map(|(_, r)| r.roughness).collect(),
+        angle: in_input_order(&position_of, &rows, |r| r.angle),
+        half_disc: in_input_order(&position_of, &rows, |r| r.half_disc),
+        shape: in_input_order(&position_of, &rows, |r| r.shape),
+        mean_radius: in_input_order(&position_of, &rows, |r| r.mean_radius),
+        gap_direction: in_input_order(&position_of, &rows, |r| r.gap_direction),
+        normal: in_input_order(&position_of, &rows, |r| r.normal),
+        gap_neighbours: in_input_order(&position_of, &rows, |r| r.gap_neighbours),
+        height: in_input_order(&position_of, &rows, |r| r.height),
+        roughness: in_input_order(&position_of, &rows, |r| r.roughness),
         spacing,
         area_per_point: sampling.area_per_point,
         duplicate_share: sampling.duplicate_share,
