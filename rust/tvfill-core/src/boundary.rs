@@ -10,12 +10,11 @@
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use glam::DVec3;
-use rayon::prelude::*;
 
 use crate::cloud::Cloud;
 use crate::eigen::{any_orthogonal, eigh3_batch, Eigen3};
-use crate::order::{by_blocks, positions_of};
-use crate::sampling::{nearest_distinct, quantized_sum, spacing_from_sum};
+use crate::order::by_blocks;
+use crate::sampling::{nearest_distinct, quantized_sum, spacing_from_sum, Sampling};
 use crate::sym3::Sym3;
 use crate::{Error, Result};
 
@@ -57,14 +56,41 @@ pub struct BoundaryCriteria {
     pub duplicate_share: f64,
 }
 
-/// One value of every row (`rows` in tree order, `position_of` each input index's position
-/// there), in input order.
-fn in_input_order<T: Send>(
-    position_of: &[u32],
-    rows: &[(f64, Row)],
-    value: impl Fn(&Row) -> T + Sync,
-) -> Vec<T> {
-    position_of.par_iter().with_min_len(256).map(|&p| value(&rows[p as usize].1)).collect()
+/// The rows of this many points (tree positions) are computed at a time, then put in their
+/// columns: no list of every row is held beside the columns (112 bytes a point).
+const ROWS_AT_ONCE: usize = 1 << 16;
+
+impl BoundaryCriteria {
+    /// `n` points' criteria, all zero, with the cloud's sampling statistics.
+    fn zeros(n: usize, sampling: &Sampling) -> Self {
+        BoundaryCriteria {
+            angle: vec![0.0; n],
+            half_disc: vec![0.0; n],
+            shape: vec![0.0; n],
+            mean_radius: vec![0.0; n],
+            gap_direction: vec![DVec3::ZERO; n],
+            normal: vec![DVec3::ZERO; n],
+            gap_neighbours: vec![[0; 2]; n],
+            height: vec![0.0; n],
+            roughness: vec![0.0; n],
+            spacing: 0.0,
+            area_per_point: sampling.area_per_point,
+            duplicate_share: sampling.duplicate_share,
+        }
+    }
+
+    /// Point `i`'s criteria set to `row`.
+    fn put(&mut self, i: usize, row: &Row) {
+        self.angle[i] = row.angle;
+        self.half_disc[i] = row.half_disc;
+        self.shape[i] = row.shape;
+        self.mean_radius[i] = row.mean_radius;
+        self.gap_direction[i] = row.gap_direction;
+        self.normal[i] = row.normal;
+        self.gap_neighbours[i] = row.gap_neighbours;
+        self.height[i] = row.height;
+        self.roughness[i] = row.roughness;
+    }
 }
 
 /// Everything computed for one point (one row of [`BoundaryCriteria`]).
@@ -276,55 +302,49 @@ pub fn boundary_criteria(cloud: &Cloud, k: usize) -> Result<BoundaryCriteria> {
     // decompositions four at a time, then the angles; the spacing comes from the same search.
     let sampling = cloud.sampling();
     let floor2 = sampling.duplicate_floor2;
-    let rows = by_blocks(points.len(), 1, 64, (0.0, Row::default()), |first, out| {
-        let mut best = vec![(0.0f64, 0u32); k];
-        let mut offsets = Vec::with_capacity(k * out.len());
-        let mut indices = Vec::with_capacity(k * out.len());
-        let mut matrices = Vec::with_capacity(2 * out.len());
-        let mut weights = Vec::with_capacity(k);
-        let mut around = Vec::with_capacity(k);
-        for (p, (nearest, _)) in (first..).zip(out.iter_mut()) {
-            let centre = tree.points()[p];
-            tree.nearest(centre, Some(p), &mut best);
-            // The spacing's distance, as `tree_spacing` finds it: to the nearest non-duplicate.
-            *nearest = match best.iter().find(|&&(d2, _)| d2 > floor2) {
-                Some(&(d2, _)) => d2.sqrt(),
-                None => nearest_distinct(tree, p, floor2),
-            };
-            // Offsets relative to the point keep full precision far from the origin.
-            offsets.extend(best.iter().map(|&(_, j)| points[j as usize] - centre));
-            indices.extend(best.iter().map(|&(_, j)| j));
-            matrices.extend(covariances(&offsets[offsets.len() - k..], &mut weights));
-        }
-        let eigen = eigh3_batch(&matrices);
-        for (b, (_, row)) in out.iter_mut().enumerate() {
-            let range = b * k..(b + 1) * k;
-            let reach = offsets[range.end - 1].length(); // the farthest neighbour
-            let decomposed = [&eigen[2 * b], &eigen[2 * b + 1]];
-            *row = criteria(&offsets[range.clone()], &indices[range], decomposed, reach, &mut around);
-        }
-    });
-    // Summed as `spacing` sums them, for the same value to the last bit.
     let quantum = sampling.quantum();
-    let spacing =
-        spacing_from_sum(quantized_sum(rows.iter().map(|row| row.0), quantum), points.len(), quantum);
-    cloud.remember_spacing(spacing);
-    // Each column gathered from the rows, in tree order, into input order: no second list of rows.
-    let position_of = positions_of(tree.original());
-    Ok(BoundaryCriteria {
-        angle: in_input_order(&position_of, &rows, |r| r.angle),
-        half_disc: in_input_order(&position_of, &rows, |r| r.half_disc),
-        shape: in_input_order(&position_of, &rows, |r| r.shape),
-        mean_radius: in_input_order(&position_of, &rows, |r| r.mean_radius),
-        gap_direction: in_input_order(&position_of, &rows, |r| r.gap_direction),
-        normal: in_input_order(&position_of, &rows, |r| r.normal),
-        gap_neighbours: in_input_order(&position_of, &rows, |r| r.gap_neighbours),
-        height: in_input_order(&position_of, &rows, |r| r.height),
-        roughness: in_input_order(&position_of, &rows, |r| r.roughness),
-        spacing,
-        area_per_point: sampling.area_per_point,
-        duplicate_share: sampling.duplicate_share,
-    })
+    let mut found = BoundaryCriteria::zeros(points.len(), &sampling);
+    let mut nearest_sum = 0u128;
+    for start in (0..points.len()).step_by(ROWS_AT_ONCE) {
+        let count = ROWS_AT_ONCE.min(points.len() - start);
+        let rows = by_blocks(count, 1, 64, (0.0, Row::default()), |first, out| {
+            let first = start + first;
+            let mut best = vec![(0.0f64, 0u32); k];
+            let mut offsets = Vec::with_capacity(k * out.len());
+            let mut indices = Vec::with_capacity(k * out.len());
+            let mut matrices = Vec::with_capacity(2 * out.len());
+            let mut weights = Vec::with_capacity(k);
+            let mut around = Vec::with_capacity(k);
+            for (p, (nearest, _)) in (first..).zip(out.iter_mut()) {
+                let centre = tree.points()[p];
+                tree.nearest(centre, Some(p), &mut best);
+                // The spacing's distance, as `tree_spacing` finds it: to the nearest non-duplicate.
+                *nearest = match best.iter().find(|&&(d2, _)| d2 > floor2) {
+                    Some(&(d2, _)) => d2.sqrt(),
+                    None => nearest_distinct(tree, p, floor2),
+                };
+                // Offsets relative to the point keep full precision far from the origin.
+                offsets.extend(best.iter().map(|&(_, j)| points[j as usize] - centre));
+                indices.extend(best.iter().map(|&(_, j)| j));
+                matrices.extend(covariances(&offsets[offsets.len() - k..], &mut weights));
+            }
+            let eigen = eigh3_batch(&matrices);
+            for (b, (_, row)) in out.iter_mut().enumerate() {
+                let range = b * k..(b + 1) * k;
+                let reach = offsets[range.end - 1].length(); // the farthest neighbour
+                let decomposed = [&eigen[2 * b], &eigen[2 * b + 1]];
+                *row = criteria(&offsets[range.clone()], &indices[range], decomposed, reach, &mut around);
+            }
+        });
+        // Summed as `spacing` sums them, for the same value to the last bit.
+        nearest_sum += quantized_sum(rows.iter().map(|row| row.0), quantum);
+        for (p, (_, row)) in (start..).zip(&rows) {
+            found.put(tree.original()[p] as usize, row);
+        }
+    }
+    found.spacing = spacing_from_sum(nearest_sum, points.len(), quantum);
+    cloud.remember_spacing(found.spacing);
+    Ok(found)
 }
 
 #[cfg(test)]

@@ -86,7 +86,7 @@ impl CubicSpline {
         let points = as_points(&points, "points")?;
         let cost = points.len() * self.spline.centres.len() * iterations;
         let moved = run(py, workers, cost, || self.spline.project(points, iterations))?;
-        vectors(py, &moved, workers)
+        vectors(py, moved)
     }
 }
 
@@ -190,13 +190,11 @@ fn expand<'py>(py: Python<'py>, sym: &[core::Sym3], workers: Option<usize>) -> P
     Ok(array)
 }
 
-/// 3-vectors as an `(n, 3)` array.
-fn vectors<'py>(py: Python<'py>, values: &[DVec3], workers: Option<usize>) -> PyResult<Matrix<'py>> {
-    let (array, ()) = filled(py, [values.len(), 3], workers, values.len() / 2, |out: &mut [f64]| {
-        out.copy_from_slice(bytemuck::cast_slice(values));
-        Ok(())
-    })?;
-    Ok(array)
+/// 3-vectors as an `(n, 3)` array, their memory handed over (not copied).
+fn vectors(py: Python<'_>, values: Vec<DVec3>) -> PyResult<Matrix<'_>> {
+    let rows = values.len();
+    let flat: Vec<f64> = bytemuck::allocation::cast_vec(values);
+    PyArray1::from_vec(py, flat).reshape([rows, 3])
 }
 
 /// The core's neighbours as numpy arrays.
@@ -419,19 +417,21 @@ impl Cloud {
         let params = core::VoteParams { sigma, stick_field, first_pass_only };
         let field =
             run(py, workers, 300 * self.cloud.len(), || core::tensor_field(&self.cloud, normals, params))?;
-        let (values, vectors) = decomposed(py, field.tensors.len(), workers, |values, vectors| {
-            core::eigh3_columns(&field.tensors, values, vectors)
+        let core::TensorField { tensors, stick_field, sigma, .. } = field;
+        let (values, vectors) = decomposed(py, tensors.len(), workers, |values, vectors| {
+            core::eigh3_columns(&tensors, values, vectors)
         })?;
+        // Each packed field dropped once expanded: never both forms of both held at once.
+        let expanded = expand(py, &tensors, workers)?.unbind();
+        drop(tensors);
+        let stick_field =
+            stick_field.map(|sticks| expand(py, &sticks, workers)).transpose()?.map(Bound::unbind);
         Ok(VotedField {
-            tensors: expand(py, &field.tensors, workers)?.unbind(),
+            tensors: expanded,
             eigenvalues: values.unbind(),
             eigenvectors: vectors.unbind(),
-            stick_field: field
-                .stick_field
-                .map(|sticks| expand(py, &sticks, workers))
-                .transpose()?
-                .map(Bound::unbind),
-            sigma: field.sigma,
+            stick_field,
+            sigma,
         })
     }
 
@@ -498,8 +498,8 @@ impl Cloud {
             half_disc: found.half_disc.into_pyarray(py).unbind(),
             shape: found.shape.into_pyarray(py).unbind(),
             mean_radius: found.mean_radius.into_pyarray(py).unbind(),
-            gap_direction: vectors(py, &found.gap_direction, workers)?.unbind(),
-            normal: vectors(py, &found.normal, workers)?.unbind(),
+            gap_direction: vectors(py, found.gap_direction)?.unbind(),
+            normal: vectors(py, found.normal)?.unbind(),
             gap_neighbours: gaps.unbind(),
             height: found.height.into_pyarray(py).unbind(),
             roughness: found.roughness.into_pyarray(py).unbind(),
