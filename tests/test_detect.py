@@ -190,10 +190,11 @@ def test_find_holes_votes_only_near_the_rims():
         np.testing.assert_array_equal(a.boundary, one.boundary)  # on one thread as on two
         np.testing.assert_array_equal(a.normal, one.normal)
     boundary = tv.detect_boundary(points)
-    near = detection.field_near_rims(tv.Cloud.of(points), boundary, 0.5, None).stick_field
-    whole = tv.vote(points, stick_field=True, first_pass_only=True).stick_field
-    voted = np.flatnonzero(np.any(near != 0, axis=(1, 2)))
-    np.testing.assert_array_equal(near[voted], whole[voted])
+    near = detection.field_near_rims(tv.Cloud.of(points), boundary, 0.5, None)
+    values, vectors = tv.eigh3(tv.vote(points, stick_field=True, first_pass_only=True).stick_field)
+    voted = np.flatnonzero(near.eigenvalues[:, 0] != 0)  # every voted point has its own vote
+    np.testing.assert_array_equal(near.eigenvalues[voted], values[voted])
+    np.testing.assert_array_equal(near.eigenvectors[voted], vectors[voted])
     # The holes' surroundings and the scan's border (12 d wide): not the whole cloud.
     assert 0.2 < len(voted) / len(points) < 0.6
 

@@ -118,8 +118,10 @@ def test_field_properties():
     np.testing.assert_array_equal(field.junction_saliency, lam[:, 2])
     np.testing.assert_array_equal(field.normals, field.eigenvectors[:, :, 0])
     np.testing.assert_array_equal(field.tangents, field.eigenvectors[:, :, 2])
-    rebuilt = field.eigenvectors @ (field.eigenvalues[:, :, None] * np.swapaxes(field.eigenvectors, 1, 2))
-    np.testing.assert_allclose(rebuilt, field.tensors, atol=1e-12 * np.abs(field.tensors).max())
+    tensors = field.tensors  # rebuilt from the decomposition: symmetric, its eigenvalues those given
+    np.testing.assert_array_equal(tensors, np.swapaxes(tensors, 1, 2))
+    eigenvalues = np.linalg.eigvalsh(tensors)[:, ::-1]  # descending
+    np.testing.assert_allclose(eigenvalues, field.eigenvalues, atol=1e-12 * lam.max())
 
 
 def test_default_sigma_follows_the_spacing():
@@ -171,7 +173,7 @@ def test_stick_field_separates_faces_from_the_edge():
     assert ratio[inner].min() > 0.5  # measured 0.67; features need >= tan²(20°) = 0.13
     # With normals given the tokens are unit sticks, and the stick field is the field.
     oriented = tv.vote(points, normals=field.normals, stick_field=True)
-    assert oriented.stick_field is oriented.tensors
+    assert oriented.is_stick_field and oriented.stick_field is None and not field.is_stick_field
 
 
 def test_dense_votes_at_receiver_only_points():

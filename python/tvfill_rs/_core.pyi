@@ -24,7 +24,6 @@ SAMPLE_POINTS: int
 SAMPLE_NEIGHBOURS: int
 
 class VotedField:
-    tensors: NDArray[np.float64]
     eigenvalues: NDArray[np.float64]
     eigenvectors: NDArray[np.float64]
     stick_field: NDArray[np.float64] | None
@@ -108,4 +107,4 @@ class Cloud:
     def boundary_criteria(self, k: int, workers: int | None = None) -> Criteria: ...
     def stick_field_near(
         self, around: NDArray[np.int64], reach: float, sigma: float, workers: int | None = None
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...

@@ -116,14 +116,13 @@ def _stick_shape(field: TensorField, points: Array, workers: int | None) -> tupl
     along the first-pass normals (voted in the field's own second pass) find Fandisk's and
     block's edges as well as a third pass along the refined normals would."""
     sticks = field.stick_field
-    if sticks is None:
-        field = vote(points, sigma=field.sigma, normals=field.normals, workers=workers, stick_field=True)
-        sticks = field.tensors
+    if sticks is None and not field.is_stick_field:
+        field = vote(points, sigma=field.sigma, normals=field.normals, workers=workers)
     n = len(points)
     rho2, rho3, tangents = np.empty(n), np.empty(n), np.empty((n, 3))
     for start in range(0, n, DECOMPOSED_AT_ONCE):
         part = slice(start, start + DECOMPOSED_AT_ONCE)
-        if sticks is field.tensors:  # voted with normals: decomposed already
+        if sticks is None:  # the field is its own stick field: decomposed already
             values, vectors = field.eigenvalues[part], field.eigenvectors[part]
         else:
             values, vectors = eigh3(sticks[part], workers=workers)

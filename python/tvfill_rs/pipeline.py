@@ -239,12 +239,7 @@ def _with_copies(inner: FillResult, points: Array, distinct: Indices, owner: Ind
     values of its `owner` (its index in `distinct`), indices mapped back."""
     n, m = len(points), len(distinct)
     f = inner.field
-    field = replace(
-        f,
-        tensors=f.tensors[owner],
-        eigenvalues=f.eigenvalues[owner],
-        eigenvectors=f.eigenvectors[owner],
-    )
+    field = replace(f, eigenvalues=f.eigenvalues[owner], eigenvectors=f.eigenvectors[owner])
     found = inner.detection
     detection = spread_detection(
         found,

@@ -24,14 +24,13 @@ VOTE_REACH: float = _core.VOTE_REACH
 
 @dataclass(frozen=True, eq=False)
 class TensorField:
-    """The voted tensor of every point and its decomposition.
+    """The voted tensor of every point, held as its decomposition.
 
     ``eigenvalues[i]`` are descending (``λ1 ≥ λ2 ≥ λ3``) and column ``c`` of
-    ``eigenvectors[i]`` belongs to ``eigenvalues[i, c]``. Lengths (``sigma``, ``spacing``)
-    are in model units.
+    ``eigenvectors[i]`` belongs to ``eigenvalues[i, c]``; :attr:`tensors` rebuilds the tensors
+    from them. Lengths (``sigma``, ``spacing``) are in model units.
     """
 
-    tensors: NDArray[np.float64]  #: (n, 3, 3) voted tensors
     eigenvalues: NDArray[np.float64]  #: (n, 3) descending
     eigenvectors: NDArray[np.float64]  #: (n, 3, 3), columns are eigenvectors
     sigma: float  #: the voting scale used
@@ -42,14 +41,25 @@ class TensorField:
     #: the share of the points with a duplicate (a neighbour nearer than 5 % of the typical
     #: distance to the 8th neighbour; from 1024 points spread over the cloud)
     duplicate_share: float
-    #: (n, 3, 3) when asked for (``vote(..., stick_field=True)``): the votes each point receives
-    #: when every point votes as a unit stick along its first-pass normal. Its ``λ2/λ1`` is
-    #: ≈ 0 on faces and ``tan²(φ/2)`` on an edge of angle φ (no plate parts, unlike ``tensors``);
-    #: :func:`detect_features` reads it. With normals given it is ``tensors`` itself.
+    #: (n, 3, 3) when asked for (``vote(..., stick_field=True)``) of unoriented points: the votes
+    #: each point receives when every point votes as a unit stick along its first-pass normal.
+    #: Its ``λ2/λ1`` is ≈ 0 on faces and ``tan²(φ/2)`` on an edge of angle φ (no plate parts,
+    #: unlike ``tensors``); :func:`detect_features` reads it. None otherwise.
     stick_field: NDArray[np.float64] | None = None
+    #: True where every token was a unit stick (normals given): the field is its own stick field.
+    is_stick_field: bool = False
 
     def __len__(self) -> int:
-        return len(self.tensors)
+        return len(self.eigenvalues)
+
+    @property
+    def tensors(self) -> NDArray[np.float64]:
+        """(n, 3, 3) the voted tensors, rebuilt from their decomposition (``V diag(λ) Vᵀ``: the
+        votes to rounding, about 1e-15 of the largest). The field keeps the decomposition alone,
+        72 bytes a point fewer."""
+        vectors = self.eigenvectors
+        product = (vectors * self.eigenvalues[:, None, :]) @ np.swapaxes(vectors, 1, 2)
+        return np.asarray(0.5 * (product + np.swapaxes(product, 1, 2)))  # symmetric to the last bit
 
     @property
     def normals(self) -> NDArray[np.float64]:
@@ -121,17 +131,15 @@ def vote(
     chosen = None if sigma is None else _validate.positive(sigma, "sigma")
     threads = _validate.workers(workers)
     voted = cloud.index.tensor_field(chosen, given, threads, bool(stick_field), bool(first_pass_only))
-    # With normals given the tokens were unit sticks already: the field is its own stick field.
-    sticks = voted.tensors if stick_field and given is not None else voted.stick_field
     return TensorField(
-        voted.tensors,
         voted.eigenvalues,
         voted.eigenvectors,
         voted.sigma,
         cloud.spacing(threads),
         cloud.area_per_point,
         cloud.duplicate_share,
-        sticks,
+        voted.stick_field,
+        is_stick_field=given is not None,  # the tokens were unit sticks
     )
 
 
@@ -140,22 +148,21 @@ def unit_sticks_near(
 ) -> TensorField:
     """The field of unit sticks along the first-pass normals (``vote(points, stick_field=True,
     first_pass_only=True).stick_field``) of the cloud `searched` holds, voted only near the
-    points within `reach` of one of the points `around` (indices): there the same tensors to
-    the last bit, zero elsewhere. Given as the tensors of a field (as `vote` with normals gives
-    them, its own stick field). For hole detection, which reads the features only beside
+    points within `reach` of one of the points `around` (indices): there the decomposition of
+    the same tensors to the last bit, zero elsewhere; a field that is its own stick field (as
+    `vote` with normals gives one). For hole detection, which reads the features only beside
     candidate rims."""
     indices = np.ascontiguousarray(around, dtype=np.int64)
     threads = _validate.workers(workers)
-    tensors, values, vectors = cloud.index.stick_field_near(indices, float(reach), float(sigma), threads)
+    values, vectors = cloud.index.stick_field_near(indices, float(reach), float(sigma), threads)
     return TensorField(
-        tensors,
         values,
         vectors,
         sigma,
         cloud.spacing(threads),
         cloud.area_per_point,
         cloud.duplicate_share,
-        tensors,
+        is_stick_field=True,
     )
 
 

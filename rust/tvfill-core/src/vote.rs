@@ -176,14 +176,16 @@ fn sparse_pass(tree: &KdTree, tokens: &[Token], sigma: f64, wanted: Option<&[boo
 }
 
 /// [`sparse_pass`], and the votes of the same voters cast as unit sticks along their normals.
-fn sparse_pass_with_unit_sticks(tree: &KdTree, tokens: &[Token], sigma: f64) -> (Vec<Sym3>, Vec<Sym3>) {
-    let parts = Parts::of(tokens);
+/// The tokens are dropped once cast, before the pairs of votes are split in two.
+fn sparse_pass_with_unit_sticks(tree: &KdTree, tokens: Vec<Token>, sigma: f64) -> (Vec<Sym3>, Vec<Sym3>) {
+    let parts = Parts::of(&tokens);
     let mut pairs = vec![[Sym3::ZERO; 2]; tree.len()];
     tree.for_each_leaf(&mut pairs, &|range, out| {
-        vote_block(tree, tokens, parts, true, sigma, &tree.points()[range], |i, votes, units| {
+        vote_block(tree, &tokens, parts, true, sigma, &tree.points()[range], |i, votes, units| {
             out[i] = [votes, units]
         })
     });
+    drop(tokens);
     pairs.into_par_iter().with_min_len(1024).map(|[votes, units]| (votes, units)).unzip()
 }
 
@@ -268,6 +270,7 @@ pub fn tensor_field(cloud: &Cloud, normals: Option<&[DVec3]>, params: VoteParams
         None => {
             let balls = vec![Token::ball(1.0); tree.len()];
             let first = sparse_pass(tree, &balls, sigma, None);
+            drop(balls);
             // Decomposed in chunks, so that no full-size list of decompositions is ever held.
             let refined = |first: &[Sym3]| -> Vec<Token> {
                 first
@@ -283,7 +286,7 @@ pub fn tensor_field(cloud: &Cloud, normals: Option<&[DVec3]>, params: VoteParams
                 let tokens = refined(&first);
                 drop(first);
                 // One pass for both: the unit sticks share each pair's decay and transported normal.
-                let (votes, sticks) = sparse_pass_with_unit_sticks(tree, &tokens, sigma);
+                let (votes, sticks) = sparse_pass_with_unit_sticks(tree, tokens, sigma);
                 (votes, Some(sticks))
             } else {
                 let tokens = refined(&first);

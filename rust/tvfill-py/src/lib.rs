@@ -258,7 +258,6 @@ fn eigh3<'py>(
 /// The tensor field of a cloud (`tvfill_core::TensorField`), as numpy arrays.
 #[pyclass(frozen, get_all, module = "tvfill_rs._core")]
 struct VotedField {
-    tensors: Py<PyArray3<f64>>,
     eigenvalues: Py<PyArray2<f64>>,
     eigenvectors: Py<PyArray3<f64>>,
     stick_field: Option<Py<PyArray3<f64>>>,
@@ -418,21 +417,15 @@ impl Cloud {
         let field =
             run(py, workers, 300 * self.cloud.len(), || core::tensor_field(&self.cloud, normals, params))?;
         let core::TensorField { tensors, stick_field, sigma, .. } = field;
+        // The field as its decomposition alone (`TensorField.tensors` rebuilds the tensors from
+        // it): 72 bytes a point fewer, kept by every result.
         let (values, vectors) = decomposed(py, tensors.len(), workers, |values, vectors| {
             core::eigh3_columns(&tensors, values, vectors)
         })?;
-        // Each packed field dropped once expanded: never both forms of both held at once.
-        let expanded = expand(py, &tensors, workers)?.unbind();
         drop(tensors);
         let stick_field =
             stick_field.map(|sticks| expand(py, &sticks, workers)).transpose()?.map(Bound::unbind);
-        Ok(VotedField {
-            tensors: expanded,
-            eigenvalues: values.unbind(),
-            eigenvectors: vectors.unbind(),
-            stick_field,
-            sigma,
-        })
+        Ok(VotedField { eigenvalues: values.unbind(), eigenvectors: vectors.unbind(), stick_field, sigma })
     }
 
     /// Heights along `directions` of the quadric fits at `guesses` to the cloud's points with
@@ -507,8 +500,8 @@ impl Cloud {
     }
 
     /// The detection field's unit sticks voted near the points `around` (see
-    /// `tvfill_core::stick_field_near`): `(tensors, eigenvalues, eigenvectors)`, zero where not
-    /// voted.
+    /// `tvfill_core::stick_field_near`), decomposed: `(eigenvalues, eigenvectors)`, zero where
+    /// not voted.
     #[pyo3(signature = (around, reach, sigma, workers=None))]
     fn stick_field_near<'py>(
         &self,
@@ -517,7 +510,7 @@ impl Cloud {
         reach: f64,
         sigma: f64,
         workers: Option<usize>,
-    ) -> PyResult<(Tensors<'py>, Matrix<'py>, Tensors<'py>)> {
+    ) -> PyResult<EigenArrays<'py>> {
         let around = around.as_slice().map_err(|_| not_contiguous("around"))?;
         let around: Vec<u32> = around
             .iter()
@@ -528,10 +521,7 @@ impl Cloud {
         let sticks = run(py, workers, 300 * self.cloud.len(), || {
             core::stick_field_near(&self.cloud, &around, reach, sigma)
         })?;
-        let (values, vectors) = decomposed(py, sticks.len(), workers, |values, vectors| {
-            core::eigh3_columns(&sticks, values, vectors)
-        })?;
-        Ok((expand(py, &sticks, workers)?, values, vectors))
+        decomposed(py, sticks.len(), workers, |values, vectors| core::eigh3_columns(&sticks, values, vectors))
     }
 }
 
