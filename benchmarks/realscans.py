@@ -166,15 +166,21 @@ def measure(label, groups, cut, holes, reference, d, coverage_radius, rows, plac
                 print(f"|  | | {h.reason} |" + " |" * (len(cells) - 3))
 
 
-def organic(rounds, rows):
-    for name, path in ORGANIC.items():
+def sampled_models(models):
+    """(name, vertices, faces, an even 30k-point sample, its d, the mesh as reference) of each
+    model found (`models`: name → path)."""
+    for name, path in models.items():
         if not path.exists():
             print(f"{name}: {path} not found, skipped")
             continue
         vertices, faces = evaluate.read_mesh(path)
         points = meshes.sample_evenly(vertices, faces, 30_000, np.random.default_rng(1))
         d = tv.spacing(points)
-        reference = mesh_reference(vertices, faces, d)
+        yield name, vertices, faces, points, d, mesh_reference(vertices, faces, d)
+
+
+def organic(rounds, rows):
+    for name, _, _, points, d, reference in sampled_models(ORGANIC):
         rng = np.random.default_rng(0)
         for round_ in range(rounds):
             for radius in (8.0, 14.0, 25.0):
@@ -190,14 +196,7 @@ def organic(rounds, rows):
 
 
 def cad(rounds, rows):
-    for name, path in CAD.items():
-        if not path.exists():
-            print(f"{name}: {path} not found, skipped")
-            continue
-        vertices, faces = evaluate.read_mesh(path)
-        clean = meshes.sample_evenly(vertices, faces, 30_000, np.random.default_rng(1))
-        d = tv.spacing(clean)
-        reference = mesh_reference(vertices, faces, d)
+    for name, vertices, faces, clean, d, reference in sampled_models(CAD):
         places = hole_places(vertices, faces, clean, d)
         for noise, radius, kinds in CAD_HOLES:
             for round_ in range(rounds):
