@@ -354,11 +354,12 @@ def test_hole_across_two_corners(seed, width, shift, extra, offset):
     check_quality(kept, new, removed, d, inside(fine, centre, radius))
 
 
-# Plates from 6 d thick (30 of 30 random cases at 6-10 d pass; at 4-6 d, about 2σ, 7 of 20
+# Plates from 6 d thick (80 of 80 random cases at 6-10 d pass; at 4-6 d, about 2σ, 18 of 30
 # fail: the two edges blur into one set and the hole is filled as one face). The hole reaches
 # at least 2 d past the far edge: at 1.5 d, on 6 d plates, 1 of 24 far edges is rebuilt 0.33 d
 # off its line (its stretch in the hole is short and its side face has few points).
 @given(seed=seeds, width=st.floats(6, 10), shift=st.floats(0, 1), extra=st.floats(2, 4), offset=offsets)
+@example(seed=37657, width=6.25, shift=0.5, extra=2.5, offset=0.0)  # each edge's ring holds the other's blend
 def test_hole_bitten_out_of_a_plate_edge(seed, width, shift, extra, offset):
     """A hole across the rim of a thin plate, onto both its sides: found (its rim folds onto
     itself in the plane of its normals), both edges rebuilt on their lines, no rounding."""

@@ -254,7 +254,9 @@ def beside_features(cloud: Array, which: Indices, features: Features, d: float) 
     return knn(cloud[marked], 1, cloud[which])[1][:, 0] <= 2.5 * d
 
 
-def is_crease(cloud: Array, normals: Array, members: Indices, d: float) -> bool:
+def is_crease(
+    cloud: Array, normals: Array, members: Indices, d: float, features: NDArray[np.bool_] | None = None
+) -> bool:
     """Whether the edge points `members` lie on a crease, where two faces meet: the points
     2.5-5 d from them (past the band where normals blend across the edge) and beside them (not
     past the set's ends, where a corner's third face would be) fall into two groups of normals
@@ -263,7 +265,10 @@ def is_crease(cloud: Array, normals: Array, members: Indices, d: float) -> bool:
     (`_carried_along`: a face's normals turn with a curved edge). On a curved surface (a
     sphere, a bunny's ear) the normals turn smoothly, and two groups of smoothly turning
     normals lie a few times their spread apart (up to 12 on the bunny's and armadillo's edge
-    sets); on a crease the faces' normals barely spread (20-900 times on Fandisk's)."""
+    sets); on a crease the faces' normals barely spread (20-900 times on Fandisk's). On a thin
+    part the second edge lies within 5 d and blends its faces' normals into the ring too: the
+    ring is also tried without its points within 2.5 d of any other of the `features` points
+    (a mask of edges and corners), where that leaves enough of it."""
     if len(members) < 3:
         return False
     centre, direction = line_through(cloud[members])
@@ -272,11 +277,17 @@ def is_crease(cloud: Array, normals: Array, members: Indices, d: float) -> bool:
     gap = knn(cloud[members], 1, cloud[nearby])[1][:, 0]
     beside = np.abs((cloud[nearby] - centre) @ direction) <= np.abs(along).max()
     ring = nearby[(gap >= 2.5 * d) & (gap <= 5 * d) & beside]
-    if len(ring) < 8:
-        return False
+    rings = [ring]
+    if features is not None and features.any() and len(ring):
+        rings.append(ring[knn(cloud[features], 1, cloud[ring])[1][:, 0] >= 2.5 * d])
+    return any(_faces_beside(cloud, normals, ring, members) for ring in rings if len(ring) >= 8)
+
+
+def _faces_beside(cloud: Array, normals: Array, ring: Indices, members: Indices) -> bool:
+    """Whether the normals at `ring` (beside the edge points `members`) are two faces', as they
+    are (a straight edge: carrying would only add the noise of the edge's direction) or carried
+    along the edge to its middle (a face's normals turn with a curved edge)."""
     unit = normals[ring] / np.linalg.norm(normals[ring], axis=1, keepdims=True)
-    # As they are (a straight edge: carrying would only add the noise of the edge's direction)
-    # or carried along the edge to its middle (a face's normals turn with a curved edge).
     return any(_two_faces(normals) for normals in (unit, _carried_along(unit, cloud[ring], cloud[members])))
 
 
