@@ -254,9 +254,7 @@ def beside_features(cloud: Array, which: Indices, features: Features, d: float) 
     return knn(cloud[marked], 1, cloud[which])[1][:, 0] <= 2.5 * d
 
 
-def is_crease(
-    cloud: Array, normals: Array, members: Indices, d: float, features: NDArray[np.bool_] | None = None
-) -> bool:
+def is_crease(cloud: Array, normals: Array, members: Indices, d: float, features: Features | None = None) -> bool:
     """Whether the edge points `members` lie on a crease, where two faces meet: the points
     2.5-5 d from them (past the band where normals blend across the edge) and beside them (not
     past the set's ends, where a corner's third face would be) fall into two groups of normals
@@ -266,9 +264,9 @@ def is_crease(
     sphere, a bunny's ear) the normals turn smoothly, and two groups of smoothly turning
     normals lie a few times their spread apart (up to 12 on the bunny's and armadillo's edge
     sets); on a crease the faces' normals barely spread (20-900 times on Fandisk's). On a thin
-    part the second edge lies within 5 d and blends its faces' normals into the ring too: the
-    ring is also tried without its points within 2.5 d of any other of the `features` points
-    (a mask of edges and corners), where that leaves enough of it."""
+    part the other edge lies within 5 d and blends its faces' normals into the ring too: the
+    ring is also tried without its points within 2.5 d of the edges of `features` that run
+    beside this one (`_edges_along`), where at least 8 remain."""
     if len(members) < 3:
         return False
     centre, direction = line_through(cloud[members])
@@ -278,9 +276,27 @@ def is_crease(
     beside = np.abs((cloud[nearby] - centre) @ direction) <= np.abs(along).max()
     ring = nearby[(gap >= 2.5 * d) & (gap <= 5 * d) & beside]
     rings = [ring]
-    if features is not None and features.any() and len(ring):
-        rings.append(ring[knn(cloud[features], 1, cloud[ring])[1][:, 0] >= 2.5 * d])
+    others = _edges_along(features, direction, nearby) if features is not None else nearby[:0]
+    if len(others) and len(ring):
+        rings.append(ring[knn(cloud[others], 1, cloud[ring])[1][:, 0] >= 2.5 * d])
     return any(_faces_beside(cloud, normals, ring, members) for ring in rings if len(ring) >= 8)
+
+
+#: An edge set of at least this many points is an edge of the part, not a few points of noise.
+LONG_SET = 6
+
+
+def _edges_along(features: Features, direction: Array, nearby: Indices) -> Indices:
+    """The points among `nearby` of the long edge sets (LONG_SET points or more) whose tangents
+    run within 30° of `direction`: a thin part's other edge. Noise and curvature read as edges
+    make short sets at random angles; leaving out the ring's points near those would leave the
+    points whose normals happen to agree, and a face read as a crease."""
+    long = np.zeros(len(features.edge), dtype=bool)
+    for members in features.sets:
+        if len(members) >= LONG_SET:
+            long[members] = True
+    candidates = nearby[long[nearby]]
+    return candidates[np.abs(features.tangents[candidates] @ direction) >= np.cos(np.radians(30.0))]
 
 
 def _faces_beside(cloud: Array, normals: Array, ring: Indices, members: Indices) -> bool:

@@ -184,7 +184,7 @@ def _creased_corner(cloud: Array, normals: Array, corner: int, features: Feature
     """Whether an edge set leaving `corner` (its points within 8 d of it) is a crease's."""
     for members in features.sets:
         local = members[np.linalg.norm(cloud[members] - cloud[corner], axis=1) <= 8 * d]
-        if len(local) >= 3 and is_crease(cloud, normals, local, d, features.mask):
+        if len(local) >= 3 and is_crease(cloud, normals, local, d, features):
             return True
     return False
 
@@ -222,7 +222,7 @@ def _feature_ends(
             if all(np.linalg.norm(cloud[end] - cloud[other]) > 3 * d for other in mine):
                 mine.append(end)
                 local = members[np.linalg.norm(cloud[members] - cloud[end], axis=1) <= 8 * d]
-                creased = creased or is_crease(cloud, normals, local, d, features.mask)
+                creased = creased or is_crease(cloud, normals, local, d, features)
         ends.extend(mine)
     if not creased:  # edge sets of a curved surface's own: no edge runs into the hole
         return np.empty(0, dtype=np.int64)
