@@ -245,9 +245,10 @@ def _fill(
         # faces grown across each other under noise (a block's edge at 0.3 d, 385 points where
         # 217 fit, 5 d off) are no fill. Its faces can fold over each other in the hole's
         # plane (a hole across a thin plate's rim, onto both its sides): their area is at
-        # least a disc of the hole's radius.
-        disc = np.pi * hole.radius**2
-        crowd = crowded(int(np.count_nonzero(~on_feature)), rim.outline, rim.normals, rim.frame, step, disc)
+        # least a disc of the hole's radius, and at least the sub-holes' areas (a hole round a
+        # slab's short edge, over four faces, needs half as much again as its disc).
+        least = max(np.pi * hole.radius**2, sub_holes.area() if sub_holes is not None else 0.0)
+        crowd = crowded(int(np.count_nonzero(~on_feature)), rim.outline, rim.normals, rim.frame, step, least)
         if crowd is not None:
             return HoleFill.unfilled(f"the faces' fill was more than one sheet ({crowd})")
     # Featured faces filled each across the hole and trimmed can lie over each other where

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _graph
-from ._geometry import Frame, inside_polygon, mean_axis
+from ._geometry import Frame, inside_polygon, mean_axis, polygon_area
 from ._graph import near_pairs
 from .cloud import knn
 from .curves import FeatureCurve
@@ -152,6 +152,11 @@ class SubHoles:
             frame = Frame.facing(outline.mean(axis=0), normal, outline)
             faces.append(_Face(face.arcs, face.paths, frame, frame.project(outline)))
         return SubHoles(curve, self.loop, faces, self.rim_faces)
+
+    def area(self) -> float:
+        """The faces' areas: their outlines' in their own planes, summed (a hole around a
+        corner or a slab's short edge is larger than any disc its rim spans)."""
+        return float(sum(polygon_area(face.outline) for face in self.faces if face.outline is not None))
 
     def holds(self, points: Array, side: int) -> NDArray[np.bool_]:
         """Which points lie inside face `side`'s outline, in its plane."""
