@@ -332,11 +332,12 @@ def test_hole_across_an_edge_beside_a_corner(seed, radius, gap, offset):
     )
 
 
-# Slabs from 8 d (30 of 30 random cases at 8-10 d pass; at 5-8 d one of 20 fails, at 5.2 d,
-# where the two edges of the narrow face, under 2σ apart, blur into one set).
+# Slabs from 8 d (80 of 80 random cases at 8-10 d pass; at 5-8 d 2 of 20 fail, at 5.0 and
+# 5.2 d, where the two edges of the narrow face, under 2σ apart, blur into one set or none).
 @given(seed=seeds, width=st.floats(8, 10), shift=st.floats(0, 0.5), extra=st.floats(1.5, 4), offset=offsets)
 @example(seed=94511422, width=9.375, shift=0.3125, extra=3.0, offset=0.0)  # an edge set drifting to the rim
 @example(seed=412219, width=8.0, shift=0.3125, extra=3.0, offset=0.0)  # its end 2.3 d off the faces' line
+@example(seed=235653396, width=8.626, shift=0.288, extra=3.929, offset=0.0)  # four faces: more than a disc
 def test_hole_across_two_corners(seed, width, shift, extra, offset):
     """A hole around the short edge of a slab: both its corners and all four edges leaving
     them rebuilt (Fandisk's hole V is such a hole)."""
