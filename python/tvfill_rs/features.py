@@ -254,7 +254,9 @@ def beside_features(cloud: Array, which: Indices, features: Features, d: float) 
     return knn(cloud[marked], 1, cloud[which])[1][:, 0] <= 2.5 * d
 
 
-def is_crease(cloud: Array, normals: Array, members: Indices, d: float, features: Features | None = None) -> bool:
+def is_crease(
+    cloud: Array, normals: Array, members: Indices, d: float, features: Features | None = None
+) -> bool:
     """Whether the edge points `members` lie on a crease, where two faces meet: the points
     2.5-5 d from them (past the band where normals blend across the edge) and beside them (not
     past the set's ends, where a corner's third face would be) fall into two groups of normals
