@@ -157,3 +157,30 @@ def test_a_cloud_searched_again_gives_the_answers_of_a_fresh_search():
     assert tv.spacing(cloud) == tv.spacing(points)
     with pytest.raises(tv.InvalidInputError, match="only 500 points"):
         tv.knn(cloud, 501, queries)
+
+
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 300),
+    reach=st.floats(0.0, 0.6),
+    offset=st.sampled_from([0.0, 1e6]),
+)
+def test_ball_search_of_the_tree_keeps_what_measuring_every_point_keeps(seed, n, reach, offset):
+    from tvfill_rs._geometry import within
+
+    rng = np.random.default_rng(seed)
+    points = rng.random((n, 3)) + offset
+    points[rng.integers(n, size=n // 4)] = points[rng.integers(n, size=n // 4)]  # duplicates
+    index = tv.Cloud.of(points).index
+    for place in [points[0], rng.random(3) + offset, points[-1] + [reach, 0, 0]]:  # one on the ball's edge
+        brute = np.flatnonzero(np.linalg.norm(points - place, axis=1) <= reach)
+        np.testing.assert_array_equal(within(points, place, reach, index), brute)
+        np.testing.assert_array_equal(within(points, place, reach), brute)
+
+
+def test_ball_search_refuses_a_bad_query():
+    index = tv.Cloud.of(np.random.default_rng(0).random((50, 3))).index
+    with pytest.raises(tv.InvalidInputError, match="NaN or infinite"):
+        index.within(np.array([np.nan, 0.0, 0.0]), 1.0)
+    with pytest.raises(tv.InvalidParameterError, match="radius must be a finite number >= 0"):
+        index.within(np.zeros(3), -1.0)

@@ -57,12 +57,17 @@ def spaced_subset(points: Array, distance: float) -> NDArray[np.int64]:
     return _core.spaced_subset(np.ascontiguousarray(points, dtype=np.float64), float(distance))
 
 
-def within(points: Array, place: Array, reach: float) -> NDArray[np.int64]:
-    """Indices (increasing) of the points within `reach` of `place`. Only those whose x lies
-    that near are measured: a scan with many holes would otherwise measure every point once
-    per hole."""
-    slab = np.flatnonzero(np.abs(points[:, 0] - place[0]) <= reach)
-    return slab[np.linalg.norm(points[slab] - place, axis=1) <= reach]
+def within(points: Array, place: Array, reach: float, index: _core.Cloud | None = None) -> NDArray[np.int64]:
+    """Indices (increasing) of the points within `reach` of `place`: a scan with many holes
+    would otherwise measure every point once per hole. With the points' `index` (their tree)
+    a ball search finds them; without, only the points whose x lies that near are measured."""
+    if index is None:
+        near = np.flatnonzero(np.abs(points[:, 0] - place[0]) <= reach)
+    else:
+        # The tree's squared distances round apart from the norms below: it gathers a ball a
+        # little wider, measured here as the slab is, so that both keep the same points.
+        near = index.within(place, reach * (1 + 1e-9))
+    return near[np.linalg.norm(points[near] - place, axis=1) <= reach]
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _graph, _validate
+from . import _core, _graph, _validate
 from ._geometry import Frame, inside_polygon, signed_like, within
 from ._graph import near_pairs
 from .cloud import Cloud, knn
@@ -94,7 +94,8 @@ def fill_hole(
         raise InvalidInputError(
             f"points has {len(cloud)} points but the detection is of {len(detection.field)}"
         )
-    return _fill(cloud, hole, detection, surface, workers, spacing, rebuild_edges=hole.featured)
+    index = points.index if isinstance(points, Cloud) else None
+    return _fill(cloud, hole, detection, surface, workers, spacing, rebuild_edges=hole.featured, index=index)
 
 
 def _fill(
@@ -106,9 +107,11 @@ def _fill(
     spacing: float | None,
     rebuild_edges: bool,
     whole_rim: bool = True,
+    index: _core.Cloud | None = None,
 ) -> HoleFill:
     """`fill_hole` on checked input, with its edges rebuilt or not, and where it is smooth
-    and large, on its `whole_rim`'s implicit surface or not."""
+    and large, on its `whole_rim`'s implicit surface or not (`index`: the cloud's tree, if
+    there is one, to find the points around the hole by)."""
     field = detection.field
     d, sigma = field.spacing, field.sigma
     frame = _hole_frame(cloud, hole)
@@ -116,7 +119,7 @@ def _fill(
     # a deep hole would also take in the far side of the object).
     # `nearby`: a superset of those points and of their neighbours within 3 d, so that no
     # search below needs the whole cloud.
-    rims, nearby, around = _around_rims(cloud, hole, 3 * sigma, 3 * d)
+    rims, nearby, around = _around_rims(cloud, hole, 3 * sigma, 3 * d, index)
     around = around[~detection.boundary.stray[around]]  # outliers are no surface to fill from
     around = around[_linked_to_rims(cloud, around, rims, d)]
     strength = surface_share(field.eigenvalues[around])
@@ -228,7 +231,7 @@ def _fill(
         # Edges that cut the hole into faces none of which grows (two holes joined across a
         # sliver of a cube's corner, three faces round it, the edges bounding two): filled
         # face by face across the whole hole instead.
-        return _fill(cloud, hole, detection, surface, workers, spacing, rebuild_edges=False)
+        return _fill(cloud, hole, detection, surface, workers, spacing, rebuild_edges=False, index=index)
     if curve is not None:
         feature_normals = np.tile(hole.normal, (len(curve_points), 1))
         results.append(
@@ -262,7 +265,7 @@ def _fill(
         layers = layered(points[~on_feature], normals[~on_feature], frame, step, d)
     if layers is not None:
         why = f"its faces lay in {layers}"
-        plain = _as_smooth(cloud, hole, detection, surface, workers, spacing, why, whole_rim=True)
+        plain = _as_smooth(cloud, hole, detection, surface, workers, spacing, why, True, index)
         if plain.method == "front":
             return plain
     problem = None if hole.featured else rim.curtain(points, normals, step, d)
@@ -277,7 +280,7 @@ def _fill(
         # noisy scan of Fandisk, a hole 2 d from an edge got 29 new points over a third of
         # it): the hole filled as one smooth face instead, where that covers more.
         why = f"its faces covered {100 * share:.0f} % of the hole"
-        plain = _as_smooth(cloud, hole, detection, surface, workers, spacing, why)
+        plain = _as_smooth(cloud, hole, detection, surface, workers, spacing, why, index=index)
         if plain.method == "none" or rim.covered(plain.points, cloud[nearby], step) <= share:
             return fronts
         return plain
@@ -295,13 +298,22 @@ def _as_smooth(
     spacing: float | None,
     why: str,
     whole_rim: bool = False,
+    index: _core.Cloud | None = None,
 ) -> HoleFill:
     """A featured hole filled as one smooth face, `why` in its reason. From local quadrics
     unless on its `whole_rim`'s implicit: a crease may yet run into it, and the implicit
     would round it (in a Fandisk scan, a 14 d hole an edge crosses went 2.7 d off)."""
     smooth = replace(hole, featured=False, feature_ends=hole.feature_ends[:0])
     plain = _fill(
-        cloud, smooth, detection, surface, workers, spacing, rebuild_edges=False, whole_rim=whole_rim
+        cloud,
+        smooth,
+        detection,
+        surface,
+        workers,
+        spacing,
+        rebuild_edges=False,
+        whole_rim=whole_rim,
+        index=index,
     )
     return replace(plain, reason="; ".join(filter(None, [f"filled as one smooth face: {why}", plain.reason])))
 
@@ -440,13 +452,16 @@ def _linked_to_rims(cloud: Array, around: Indices, rims: Indices, d: float) -> N
     return np.isin(component, component[on_rim])
 
 
-def _around_rims(cloud: Array, hole: Hole, radius: float, margin: float) -> tuple[Indices, Indices, Indices]:
+def _around_rims(
+    cloud: Array, hole: Hole, radius: float, margin: float, index: _core.Cloud | None = None
+) -> tuple[Indices, Indices, Indices]:
     """The indices of a hole's rim points (its islands' too), of every point within `radius`
     plus `margin` of its centroid's farthest rim point (`nearby`, nearest the centroid first),
-    and of those of them within `radius` of a rim point (`around`, in the same order)."""
+    and of those of them within `radius` of a rim point (`around`, in the same order). `index`:
+    the cloud's tree, if there is one."""
     rims = np.concatenate([hole.boundary, *hole.islands])
     reach = np.linalg.norm(cloud[rims] - hole.centroid, axis=1).max() + radius + margin
-    nearby = within(cloud, hole.centroid, reach)
+    nearby = within(cloud, hole.centroid, reach, index)
     # In an order of their geometry, not of their indices or coordinates: the fill's greedy
     # steps break ties by this order, and so the fill is the same for any order of the input
     # points and turns with them (points equally far, to rounding, by their coordinates).
@@ -473,10 +488,12 @@ def _in_plane(cloud: Array, hole: Hole, frame: Frame) -> tuple[Array, list[Array
     return frame.project(cloud[hole.boundary]), [frame.project(cloud[i]) for i in hole.islands]
 
 
-def spacing_around(cloud: Array, hole: Hole, radius: float) -> tuple[float, Array]:
+def spacing_around(
+    cloud: Array, hole: Hole, radius: float, index: _core.Cloud | None = None
+) -> tuple[float, Array]:
     """`_sample_spacing` of the points within `radius` of a hole's rims, and the points that
-    holds (every point in the hole's reach, `radius` beyond its rims)."""
-    _, nearby, around = _around_rims(cloud, hole, radius, radius)
+    holds (every point in the hole's reach, `radius` beyond its rims; `index`: their tree)."""
+    _, nearby, around = _around_rims(cloud, hole, radius, radius, index)
     return _sample_spacing(cloud[nearby], cloud[around], radius), cloud[nearby]
 
 

@@ -190,7 +190,7 @@ def _fill_cloud(
         reason = None if refuse is None else refuse(hole)
         if reason is not None:
             return HoleFill.unfilled(reason)
-        return _filled_from(points, numbers[id(hole)], detection, workers)
+        return _filled_from(cloud, numbers[id(hole)], detection, workers)
 
     # Holes are filled side by side, one per core: most of a hole's work is many small steps
     # (each a few Rust calls on a few thousand points, too small to share among threads), so a
@@ -312,17 +312,18 @@ def _hole_pool(workers: int | None, holes: int) -> ThreadPoolExecutor | _InThisT
         return _POOLS[threads]
 
 
-def _filled_from(cloud: Array, number: int, detection: Detection, workers: int | None) -> HoleFill:
+def _filled_from(prepared: Cloud, number: int, detection: Detection, workers: int | None) -> HoleFill:
     """`fill_hole` of the detection's hole `number`."""
     hole = detection.holes[number]
     if detection.on_sample is None:
-        return fill_hole(cloud, hole, detection, workers=workers)
+        return fill_hole(prepared, hole, detection, workers=workers)
+    cloud = prepared.points
     # An irregular cloud: filled from its even subset, as densely as the cloud is sampled.
     inner = detection.on_sample
     # The cloud's density counted within 3 of the subset's spacings: within 3 of its own
     # d, a random sampling's points have about 7 others, and counting the point itself
     # made the new points 1.4-1.6x as dense as the cloud; 1.00-1.13x so (4 random planes).
-    step, nearby = spacing_around(cloud, hole, 3 * inner.boundary.spacing)
+    step, nearby = spacing_around(cloud, hole, 3 * inner.boundary.spacing, prepared.index)
     found = fill_hole(cloud[detection.sample], inner.holes[number], inner, workers=workers, spacing=step)
     # The subset's rim lies up to a few of its spacings outside the hole, where the
     # cloud has points the subset left out: new points need room from those too (the
@@ -339,7 +340,7 @@ def _filled_from(cloud: Array, number: int, detection: Detection, workers: int |
     # covers more is kept.
     share = outline_covered(cloud, hole, found, nearby, step)
     if share < MIN_COVERAGE:
-        whole = fill_hole(cloud, hole, detection, workers=workers)
+        whole = fill_hole(prepared, hole, detection, workers=workers)
         if outline_covered(cloud, hole, whole, nearby, step) > share:
             return whole
     return found

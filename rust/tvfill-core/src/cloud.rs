@@ -155,6 +155,28 @@ impl Cloud {
         let _ = self.spacing.set(spacing);
     }
 
+    /// The input indices, increasing, of the points within `radius` of `query` (its boundary
+    /// included): a ball search of the tree, where a scan of every point would cost one pass
+    /// over the cloud per query.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use tvfill_core::Cloud;
+    ///
+    /// let line: Vec<DVec3> = (0..5).map(|i| DVec3::new(i as f64, 0.0, 0.0)).collect();
+    /// assert_eq!(Cloud::new(&line)?.within(DVec3::new(3.2, 0.0, 0.0), 1.2)?, vec![3, 4]);
+    /// # Ok::<(), tvfill_core::Error>(())
+    /// ```
+    pub fn within(&self, query: DVec3, radius: f64) -> Result<Vec<u32>> {
+        check_points(&[query], "queries")?;
+        check_distance(radius, "radius")?;
+        let original = self.tree.original();
+        let mut found = Vec::new();
+        self.tree.for_each_within(query, radius, |position, _| found.push(original[position]));
+        found.sort_unstable();
+        Ok(found)
+    }
+
     /// The `k` nearest of the cloud's points to every query, nearest first, ties broken by the
     /// smaller index. With `queries = None` the queries are the points themselves and each
     /// point's neighbours exclude itself (a duplicate of it is still a neighbour, at distance 0).

@@ -373,6 +373,17 @@ impl Cloud {
         Ok(PyArray1::from_vec(py, first.into_iter().map(i64::from).collect()))
     }
 
+    /// `(m,)` int64, increasing: the indices of the cloud's points within `radius` of `query`.
+    fn within<'py>(
+        &self,
+        py: Python<'py>,
+        query: [f64; 3],
+        radius: f64,
+    ) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let found = run(py, None, 0, || self.cloud.within(DVec3::from_array(query), radius))?;
+        Ok(PyArray1::from_vec(py, found.into_iter().map(i64::from).collect()))
+    }
+
     /// What up to 1024 points spread over the cloud tell of its sampling (computed once).
     fn sampling(&self, py: Python<'_>) -> Sampling {
         let sampled = py.detach(|| self.cloud.sampling());
