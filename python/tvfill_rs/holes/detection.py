@@ -286,7 +286,12 @@ def _detect(
     loops, fragments = [], []
     for group in _graph.groups(_graph.components(len(members), i, j), min_size=max(3, min_points // 2)):
         if len(group) >= min_points:
-            loops.append(order_loop(cloud, members[group], boundary, link * d))
+            # One component can hold two curves (see `order_loop`): each walked in turn.
+            rest = members[group]
+            while len(rest) >= min_points:
+                loop, closed = order_loop(cloud, rest, boundary, link * d)
+                loops.append((loop, closed))
+                rest = rest[~np.isin(rest, loop)]
         else:
             fragments.append(members[group])
     # Fragments of a rim beside sharp features may be a small hole's: round a cube corner cut

@@ -131,7 +131,8 @@ def order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) 
     The walk steps to the nearest unvisited member ahead, where "ahead" is the boundary's
     tangent at the current point (the normal crossed with the gap direction), signed to
     continue the previous step: no oriented normals are needed. Members the walk stepped over
-    (the boundary band is often two points thick) are placed beside their nearest walked point.
+    (the boundary band is often two points thick) are placed beside their nearest walked point;
+    those farther than STEPPED_OVER spacings from every walked point are left out.
     """
     # Walked in an order of the loop's own, not of the indices (the walk starts at the first
     # and breaks ties by it): farthest from the members' centroid first, distances equal to
@@ -207,9 +208,19 @@ def order_loop(cloud: Array, members: Indices, boundary: Boundary, link: float) 
         retry, closed = from_start(start)
         path = retry if closed else path
     order = along_path(positions, path)
+    # Members far from every walked point are no band the walk stepped over but another curve
+    # the links joined to this one (a hole's rim across a strip of surface narrower than the
+    # link from the scan's border, rows 2 d apart): left out, for the caller to walk apart.
+    off_path = knn(positions[path], 1, positions[order])[1][:, 0]
+    order = order[off_path <= STEPPED_OVER * boundary.spacing]
     if closed:
         order = order[_off_spikes(positions[order], link)]
     return members[order], closed
+
+
+#: Members of a boundary component within this many spacings of the walked points are the
+#: band the walk stepped over (see `order_loop`).
+STEPPED_OVER = 2.0
 
 
 def _off_spikes(loop: Array, link: float) -> NDArray[np.bool_]:
