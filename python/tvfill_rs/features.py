@@ -5,6 +5,7 @@ across the edge, and edge points chained into ordered feature sets.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,15 @@ class Features:
     def mask(self) -> NDArray[np.bool_]:
         """(n,) edge or corner points."""
         return self.edge | self.corner
+
+    @cached_property
+    def on_long_sets(self) -> NDArray[np.bool_]:
+        """(n,) points of the sets of LONG_SET points or more (computed once)."""
+        long = np.zeros(len(self.edge), dtype=bool)
+        for members in self.sets:
+            if len(members) >= LONG_SET:
+                long[members] = True
+        return long
 
 
 def detect_features(
@@ -293,11 +303,7 @@ def _edges_along(features: Features, direction: Array, nearby: Indices) -> Indic
     run within 30° of `direction`: a thin part's other edge. Noise and curvature read as edges
     make short sets at random angles; leaving out the ring's points near those would leave the
     points whose normals happen to agree, and a face read as a crease."""
-    long = np.zeros(len(features.edge), dtype=bool)
-    for members in features.sets:
-        if len(members) >= LONG_SET:
-            long[members] = True
-    candidates = nearby[long[nearby]]
+    candidates = nearby[features.on_long_sets[nearby]]
     return candidates[np.abs(features.tangents[candidates] @ direction) >= np.cos(np.radians(30.0))]
 
 

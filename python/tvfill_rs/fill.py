@@ -265,7 +265,9 @@ def _fill(
         layers = layered(points[~on_feature], normals[~on_feature], frame, step, d)
     if layers is not None:
         why = f"its faces lay in {layers}"
-        plain = _as_smooth(cloud, hole, detection, surface, workers, spacing, why, True, index)
+        plain = _as_smooth(
+            cloud, hole, detection, surface, workers, spacing, why, whole_rim=True, index=index
+        )
         if plain.method == "front":
             return plain
     problem = None if hole.featured else rim.curtain(points, normals, step, d)
