@@ -190,7 +190,7 @@ def test_holes_two_rows_from_the_border_of_a_scan_with_scan_lines():
     links join the rim to the border across the strip, and the walk along the border passes
     the rim by; walked apart (docs/method.md §5), such holes are found and filled within
     0.5 d + 3x the noise (0.1 d) of the true surface. One view, holes of 8 and 14 d, seeds 0-7:
-    16 holes, all found (13 walked as one curve); at 50 random seeds and radii, 49 (37)."""
+    16 holes, all found; at 50 random seeds and radii, 49."""
     found_and_filled = 0
     for seed in range(8):
         scanned, d = scan(seed, 1, 0.1, row_ratio=2.0)
